@@ -1,0 +1,48 @@
+"""AUVAttitude-v0: attitude control of the Virginia Tech 690 AUV, as a Gymnasium environment.
+
+``import auv_env`` registers ``AUVAttitude-v0``; ``gym.make("auv_env:AUVAttitude-v0")`` imports
+the package for you.
+"""
+
+from gymnasium.envs.registration import register, registry
+
+from auv_env import fins
+from auv_env.dynamics import (
+    VEHICLE_PRESETS,
+    Trim,
+    VehicleParams,
+    design_model,
+    linearize,
+    load_vehicle_file,
+    trim,
+    vehicle_params,
+)
+from auv_env.env import AUVAttitudeEnv
+from auv_env.task.observation import OBS_NAMES
+from auv_env.task.scenarios import SCENARIOS
+
+__all__ = [
+    "AUVAttitudeEnv",
+    "OBS_NAMES",
+    "SCENARIOS",
+    "VEHICLE_PRESETS",
+    "Trim",
+    "VehicleParams",
+    "design_model",
+    "fins",
+    "linearize",
+    "load_vehicle_file",
+    "trim",
+    "vehicle_params",
+]
+__version__ = "0.1.0"
+
+ENV_ID = "AUVAttitude-v0"
+
+if ENV_ID not in registry:
+    register(
+        id=ENV_ID,
+        entry_point="auv_env.env:AUVAttitudeEnv",
+        # episode length is the scenario's (1300 s paper runs, 200 s random); the env truncates
+        max_episode_steps=None,
+    )

@@ -1,0 +1,172 @@
+"""Trim, linearisation and the paper's design model, all computed from the one set of equations
+in :mod:`auv_env.dynamics.model`."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import root
+
+from auv_env.dynamics.model import (
+    STATE_DIM,
+    euler_rates,
+    pack_params,
+    quaternion_from_euler,
+    state_derivative,
+)
+from auv_env.dynamics.params import VehicleParams, vehicle_params
+from auv_env.fins import mix
+
+__all__ = ["Trim", "trim", "euler_state_derivative", "linearize", "design_model"]
+
+EULER_STATE_NAMES = ("x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r")
+
+
+def euler_state_derivative(
+    x12: np.ndarray,
+    virtual_fins: np.ndarray,
+    params: VehicleParams,
+    buoyancy_fraction: float = 0.0,
+    speed: float = 1.5,
+) -> np.ndarray:
+    """Time derivative of the Euler-angle state [x, y, z, phi, theta, psi, u, v, w, p, q, r].
+
+    Same equations as the simulator (the quaternion model), expressed in Euler coordinates for
+    trim and linearisation. Fins are taken as given (no clipping) so that derivatives are smooth.
+    """
+    x12 = np.asarray(x12, dtype=float)
+    state = np.zeros(STATE_DIM)
+    state[0:3] = x12[0:3]
+    state[3:7] = quaternion_from_euler(x12[3], x12[4], x12[5])
+    state[7:13] = x12[6:12]
+    state[13:17] = mix(np.asarray(virtual_fins, dtype=float))
+    ds = np.empty(STATE_DIM)
+    state_derivative(state, pack_params(params), buoyancy_fraction, params.thrust(speed),
+                     state[13:17].copy(), 0.0, ds)
+    out = np.empty(12)
+    out[0:3] = ds[0:3]
+    out[3:6] = euler_rates(x12[3], x12[4], x12[9], x12[10], x12[11])
+    out[6:12] = ds[7:13]
+    return out
+
+
+@dataclass(frozen=True)
+class Trim:
+    """Steady straight flight at constant depth (all angles in rad, speeds in m/s).
+
+    The roll fin is held at zero; roll, side-slip and rudder absorb any propeller torque.
+    """
+
+    speed_command: float
+    buoyancy_fraction: float
+    u: float
+    v: float
+    w: float
+    roll: float
+    pitch: float
+    elevator: float
+    rudder: float
+    thrust: float
+
+    @property
+    def virtual_fins(self) -> np.ndarray:
+        """(roll, elevator, rudder) fin commands of the trim, rad."""
+        return np.array([0.0, self.elevator, self.rudder])
+
+    @property
+    def euler_state(self) -> np.ndarray:
+        """The 12-element Euler-angle state of the trim at the origin, heading 0."""
+        return np.array([0, 0, 0, self.roll, self.pitch, 0, self.u, self.v, self.w, 0, 0, 0])
+
+
+def trim(
+    params: VehicleParams | str = "vt690_rev12",
+    speed: float = 1.5,
+    buoyancy_fraction: float = 0.0,
+) -> Trim:
+    """Solve for level, straight, constant-depth flight at a commanded speed.
+
+    Unknowns (u, v, w, phi, theta, elevator, rudder) with p = q = r = 0; equations: the six body
+    accelerations vanish and the depth rate is zero (``auv_dynamics.md`` sec 4 trim table).
+
+    :param params: vehicle parameters or preset name
+    :param speed: commanded speed U of the thrust law T = -X_uu U|U|, m/s (> 0)
+    :param buoyancy_fraction: beta in B = (1 + beta) m g, e.g. +0.01 for 1 % positively buoyant
+    """
+    params = vehicle_params(params)
+    if not speed > 0:
+        raise ValueError(f"trim: speed must be positive (m/s), got {speed!r}")
+    if not abs(buoyancy_fraction) < 0.5:
+        raise ValueError(f"trim: buoyancy_fraction must be in (-0.5, 0.5), got {buoyancy_fraction!r}")
+
+    def residual(z: np.ndarray) -> np.ndarray:
+        u, v, w, phi, theta, elevator, rudder = z
+        x12 = np.array([0, 0, 0, phi, theta, 0, u, v, w, 0, 0, 0], dtype=float)
+        d = euler_state_derivative(x12, np.array([0.0, elevator, rudder]), params,
+                                   buoyancy_fraction, speed)
+        return np.array([d[6], d[7], d[8], d[9], d[10], d[11], d[2]])
+
+    sol = root(residual, np.array([speed, 0, 0, 0, 0, 0, 0], dtype=float), method="hybr",
+               options={"xtol": 1e-12})
+    if not sol.success or np.max(np.abs(residual(sol.x))) > 1e-8:
+        raise RuntimeError(f"trim: no steady state found for {params.name} at {speed} m/s, "
+                           f"buoyancy {buoyancy_fraction}: {sol.message}")
+    u, v, w, phi, theta, elevator, rudder = (float(val) for val in sol.x)
+    return Trim(speed, buoyancy_fraction, u, v, w, phi, theta, elevator, rudder,
+                params.thrust(speed))
+
+
+def linearize(
+    params: VehicleParams | str = "vt690_rev12",
+    speed: float = 1.5,
+    buoyancy_fraction: float = 0.0,
+    step: float = 1e-6,
+) -> tuple[np.ndarray, np.ndarray, Trim]:
+    """Jacobians (A 12x12, B 12x3) of :func:`euler_state_derivative` at the trim, by central
+    differences, with B for the virtual (roll, elevator, rudder) fins."""
+    params = vehicle_params(params)
+    point = trim(params, speed, buoyancy_fraction)
+    x0, f0 = point.euler_state, point.virtual_fins
+    a = np.empty((12, 12))
+    b = np.empty((12, 3))
+    for j in range(12):
+        dx = np.zeros(12)
+        dx[j] = step
+        a[:, j] = (euler_state_derivative(x0 + dx, f0, params, buoyancy_fraction, speed)
+                   - euler_state_derivative(x0 - dx, f0, params, buoyancy_fraction, speed)) / (2 * step)
+    for j in range(3):
+        df = np.zeros(3)
+        df[j] = step
+        b[:, j] = (euler_state_derivative(x0, f0 + df, params, buoyancy_fraction, speed)
+                   - euler_state_derivative(x0, f0 - df, params, buoyancy_fraction, speed)) / (2 * step)
+    return a, b, point
+
+
+def design_model(
+    params: VehicleParams | str = "vt690_rev12", speed: float = 1.5
+) -> tuple[np.ndarray, np.ndarray]:
+    """The known linear part (A, B) of the paper's form (27), x_dot = A x + B (delta + f).
+
+    x = [phi, theta, psi, phi_dot, theta_dot, psi_dot] and delta = [roll, elevator, rudder] in rad.
+    Following the paper's sec IV-A (eq. 25), the attitude kinematics are a double integrator
+    (small angles, CG at the CB, diagonal mass), A = [[0, I], [0, 0]], and B holds the inertia and
+    fin effectiveness: B = [[0], [diag(coeff_i U^2 / I_i)]] with I_i the rotational inertia incl.
+    added inertia and coeff_i = (K_uudroll, M_uude, N_uudr). Everything else (damping, Coriolis,
+    restoring, coupling, speed changes) is the matched uncertainty f of eq. (26).
+
+    :param params: vehicle parameters or preset name
+    :param speed: speed at which the fin effectiveness is evaluated, m/s
+    """
+    params = vehicle_params(params)
+    if not speed > 0:
+        raise ValueError(f"design_model: speed must be positive (m/s), got {speed!r}")
+    gains = params.fin_moment_coefficients() * speed * abs(speed) / params.rotational_inertia()
+    if np.any(gains == 0):
+        raise ValueError(f"design_model: vehicle {params.name!r} has a zero fin moment coefficient "
+                         f"{params.fin_moment_coefficients()}; B would be singular")
+    a = np.zeros((6, 6))
+    a[0:3, 3:6] = np.eye(3)
+    b = np.zeros((6, 3))
+    b[3:6, :] = np.diag(gains)
+    return a, b

@@ -1,0 +1,351 @@
+"""``AUVAttitude-v0``: attitude tracking of the Virginia Tech 690 AUV with buoyancy changes."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from auv_env.dynamics.analysis import design_model, trim
+from auv_env.dynamics.model import STATE_DIM, make_state, pack_params, rk4_advance
+from auv_env.dynamics.params import VehicleParams, vehicle_params
+from auv_env.fins import mix_and_clip, unmix
+from auv_env.kernel import INFO_DIM, INFO_SLICES, control_step, diagnostics, pack_reward, write_observation
+from auv_env.task.observation import NOISE_STD, OBS_DIM, OBS_NAMES, measure, observation_bounds
+from auv_env.task.reward import RewardWeights
+from auv_env.task.scenarios import SCENARIOS, Scenario, make_scenario
+from auv_env.task.schedules import wrap_angle
+
+__all__ = ["AUVAttitudeEnv"]
+
+INITIAL_DEPTH_M = 100.0
+
+
+class AUVAttitudeEnv(gym.Env):
+    r"""Track roll, pitch and yaw commands with the four tail fins of a torpedo AUV at 1.5 m/s.
+
+    The vehicle is the 6-DOF nonlinear model of the Virginia Tech 690 AUV (default preset
+    ``vt690_rev12``; ``auv_dynamics.md`` sec 2.2), integrated with classical RK4 at
+    ``physics_dt`` = 0.01 s, with the fin command held for each ``control_dt`` = 0.1 s step
+    (10 Hz, the VT 690 autopilot rate). Thrust is speed-commanded, T = -X_uu U|U|. Attitude is
+    integrated as a unit quaternion and reported as zyx Euler angles.
+
+    ## Action space
+
+    ``Box(-1, 1, (3,), float32)``: virtual fin commands divided by the fin limit (20 deg).
+
+    | index | name     | effect of a positive value              |
+    |-------|----------|-----------------------------------------|
+    | 0     | roll     | all four fins +: negative roll moment     |
+    | 1     | elevator | port +, starboard -: nose up              |
+    | 2     | rudder   | bottom +, top -: nose to port (yaw < 0)  |
+
+    Each physical fin (top = -rudder + roll, bottom = rudder + roll, port = elevator + roll,
+    starboard = -elevator + roll) is clipped to +-20 deg and the virtual commands actually
+    produced are reconstructed from the clipped fins. Actions outside [-1, 1] are clipped to
+    [-1, 1]; a NaN/inf action or one of the wrong shape raises ``ValueError``.
+
+    ## Observation space
+
+    ``Box(float32, (18,))`` with finite bounds; ``env.unwrapped.obs_names`` names every entry.
+
+    | index | name            | unit  | bound     |
+    |-------|-----------------|-------|-----------|
+    | 0-2   | roll, pitch, yaw (yaw wrapped to [-pi, pi)) | rad | pi, pi/2, pi |
+    | 3-5   | roll_rate, pitch_rate, yaw_rate (Euler-angle rates) | rad/s | 5 |
+    | 6-8   | u, v, w (body velocities) | m/s | 5 |
+    | 9-11  | roll_cmd, pitch_cmd, yaw_cmd | rad | pi, pi/2, pi |
+    | 12-14 | roll_error, pitch_error, yaw_error = attitude - command (yaw wrapped) | rad | 2 pi, pi, pi |
+    | 15-17 | previous applied (roll, elevator, rudder), normalised | - | 1 |
+
+    With ``sensor_noise`` > 0, Gaussian noise (per unit: 0.2 deg, 0.2 deg/s, 0.01 m/s) is added
+    to entries 0-8 (the errors use the noisy attitude).
+
+    ## Reward
+
+    .. math:: r = \sum_i w_i e^{-|e_i|/\sigma} - c_a \overline{a^2} - c_s \overline{(a - a_{prev})^2}
+
+    with tracking errors e = (roll, pitch, yaw) error, weights w = (0.2, 0.4, 0.4),
+    sigma = 0.1 rad, c_a = 0.05, c_s = 0.1 (``reward_weights`` changes them). Each term is in
+    ``info`` (``reward_tracking``, ``reward_effort``, ``reward_smoothness``). A step's reward
+    lies in [-0.15, 1].
+
+    ## Episode end
+
+    * ``terminated``: attitude outside the envelope (|roll| or |pitch| > ``max_attitude_deg``,
+      default 60 deg; ``info["attitude_envelope_exceeded"]``) or a numerical failure (a state that
+      is not finite or a rate/velocity beyond the observation bounds;
+      ``info["numerical_failure"]``). The returned observation then is the last valid one.
+    * ``truncated``: the scenario's duration is over (1300 s for the paper scenarios, 200 s for
+      ``random``; ``reset(options={"duration_s": ...})`` changes it).
+
+    Depth is not controlled and there is no free surface: the vehicle starts 100 m deep and the
+    water is modelled as unbounded (with +-1 % buoyancy it climbs or sinks by tens of metres over
+    1300 s; ``info["depth_m"]`` reports it, negative values mean above the starting reference
+    surface, which is not modelled).
+
+    ## Scenarios (``scenario=`` or ``reset(options={"scenario": ...})``)
+
+    * ``paper-exp1``: pitch commands alternating +-5 deg (every 50 s), yaw +-10 deg (every 75 s),
+      buoyancy +1 %, 1300 s (paper sec IV-C, experiment 1).
+    * ``paper-exp2``: the same, buoyancy switching from +1 % to -1 % at 650 s (experiment 2).
+    * ``random`` (default): seeded random step commands (pitch within +-20 deg, heading steps
+      within +-60 deg, dwell 10-40 s), random initial heading, buoyancy in +-1 % with random
+      events, 200 s.
+
+    Scripted episodes: ``reset(options={"commands": [[t, roll, pitch, yaw], ...],
+    "buoyancy": [[t, fraction], ...], "duration_s": T, "initial_heading": psi0})``.
+
+    ## Arguments
+
+    | argument | default | meaning |
+    |----------|---------|---------|
+    | vehicle | "vt690_rev12" | preset name (``auv_env.VEHICLE_PRESETS``) or ``VehicleParams`` |
+    | scenario | "random" | see above |
+    | render_mode | None | "rgb_array" or "human" |
+    | speed | 1.5 | commanded speed, m/s |
+    | control_dt | 0.1 | control period, s |
+    | physics_dt | 0.01 | RK4 step, s (must divide control_dt) |
+    | fin_time_constant | 0.0 | first-order fin lag, s (0: ideal fins) |
+    | sensor_noise | 0.0 | multiplier of the sensor-noise standard deviations |
+    | hydro_perturbation | 0.0 | each reset multiplies every hydrodynamic coefficient by U(1 - p, 1 + p) |
+    | max_attitude_deg | 60.0 | roll/pitch envelope for termination |
+    | reward_weights | None | dict overriding fields of ``RewardWeights`` |
+
+    ## Info
+
+    ``time_s``, ``command`` (rad), ``tracking_error`` (attitude - command, rad), ``error_norm``,
+    ``fins_rad`` (top, bottom, port, starboard), ``applied_virtual_rad``, ``saturated``,
+    ``buoyancy_fraction``, ``buoyancy_event`` (a change at this step), ``command_changed``,
+    ``depth_m``, ``f_true`` (the true matched uncertainty f of the paper's eq. (26)/(27) at the
+    current state, in rad of fin; diagnostics only), the reward terms and the termination flags.
+
+    ## Version history
+
+    * v0: initial release.
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
+
+    def __init__(
+        self,
+        vehicle: str | VehicleParams = "vt690_rev12",
+        scenario: str = "random",
+        render_mode: str | None = None,
+        *,
+        speed: float = 1.5,
+        control_dt: float = 0.1,
+        physics_dt: float = 0.01,
+        fin_time_constant: float = 0.0,
+        sensor_noise: float = 0.0,
+        hydro_perturbation: float = 0.0,
+        max_attitude_deg: float = 60.0,
+        reward_weights: dict[str, float] | None = None,
+    ) -> None:
+        super().__init__()
+        self.nominal_params = vehicle_params(vehicle)
+        if scenario not in SCENARIOS:
+            raise ValueError(f"scenario={scenario!r} is not known; valid scenarios: {list(SCENARIOS)}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode={render_mode!r} is not supported; use one of {self.metadata['render_modes']} or None"
+            )
+        _check_positive("speed", speed)
+        _check_positive("control_dt", control_dt)
+        _check_positive("physics_dt", physics_dt)
+        n_sub = control_dt / physics_dt
+        if abs(n_sub - round(n_sub)) > 1e-9 or round(n_sub) < 1:
+            raise ValueError(
+                f"physics_dt={physics_dt!r} must divide control_dt={control_dt!r} into a whole number of steps"
+            )
+        for name, value in (("fin_time_constant", fin_time_constant), ("sensor_noise", sensor_noise)):
+            if not (np.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+        if not (0.0 <= hydro_perturbation < 1.0):
+            raise ValueError(f"hydro_perturbation must be in [0, 1), got {hydro_perturbation!r}")
+        if not (0.0 < max_attitude_deg < 89.0):
+            raise ValueError(f"max_attitude_deg must be in (0, 89) deg, got {max_attitude_deg!r}")
+
+        self.scenario_name = scenario
+        self.render_mode = render_mode
+        self.speed = float(speed)
+        self.control_dt = float(control_dt)
+        self.physics_dt = float(physics_dt)
+        self.n_substeps = int(round(n_sub))
+        self.fin_time_constant = float(fin_time_constant)
+        self.sensor_noise = float(sensor_noise)
+        self.hydro_perturbation = float(hydro_perturbation)
+        self.max_attitude_rad = float(np.deg2rad(max_attitude_deg))
+        self.reward_weights = RewardWeights.from_dict(reward_weights)
+        self._reward_vec = pack_reward(self.reward_weights)
+        self._zero_noise = np.zeros(9)
+        self.fin_limit_rad = self.nominal_params.fin_limit_rad
+        self.obs_names = OBS_NAMES
+
+        low, high = observation_bounds()
+        self._obs_low, self._obs_high = low, high
+        self.observation_space = spaces.Box(low, high, dtype=np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32)
+
+        self._design_b = np.diag(design_model(self.nominal_params, self.speed)[1][3:6])
+        self.params = self.nominal_params
+        self._pv = pack_params(self.params)
+        self._thrust = self.params.thrust(self.speed)
+        self._state = np.zeros(STATE_DIM)
+        self._meas = np.zeros(12)
+        self._obs = np.zeros(OBS_DIM, dtype=np.float32)
+        self._scenario: Scenario | None = None
+        self._renderer = None
+        self._history: list[np.ndarray] = []
+
+    # ------------------------------------------------------------------ public helpers
+    def design_model(self) -> tuple[np.ndarray, np.ndarray]:
+        """(A, B) of the paper's form (27) for the nominal vehicle at the commanded speed."""
+        return design_model(self.nominal_params, self.speed)
+
+    @property
+    def state(self) -> np.ndarray:
+        """A copy of the full simulator state (see :mod:`auv_env.dynamics.model`)."""
+        return self._state.copy()
+
+    # ------------------------------------------------------------------ gymnasium API
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        self._scenario = make_scenario(self.scenario_name, self.np_random, options)
+        if self.hydro_perturbation > 0:
+            self.params = self.nominal_params.perturbed(self.np_random, self.hydro_perturbation)
+        else:
+            self.params = self.nominal_params
+        self._pv = pack_params(self.params)
+        self._thrust = self.params.thrust(self.speed)
+        self._time = 0.0
+        self._beta = float(self._scenario.buoyancy.at(0.0)[0])
+        self._command = self._scenario.commands.at(0.0).copy()
+        self._cmd_index = self._buoy_index = 0
+        self._state = self._initial_state(self._scenario, self._beta)
+        self._prev_action = unmix(self._state[13:17]) / self.fin_limit_rad
+        ok = measure(self._state, self._pv, self._beta, self._thrust, self._meas)
+        assert ok, "initial attitude is singular"
+        self._obs = np.empty(OBS_DIM, dtype=np.float32)
+        write_observation(self._meas, self._command, self._draw_noise(), self._prev_action,
+                          self._obs_low, self._obs_high, self._obs)
+        diag = np.zeros(INFO_DIM)
+        diagnostics(self._state, self._meas, self._command, unmix(self._state[13:17]),
+                    self.fin_limit_rad, self._design_b, diag)
+        diag[INFO_SLICES["numerical_ok"]] = diag[INFO_SLICES["envelope_ok"]] = 1.0
+        self._history = []
+        info = self._info(diag, buoyancy_event=False, command_changed=False)
+        if self.render_mode == "human":
+            self.render()
+        return self._obs.copy(), info
+
+    def step(self, action):
+        if self._scenario is None:
+            raise RuntimeError("step() called before reset()")
+        action = self._validate_action(action)
+        t_next = self._time + self.control_dt
+        beta_during = self._beta
+        command_changed = self._advance_schedule("commands", t_next)
+        buoyancy_event = self._advance_schedule("buoyancy", t_next)
+        diag = np.empty(INFO_DIM)
+        valid = control_step(
+            self._state, self._pv, beta_during, self._thrust, action, self.fin_limit_rad,
+            self.fin_time_constant, self.physics_dt, self.n_substeps, self.max_attitude_rad,
+            self._command, self._draw_noise(), self._prev_action, self._reward_vec,
+            self._design_b, self._obs_low, self._obs_high, self._meas, self._obs, diag,
+        )
+        self._time = t_next
+        terminated = not valid
+        truncated = (not terminated) and self._time >= self._scenario.duration_s - 1e-9
+        info = self._info(diag, buoyancy_event, command_changed)
+        if self.render_mode is not None:
+            self._history.append(np.concatenate([[self._time], self._meas[0:3], self._command]))
+            if self.render_mode == "human":
+                self.render()
+        return self._obs.copy(), float(diag[20]), terminated, truncated, info
+
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
+            return None
+        from auv_env.render import AttitudeRenderer
+
+        if self._renderer is None:
+            self._renderer = AttitudeRenderer(self.render_mode, self.metadata["render_fps"])
+        return self._renderer.draw(self._meas[0:3], self._command, self._history,
+                                   self._prev_action, self._time)
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    # ------------------------------------------------------------------ internals
+    def _validate_action(self, action) -> np.ndarray:
+        arr = np.array(action, dtype=np.float64)
+        if arr.shape != (3,):
+            raise ValueError(f"action must have shape (3,) (roll, elevator, rudder), got shape {arr.shape}")
+        if not math.isfinite(arr[0] + arr[1] + arr[2]):
+            raise ValueError(f"action must be finite, got {arr.tolist()}")
+        return np.clip(arr, -1.0, 1.0, out=arr)
+
+    def _initial_state(self, scenario: Scenario, beta: float) -> np.ndarray:
+        point = trim(self.params, self.speed, beta)
+        roll = point.roll + scenario.initial_attitude_offset[0]
+        pitch = point.pitch + scenario.initial_attitude_offset[1]
+        physical, _ = mix_and_clip(point.virtual_fins, self.fin_limit_rad)
+        return make_state(
+            position=(0.0, 0.0, INITIAL_DEPTH_M),
+            euler=(roll, pitch, scenario.initial_heading),
+            velocity=(point.u, point.v, point.w, 0.0, 0.0, 0.0),
+            fins=tuple(physical),
+        )
+
+    def _advance_schedule(self, which: str, t_next: float) -> bool:
+        """Move the commands or buoyancy schedule to ``t_next``; True if its value changed."""
+        schedule = self._scenario.commands if which == "commands" else self._scenario.buoyancy
+        index = self._cmd_index if which == "commands" else self._buoy_index
+        if index + 1 >= schedule.times.size or schedule.times[index + 1] > t_next + 1e-9:
+            return False
+        new_index = schedule.index_at(t_next)
+        changed = bool(np.any(schedule.values[new_index] != schedule.values[index]))
+        if which == "commands":
+            self._cmd_index, self._command = new_index, schedule.values[new_index].copy()
+        else:
+            self._buoy_index, self._beta = new_index, float(schedule.values[new_index, 0])
+        return changed
+
+    def _draw_noise(self) -> np.ndarray:
+        if self.sensor_noise > 0:
+            return self.sensor_noise * NOISE_STD * self.np_random.standard_normal(9)
+        return self._zero_noise
+
+    def _info(self, diag: np.ndarray, buoyancy_event: bool, command_changed: bool) -> dict[str, Any]:
+        return {
+            "time_s": self._time,
+            "command": self._command.copy(),
+            "tracking_error": diag[0:3],
+            "error_norm": float(diag[3]),
+            "fins_rad": diag[4:8],
+            "applied_virtual_rad": diag[8:11],
+            "saturated": bool(diag[11]),
+            "buoyancy_fraction": self._beta,
+            "buoyancy_event": buoyancy_event,
+            "command_changed": command_changed,
+            "depth_m": float(diag[12]),
+            "speed_mps": float(diag[13]),
+            "f_true": diag[14:17],
+            "reward_tracking": float(diag[17]),
+            "reward_effort": float(diag[18]),
+            "reward_smoothness": float(diag[19]),
+            "attitude_envelope_exceeded": not diag[22],
+            "numerical_failure": not diag[21],
+        }
+
+
+def _check_positive(name: str, value: float) -> None:
+    if not (np.isfinite(value) and value > 0):
+        raise ValueError(f"{name} must be a positive finite number, got {value!r}")

@@ -1,0 +1,159 @@
+"""The compiled control step shared by the single env and the batched vector env.
+
+One call advances one vehicle by one control period: fin mixing and clipping, RK4 substeps,
+measurement, envelope and divergence checks, observation and reward. The batched kernel loops
+over vehicles inside compiled code, so a batch pays no per-vehicle Python overhead, and both envs
+run the same equations (:mod:`auv_env.dynamics.model`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from auv_env.dynamics.model import rk4_advance, virtual_from_physical
+from auv_env.task.observation import OBS_DIM, measure
+
+__all__ = ["INFO_DIM", "INFO_SLICES", "STEP_OK", "control_step", "control_step_batch", "pack_reward"]
+
+# layout of the per-step diagnostics vector
+INFO_SLICES = {
+    "tracking_error": slice(0, 3),
+    "error_norm": 3,
+    "fins_rad": slice(4, 8),
+    "applied_virtual_rad": slice(8, 11),
+    "saturated": 11,
+    "depth_m": 12,
+    "speed_mps": 13,
+    "f_true": slice(14, 17),
+    "reward_tracking": 17,
+    "reward_effort": 18,
+    "reward_smoothness": 19,
+    "reward": 20,
+    "numerical_ok": 21,
+    "envelope_ok": 22,
+}
+INFO_DIM = 23
+STEP_OK = 0
+
+
+def pack_reward(weights) -> np.ndarray:
+    """Reward weights as the float64 vector the kernel reads."""
+    return np.array([weights.roll, weights.pitch, weights.yaw, weights.sigma_rad,
+                     weights.effort, weights.smoothness])
+
+
+@njit(cache=True)
+def _wrap(angle):
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@njit(cache=True)
+def _mix_clip(action, limit, fins):
+    """Fins (top, bottom, port, starboard) of the normalised action, each clipped to +-limit."""
+    roll, elev, rud = action[0] * limit, action[1] * limit, action[2] * limit
+    fins[0], fins[1] = roll - rud, roll + rud
+    fins[2], fins[3] = roll + elev, roll - elev
+    for k in range(4):
+        fins[k] = min(limit, max(-limit, fins[k]))
+
+
+@njit(cache=True)
+def write_observation(meas, command, noise, prev_action, obs_low, obs_high, obs):
+    """Observation vector (float32) from the measurement, the command and the noise draw."""
+    for i in range(9):
+        obs[i] = meas[i] + noise[i]
+    obs[2] = _wrap(meas[2] + noise[2])
+    obs[9], obs[10], obs[11] = command[0], command[1], _wrap(command[2])
+    obs[12] = obs[0] - obs[9]
+    obs[13] = obs[1] - obs[10]
+    obs[14] = _wrap(obs[2] - obs[11])
+    for i in range(3):
+        obs[15 + i] = prev_action[i]
+    for i in range(OBS_DIM):
+        obs[i] = min(obs_high[i], max(obs_low[i], obs[i]))
+
+
+@njit(cache=True)
+def diagnostics(state, meas, command, applied, limit, design_b, info):
+    """Fill the tracking error, fin and f_true entries of ``info`` (see :data:`INFO_SLICES`)."""
+    e0, e1, e2 = meas[0] - command[0], meas[1] - command[1], _wrap(meas[2] - command[2])
+    info[0], info[1], info[2] = e0, e1, e2
+    info[3] = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
+    sat = 0.0
+    for k in range(4):
+        info[4 + k] = state[13 + k]
+        if abs(state[13 + k]) >= limit - 1e-12:
+            sat = 1.0
+    info[8], info[9], info[10] = applied[0], applied[1], applied[2]
+    info[11] = sat
+    info[12], info[13] = state[2], state[7]
+    # matched uncertainty of (27): x_ddot = B2 (delta + f)  =>  f = B2^-1 x_ddot - delta
+    for i in range(3):
+        info[14 + i] = meas[9 + i] / design_b[i] - applied[i]
+
+
+@njit(cache=True)
+def control_step(state, pv, beta, thrust, action, limit, fin_tau, dt, n_sub, max_att,
+                 command, noise, prev_action, rw, design_b, obs_low, obs_high, meas, obs, info):
+    """Advance one vehicle by one control period and fill ``obs`` and ``info``.
+
+    ``prev_action`` (3,) is read for the smoothness term and then overwritten with the applied
+    normalised fins. On a numerical failure the state is restored to its value at the start of
+    the step, so that the returned observation is the last valid one; ``obs`` is then left as
+    it was. Returns True when the step was valid (finite, within bounds and envelope).
+    """
+    start = state.copy()
+    fins = np.empty(4)
+    _mix_clip(action, limit, fins)
+    ok_num = rk4_advance(state, pv, beta, thrust, fins, fin_tau, dt, n_sub)
+    if ok_num:
+        ok_num = measure(state, pv, beta, thrust, meas)
+    if ok_num:
+        for i in range(3, 9):
+            if not (abs(meas[i]) < obs_high[i] and math.isfinite(meas[i])):
+                ok_num = False
+        for i in range(9, 12):
+            if not math.isfinite(meas[i]):
+                ok_num = False
+    if not ok_num:
+        state[:] = start
+        measure(state, pv, beta, thrust, meas)
+    ok_env = abs(meas[0]) <= max_att and abs(meas[1]) <= max_att
+    applied = np.empty(3)
+    applied[0], applied[1], applied[2] = virtual_from_physical(state[13], state[14], state[15], state[16])
+    diagnostics(state, meas, command, applied, limit, design_b, info)
+    # reward (auv_env.task.reward): tracking - effort - smoothness
+    s = rw[3]
+    track = (rw[0] * math.exp(-abs(info[0]) / s) + rw[1] * math.exp(-abs(info[1]) / s)
+             + rw[2] * math.exp(-abs(info[2]) / s))
+    effort = 0.0
+    smooth = 0.0
+    for i in range(3):
+        a = applied[i] / limit
+        effort += a * a
+        smooth += (a - prev_action[i]) * (a - prev_action[i])
+        prev_action[i] = a
+    effort *= rw[4] / 3.0
+    smooth *= rw[5] / 3.0
+    info[17], info[18], info[19] = track, effort, smooth
+    info[20] = track - effort - smooth
+    info[21] = 1.0 if ok_num else 0.0
+    info[22] = 1.0 if ok_env else 0.0
+    if ok_num:
+        write_observation(meas, command, noise, prev_action, obs_low, obs_high, obs)
+    return ok_num and ok_env
+
+
+@njit(cache=True)
+def control_step_batch(states, pvs, betas, thrusts, actions, limits, fin_taus, dt, n_sub, max_att,
+                       commands, noises, prev_actions, rw, design_bs, obs_low, obs_high,
+                       meas, obs, info, valid):
+    """:func:`control_step` for every row of the batch arrays; ``valid[i]`` receives the flag."""
+    for i in range(states.shape[0]):
+        valid[i] = control_step(states[i], pvs[i], betas[i], thrusts[i], actions[i], limits[i],
+                                fin_taus[i], dt, n_sub, max_att, commands[i], noises[i],
+                                prev_actions[i], rw, design_bs[i], obs_low, obs_high,
+                                meas[i], obs[i], info[i])

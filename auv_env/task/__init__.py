@@ -1,0 +1,1 @@
+"""The task layer: reference commands, buoyancy events, scenarios, observation and reward."""

@@ -1,0 +1,66 @@
+"""Observation layout and the measurement function (compiled, shared by single and batched envs)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from auv_env.dynamics.model import euler_accelerations, euler_from_quaternion, euler_rates, state_derivative
+
+__all__ = ["OBS_NAMES", "OBS_DIM", "observation_bounds", "measure", "NOISE_STD"]
+
+OBS_NAMES: tuple[str, ...] = (
+    "roll", "pitch", "yaw",
+    "roll_rate", "pitch_rate", "yaw_rate",
+    "u", "v", "w",
+    "roll_cmd", "pitch_cmd", "yaw_cmd",
+    "roll_error", "pitch_error", "yaw_error",
+    "roll_fin_prev", "elevator_prev", "rudder_prev",
+)
+OBS_DIM = len(OBS_NAMES)
+
+RATE_LIMIT = 5.0        # rad/s, bound of the Euler-angle rates (beyond: numerical failure)
+SPEED_LIMIT = 5.0       # m/s, bound of each body velocity component
+
+#: 1-sigma sensor noise per unit of ``sensor_noise`` for (angles, Euler rates, body velocities):
+#: 0.2 deg, 0.2 deg/s, 0.01 m/s, a typical AHRS / DVL grade.
+NOISE_STD = np.array([np.deg2rad(0.2)] * 3 + [np.deg2rad(0.2)] * 3 + [0.01] * 3)
+
+
+def observation_bounds() -> tuple[np.ndarray, np.ndarray]:
+    """(low, high) of the observation space, float32."""
+    high = np.array(
+        [np.pi, np.pi / 2, np.pi,
+         RATE_LIMIT, RATE_LIMIT, RATE_LIMIT,
+         SPEED_LIMIT, SPEED_LIMIT, SPEED_LIMIT,
+         np.pi, np.pi / 2, np.pi,
+         2 * np.pi, np.pi, np.pi,
+         1.0, 1.0, 1.0],
+        dtype=np.float32,
+    )
+    return -high, high
+
+
+@njit(cache=True)
+def measure(s, pv, beta, thrust, out):
+    """Attitude, Euler rates, body velocities and Euler accelerations of the state ``s``.
+
+    ``out`` (12,) receives [phi, theta, psi, phi_dot, theta_dot, psi_dot, u, v, w,
+    phi_ddot, theta_ddot, psi_ddot]; the accelerations use the fins held in the state.
+    Returns False when the attitude is too close to the Euler singularity (|theta| > 89 deg).
+    """
+    phi, theta, psi = euler_from_quaternion(s[3], s[4], s[5], s[6])
+    out[0], out[1], out[2] = phi, theta, psi
+    if abs(theta) > math.radians(89.0):
+        for i in range(3, 12):
+            out[i] = 0.0
+        return False
+    p, q, r = s[10], s[11], s[12]
+    out[3], out[4], out[5] = euler_rates(phi, theta, p, q, r)
+    out[6], out[7], out[8] = s[7], s[8], s[9]
+    ds = np.empty(s.shape[0])
+    state_derivative(s, pv, beta, thrust, s[13:17], 0.0, ds)
+    out[9], out[10], out[11] = euler_accelerations(phi, theta, p, q, r, ds[10], ds[11], ds[12])
+    return True
