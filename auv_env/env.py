@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
@@ -22,6 +23,20 @@ from auv_env.task.schedules import wrap_angle
 __all__ = ["AUVAttitudeEnv"]
 
 INITIAL_DEPTH_M = 100.0
+
+
+@dataclass(frozen=True)
+class Episode:
+    """What :meth:`AUVAttitudeEnv.new_episode` draws: everything needed to start an episode."""
+
+    scenario: Scenario
+    params: VehicleParams
+    param_vector: np.ndarray
+    thrust: float
+    state: np.ndarray
+    beta: float
+    command: np.ndarray
+    prev_action: np.ndarray
 
 
 class AUVAttitudeEnv(gym.Env):
@@ -214,19 +229,13 @@ class AUVAttitudeEnv(gym.Env):
     # ------------------------------------------------------------------ gymnasium API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
-        self._scenario = make_scenario(self.scenario_name, self.np_random, options)
-        if self.hydro_perturbation > 0:
-            self.params = self.nominal_params.perturbed(self.np_random, self.hydro_perturbation)
-        else:
-            self.params = self.nominal_params
-        self._pv = pack_params(self.params)
-        self._thrust = self.params.thrust(self.speed)
+        episode = self.new_episode(self.np_random, options)
+        self._scenario, self.params = episode.scenario, episode.params
+        self._pv, self._thrust = episode.param_vector, episode.thrust
+        self._state, self._beta = episode.state, episode.beta
+        self._command, self._prev_action = episode.command, episode.prev_action
         self._time = 0.0
-        self._beta = float(self._scenario.buoyancy.at(0.0)[0])
-        self._command = self._scenario.commands.at(0.0).copy()
         self._cmd_index = self._buoy_index = 0
-        self._state = self._initial_state(self._scenario, self._beta)
-        self._prev_action = unmix(self._state[13:17]) / self.fin_limit_rad
         ok = measure(self._state, self._pv, self._beta, self._thrust, self._meas)
         assert ok, "initial attitude is singular"
         self._obs = np.empty(OBS_DIM, dtype=np.float32)
@@ -283,6 +292,23 @@ class AUVAttitudeEnv(gym.Env):
             self._renderer.close()
             self._renderer = None
 
+    def new_episode(self, rng: np.random.Generator, options: dict[str, Any] | None = None) -> Episode:
+        """Draw one episode's scenario, vehicle and initial state from ``rng`` (used by ``reset``
+        and by the batched vector env, so that both start episodes identically)."""
+        scenario = make_scenario(self.scenario_name, rng, options)
+        if self.hydro_perturbation > 0:
+            params = self.nominal_params.perturbed(rng, self.hydro_perturbation)
+        else:
+            params = self.nominal_params
+        beta = float(scenario.buoyancy.at(0.0)[0])
+        state = self._initial_state(params, scenario, beta)
+        return Episode(
+            scenario=scenario, params=params, param_vector=pack_params(params),
+            thrust=params.thrust(self.speed), state=state, beta=beta,
+            command=scenario.commands.at(0.0).copy(),
+            prev_action=unmix(state[13:17]) / self.fin_limit_rad,
+        )
+
     # ------------------------------------------------------------------ internals
     def _validate_action(self, action) -> np.ndarray:
         arr = np.array(action, dtype=np.float64)
@@ -292,8 +318,8 @@ class AUVAttitudeEnv(gym.Env):
             raise ValueError(f"action must be finite, got {arr.tolist()}")
         return np.clip(arr, -1.0, 1.0, out=arr)
 
-    def _initial_state(self, scenario: Scenario, beta: float) -> np.ndarray:
-        point = trim(self.params, self.speed, beta)
+    def _initial_state(self, params: VehicleParams, scenario: Scenario, beta: float) -> np.ndarray:
+        point = trim(params, self.speed, beta)
         roll = point.roll + scenario.initial_attitude_offset[0]
         pitch = point.pitch + scenario.initial_attitude_offset[1]
         physical, _ = mix_and_clip(point.virtual_fins, self.fin_limit_rad)
