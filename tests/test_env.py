@@ -1,0 +1,275 @@
+"""AUVAttitude-v0 against the Gymnasium and SB3 contracts, and its task semantics."""
+
+from __future__ import annotations
+
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env as gym_check_env
+
+import auv_env
+from auv_env import SCENARIOS, VEHICLE_PRESETS, design_model
+
+DEG = np.pi / 180
+
+
+def make(**kwargs):
+    return gym.make("AUVAttitude-v0", **kwargs)
+
+
+@pytest.mark.parametrize("vehicle", VEHICLE_PRESETS)
+@pytest.mark.parametrize("scenario", SCENARIOS)
+def test_gymnasium_env_checker(vehicle, scenario):
+    env = make(vehicle=vehicle, scenario=scenario)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")       # the checker's warnings count as failures here
+        gym_check_env(env.unwrapped, skip_render_check=True)
+    env.close()
+
+
+@pytest.mark.parametrize("vehicle", VEHICLE_PRESETS)
+@pytest.mark.parametrize("scenario", SCENARIOS)
+def test_sb3_env_checker(vehicle, scenario):
+    sb3_env_checker = pytest.importorskip("stable_baselines3.common.env_checker")
+    env = auv_env.AUVAttitudeEnv(vehicle=vehicle, scenario=scenario, sensor_noise=1.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        sb3_env_checker.check_env(env, warn=True)
+
+
+def test_render_modes_pass_checker_and_return_images():
+    env = make(render_mode="rgb_array", scenario="paper-exp1")
+    gym_check_env(env.unwrapped)
+    env.reset(seed=0)
+    for _ in range(3):
+        env.step(env.action_space.sample())
+    frame = env.render()
+    assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
+    assert frame.std() > 0      # not a blank picture
+    env.close()
+
+
+def test_registration_forms():
+    assert isinstance(gym.make("auv_env:AUVAttitude-v0").unwrapped, auv_env.AUVAttitudeEnv)
+    env = make()
+    assert env.unwrapped.obs_names == auv_env.OBS_NAMES
+    assert len(auv_env.OBS_NAMES) == env.observation_space.shape[0]
+    assert env.unwrapped.fin_limit_rad == pytest.approx(20 * DEG)
+    a, b = env.unwrapped.design_model()
+    np.testing.assert_array_equal(b, design_model("vt690_rev12")[1])
+    assert a.shape == (6, 6)
+
+
+def _rollout(env, seed: int, n: int, actions: np.ndarray):
+    obs, info = env.reset(seed=seed)
+    out = [obs]
+    for k in range(n):
+        obs, reward, terminated, truncated, info = env.step(actions[k])
+        out.append(np.concatenate([obs, [reward, terminated, truncated], info["f_true"]]))
+        if terminated or truncated:
+            break
+    return np.concatenate(out)
+
+
+def test_seeded_episodes_are_identical_and_seeds_differ():
+    actions = np.random.default_rng(1).uniform(-1, 1, size=(400, 3))
+    kwargs = dict(scenario="random", sensor_noise=1.0, hydro_perturbation=0.3)
+    a = _rollout(make(**kwargs), 7, 400, actions)
+    b = _rollout(make(**kwargs), 7, 400, actions)
+    c = _rollout(make(**kwargs), 8, 400, actions)
+    np.testing.assert_array_equal(a, b)
+    assert a.shape != c.shape or np.any(a != c)
+
+
+def test_observations_do_not_share_memory():
+    env = make()
+    obs0, info0 = env.reset(seed=0)
+    obs1, _, _, _, info1 = env.step(np.zeros(3, dtype=np.float32))
+    obs2, _, _, _, info2 = env.step(np.ones(3, dtype=np.float32))
+    assert not np.shares_memory(obs0, obs1) and not np.shares_memory(obs1, obs2)
+    assert not np.shares_memory(info1["f_true"], info2["f_true"])
+    assert not np.shares_memory(info1["command"], info2["command"])
+    before = obs1.copy()
+    obs2[:] = 99.0          # a user mutating an observation changes nothing inside the env
+    env.step(np.zeros(3, dtype=np.float32))
+    np.testing.assert_array_equal(obs1, before)
+
+
+@pytest.mark.parametrize(
+    "action, match",
+    [(np.zeros(2), "shape"), (np.zeros((1, 3)), "shape"), (np.array([0.0, np.nan, 0.0]), "finite"),
+     (np.array([np.inf, 0.0, 0.0]), "finite")],
+)
+def test_bad_actions_raise(action, match):
+    env = make()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=match):
+        env.unwrapped.step(action)
+
+
+def test_out_of_range_actions_are_clipped():
+    big = np.array([5.0, -7.0, 3.0])
+    a = make(scenario="paper-exp1")
+    b = make(scenario="paper-exp1")
+    a.reset(seed=0)
+    b.reset(seed=0)
+    obs_a, *_ = a.unwrapped.step(big)
+    obs_b, *_ = b.unwrapped.step(np.clip(big, -1, 1))
+    np.testing.assert_array_equal(obs_a, obs_b)
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(vehicle="vt999"), "valid presets"),
+        (dict(scenario="paper-exp3"), "valid scenarios"),
+        (dict(render_mode="ascii"), "render_mode"),
+        (dict(physics_dt=0.03), "physics_dt"),
+        (dict(speed=-1.0), "speed"),
+        (dict(sensor_noise=-0.1), "sensor_noise"),
+        (dict(hydro_perturbation=1.5), "hydro_perturbation"),
+        (dict(reward_weights={"pich": 1.0}), "unknown key"),
+    ],
+)
+def test_bad_constructor_arguments(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        auv_env.AUVAttitudeEnv(**kwargs)
+
+
+def test_unknown_keyword_is_an_error():
+    with pytest.raises(TypeError):
+        auv_env.AUVAttitudeEnv(fin_limit=0.3)
+
+
+@pytest.mark.parametrize(
+    "options, match",
+    [
+        ({"sceanrio": "random"}, "unknown key"),
+        ({"duration_s": -5.0}, "duration_s"),
+        ({"commands": [[1.0, 0, 0, 0]]}, "start at 0"),
+        ({"commands": [[0.0, 0, 0]]}, "shape"),
+        ({"buoyancy": [[0.0, 0.7]]}, "buoyancy"),
+    ],
+)
+def test_bad_reset_options(options, match):
+    env = make()
+    with pytest.raises(ValueError, match=match):
+        env.reset(seed=0, options=options)
+
+
+def test_paper_scenarios_run_to_full_length_with_the_buoyancy_switch():
+    env = make(scenario="paper-exp2")
+    obs, info = env.reset(seed=0)
+    assert info["buoyancy_fraction"] == pytest.approx(0.01)
+    assert obs[10] == pytest.approx(5 * DEG) and obs[11] == pytest.approx(10 * DEG)
+    steps, events, truncated, terminated = 0, [], False, False
+    while not (truncated or terminated):
+        obs, _, terminated, truncated, info = env.step(np.zeros(3, dtype=np.float32))
+        steps += 1
+        if info["buoyancy_event"]:
+            events.append((steps, info["buoyancy_fraction"]))
+        assert env.observation_space.contains(obs)
+    assert truncated and not terminated
+    assert steps == 13000                      # 1300 s at 10 Hz
+    assert events == [(6500, pytest.approx(-0.01))]
+    # with zero fins and +-1 % buoyancy the vehicle leaves its start depth: no surface is modelled
+    assert abs(info["depth_m"] - 100.0) > 5.0
+
+
+def test_scripted_commands_and_events_via_options():
+    env = make(scenario="random")
+    commands = [[0.0, 0.0, 0.1, 0.2], [3.0, 0.0, -0.1, -0.2]]
+    obs, info = env.reset(seed=0, options={"commands": commands, "buoyancy": [[0, 0.0], [2.0, 0.02]],
+                                           "duration_s": 5.0, "initial_heading": 0.5})
+    assert obs[2] == pytest.approx(0.5, abs=1e-6)
+    seen = []
+    done = False
+    while not done:
+        obs, _, term, trunc, info = env.step(np.zeros(3, dtype=np.float32))
+        seen.append((round(info["time_s"], 1), obs[10], info["buoyancy_fraction"], info["command_changed"]))
+        done = term or trunc
+    assert trunc and len(seen) == 50
+    assert seen[19][2] == pytest.approx(0.02) and seen[18][2] == pytest.approx(0.0)
+    assert seen[29][1] == pytest.approx(-0.1) and seen[29][3] and not seen[28][3]
+
+
+def test_random_scenario_commands_stay_in_the_envelope():
+    env = make(scenario="random")
+    for seed in range(5):
+        env.reset(seed=seed)
+        scen = env.unwrapped._scenario
+        assert np.all(np.abs(scen.commands.values[:, 1]) <= 20 * DEG + 1e-12)
+        assert np.all(np.abs(scen.buoyancy.values) <= 0.01 + 1e-12)
+        assert scen.duration_s == 200.0
+
+
+def test_leaving_the_envelope_terminates_with_a_flag():
+    env = make(scenario="paper-exp1")
+    env.reset(seed=0)
+    for _ in range(2000):
+        obs, reward, terminated, truncated, info = env.step(np.array([0.0, 1.0, 0.0], dtype=np.float32))
+        if terminated:
+            break
+    assert terminated and info["attitude_envelope_exceeded"] and not info["numerical_failure"]
+    assert np.all(np.isfinite(obs)) and env.observation_space.contains(obs)
+
+
+def test_numerical_blow_up_ends_the_episode_with_a_flag_and_finite_observation():
+    env = make(scenario="paper-exp1")
+    obs0, _ = env.reset(seed=0)
+    env.unwrapped._state[10] = 1e12       # absurd roll rate: the integration diverges
+    obs, reward, terminated, truncated, info = env.step(np.zeros(3, dtype=np.float32))
+    assert terminated and info["numerical_failure"]
+    assert np.all(np.isfinite(obs)) and np.isfinite(reward)
+    np.testing.assert_array_equal(obs, obs0)   # the last valid observation
+
+
+def test_reward_terms_and_info_contents():
+    env = make(scenario="paper-exp1")
+    _, info = env.reset(seed=0)
+    obs, reward, _, _, info = env.step(np.array([0.0, 0.5, -0.5], dtype=np.float32))
+    assert reward == pytest.approx(info["reward_tracking"] - info["reward_effort"] - info["reward_smoothness"])
+    w = env.unwrapped.reward_weights
+    e = info["tracking_error"]
+    expected = sum(wi * np.exp(-abs(ei) / w.sigma_rad) for wi, ei in zip((w.roll, w.pitch, w.yaw), e))
+    assert info["reward_tracking"] == pytest.approx(expected)
+    np.testing.assert_allclose(obs[12:15], e, atol=1e-6)    # obs errors = attitude - command
+    assert info["error_norm"] == pytest.approx(np.linalg.norm(e))
+    np.testing.assert_allclose(info["applied_virtual_rad"], [0.0, 0.5 * 20 * DEG, -0.5 * 20 * DEG])
+    np.testing.assert_allclose(obs[15:18], [0.0, 0.5, -0.5], atol=1e-6)
+    assert -0.15 <= reward <= 1.0
+
+
+def test_f_true_is_the_matched_uncertainty_of_the_design_model():
+    """x_dot = A x + B (delta + f): finite differences of the Euler rates recover B (delta + f)."""
+    env = make(scenario="paper-exp1", physics_dt=0.001, control_dt=0.001)
+    env.reset(seed=0)
+    action = np.array([0.1, 0.4, -0.3], dtype=np.float32)
+    _, b = env.unwrapped.design_model()
+    obs1, _, _, _, info1 = env.step(action)
+    obs2, _, _, _, info2 = env.step(action)
+    rate_dot = (obs2[3:6].astype(float) - obs1[3:6].astype(float)) / 0.001
+    predicted = b[3:6] @ (0.5 * (info1["applied_virtual_rad"] + info1["f_true"]
+                                 + info2["applied_virtual_rad"] + info2["f_true"]))
+    # float32 observations limit the finite difference to ~1e-7 / 1e-3 = 1e-4 rad/s^2
+    np.testing.assert_allclose(rate_dot, predicted, atol=5e-4)
+
+
+def test_fin_lag_delays_the_fins():
+    env = make(scenario="paper-exp1", fin_time_constant=0.5)
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.array([0.0, 1.0, 0.0], dtype=np.float32))
+    applied = info["applied_virtual_rad"][1]
+    assert 0.05 < applied < 20 * DEG * 0.5     # first-order lag: 1 - exp(-0.1 / 0.5) of the way
+
+
+def test_sensor_noise_changes_only_measured_entries():
+    quiet = make(scenario="paper-exp1")
+    noisy = make(scenario="paper-exp1", sensor_noise=5.0)
+    a, _ = quiet.reset(seed=0)
+    b, _ = noisy.reset(seed=0)
+    assert np.any(a[0:9] != b[0:9])
+    np.testing.assert_array_equal(a[9:12], b[9:12])
+    assert np.max(np.abs(a[0:3] - b[0:3])) < 5 * 5 * 0.2 * DEG
