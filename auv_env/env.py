@@ -136,7 +136,8 @@ class AUVAttitudeEnv(gym.Env):
     ``fins_rad`` (top, bottom, port, starboard), ``applied_virtual_rad``, ``saturated``,
     ``buoyancy_fraction``, ``buoyancy_event`` (a change at this step), ``command_changed``,
     ``depth_m``, ``f_true`` (the true matched uncertainty f of the paper's eq. (26)/(27) at the
-    current state, in rad of fin; diagnostics only), the reward terms and the termination flags.
+    current state, in rad of fin; diagnostics only), the true ``attitude_rad`` and
+    ``euler_rates`` (noise-free, diagnostics only), the reward terms and the termination flags.
 
     ## Version history
 
@@ -364,6 +365,8 @@ class AUVAttitudeEnv(gym.Env):
             "depth_m": float(diag[12]),
             "speed_mps": float(diag[13]),
             "f_true": diag[14:17],
+            "attitude_rad": self._meas[0:3].copy(),
+            "euler_rates": self._meas[3:6].copy(),
             "reward_tracking": float(diag[17]),
             "reward_effort": float(diag[18]),
             "reward_smoothness": float(diag[19]),
