@@ -20,9 +20,11 @@ from auv_env.dynamics import (
 from auv_env.env import AUVAttitudeEnv
 from auv_env.task.observation import OBS_NAMES
 from auv_env.task.scenarios import SCENARIOS
+from auv_env.vector_env import AUVAttitudeVectorEnv
 
 __all__ = [
     "AUVAttitudeEnv",
+    "AUVAttitudeVectorEnv",
     "OBS_NAMES",
     "SCENARIOS",
     "VEHICLE_PRESETS",
@@ -43,6 +45,7 @@ if ENV_ID not in registry:
     register(
         id=ENV_ID,
         entry_point="auv_env.env:AUVAttitudeEnv",
+        vector_entry_point="auv_env.vector_env:AUVAttitudeVectorEnv",
         # episode length is the scenario's (1300 s paper runs, 200 s random); the env truncates
         max_episode_steps=None,
     )

@@ -18,7 +18,7 @@ from auv_env.kernel import INFO_DIM, INFO_SLICES, control_step, diagnostics, pac
 from auv_env.task.observation import NOISE_STD, OBS_DIM, OBS_NAMES, measure, observation_bounds
 from auv_env.task.reward import RewardWeights
 from auv_env.task.scenarios import SCENARIOS, Scenario, make_scenario
-from auv_env.task.schedules import wrap_angle
+from auv_env.task.schedules import PiecewiseConstant, wrap_angle
 
 __all__ = ["AUVAttitudeEnv"]
 
@@ -335,10 +335,9 @@ class AUVAttitudeEnv(gym.Env):
         """Move the commands or buoyancy schedule to ``t_next``; True if its value changed."""
         schedule = self._scenario.commands if which == "commands" else self._scenario.buoyancy
         index = self._cmd_index if which == "commands" else self._buoy_index
-        if index + 1 >= schedule.times.size or schedule.times[index + 1] > t_next + 1e-9:
+        new_index, changed = advance_schedule(schedule, index, t_next)
+        if new_index == index:
             return False
-        new_index = schedule.index_at(t_next)
-        changed = bool(np.any(schedule.values[new_index] != schedule.values[index]))
         if which == "commands":
             self._cmd_index, self._command = new_index, schedule.values[new_index].copy()
         else:
@@ -351,28 +350,67 @@ class AUVAttitudeEnv(gym.Env):
         return self._zero_noise
 
     def _info(self, diag: np.ndarray, buoyancy_event: bool, command_changed: bool) -> dict[str, Any]:
-        return {
-            "time_s": self._time,
-            "command": self._command.copy(),
-            "tracking_error": diag[0:3],
-            "error_norm": float(diag[3]),
-            "fins_rad": diag[4:8],
-            "applied_virtual_rad": diag[8:11],
-            "saturated": bool(diag[11]),
-            "buoyancy_fraction": self._beta,
-            "buoyancy_event": buoyancy_event,
-            "command_changed": command_changed,
-            "depth_m": float(diag[12]),
-            "speed_mps": float(diag[13]),
-            "f_true": diag[14:17],
-            "attitude_rad": self._meas[0:3].copy(),
-            "euler_rates": self._meas[3:6].copy(),
-            "reward_tracking": float(diag[17]),
-            "reward_effort": float(diag[18]),
-            "reward_smoothness": float(diag[19]),
-            "attitude_envelope_exceeded": not diag[22],
-            "numerical_failure": not diag[21],
-        }
+        return step_info(diag, self._meas, self._time, self._command, self._beta,
+                         buoyancy_event, command_changed)
+
+
+def step_info(
+    diag: np.ndarray,
+    meas: np.ndarray,
+    time_s: Any,
+    command: np.ndarray,
+    beta: Any,
+    buoyancy_event: Any,
+    command_changed: Any,
+) -> dict[str, Any]:
+    """The info dict of a reset or step, shared by the single and the batched env.
+
+    :param diag: the kernel's diagnostics (:data:`auv_env.kernel.INFO_SLICES`): (INFO_DIM,) for
+        one vehicle (entries become Python scalars), (n, INFO_DIM) for a batch (arrays of n; the
+        array entries are views of ``diag``, so pass a copy)
+    :param meas: measurement (..., 12) of :func:`auv_env.task.observation.measure`
+    """
+    one = diag.ndim == 1
+    real = float if one else _identity
+    flag = bool if one else _identity
+    return {
+        "time_s": time_s,
+        "command": command.copy(),
+        "tracking_error": diag[..., 0:3],
+        "error_norm": real(diag[..., 3]),
+        "fins_rad": diag[..., 4:8],
+        "applied_virtual_rad": diag[..., 8:11],
+        "saturated": flag(diag[..., 11] != 0.0),
+        "buoyancy_fraction": beta,
+        "buoyancy_event": buoyancy_event,
+        "command_changed": command_changed,
+        "depth_m": real(diag[..., 12]),
+        "speed_mps": real(diag[..., 13]),
+        "f_true": diag[..., 14:17],
+        "attitude_rad": meas[..., 0:3].copy(),
+        "euler_rates": meas[..., 3:6].copy(),
+        "reward_tracking": real(diag[..., 17]),
+        "reward_effort": real(diag[..., 18]),
+        "reward_smoothness": real(diag[..., 19]),
+        "attitude_envelope_exceeded": flag(diag[..., 22] == 0.0),
+        "numerical_failure": flag(diag[..., 21] == 0.0),
+    }
+
+
+def _identity(value: Any) -> Any:
+    return value
+
+
+def advance_schedule(schedule: PiecewiseConstant, index: int, t_next: float) -> tuple[int, bool]:
+    """Move a schedule from its segment ``index`` to the one active at ``t_next`` (shared by the
+    single and the batched env).
+
+    :return: (new index, True if the value changed); ``(index, False)`` when no switch is due
+    """
+    if index + 1 >= schedule.times.size or schedule.times[index + 1] > t_next + 1e-9:
+        return index, False
+    new_index = schedule.index_at(t_next)
+    return new_index, bool(np.any(schedule.values[new_index] != schedule.values[index]))
 
 
 def _check_positive(name: str, value: float) -> None:

@@ -1,0 +1,496 @@
+"""``AUVAttitude-v0`` as a native batched Gymnasium vector env: n vehicles in one process.
+
+``gym.make_vec("AUVAttitude-v0", num_envs=n)`` returns :class:`AUVAttitudeVectorEnv`. It runs the
+same code as the single env: episodes are drawn by :meth:`AUVAttitudeEnv.new_episode`, schedules
+advance with :func:`auv_env.env.advance_schedule`, and every control step of all n vehicles is
+one call of the compiled :func:`auv_env.kernel.control_step_batch`, which calls the single env's
+:func:`auv_env.kernel.control_step` for each vehicle. The only per-vehicle Python work in a step
+is for vehicles whose episode starts (reset) or whose schedule switches, and the sensor-noise
+draw when ``sensor_noise`` > 0 (each vehicle has its own generator).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from auv_env.dynamics.model import STATE_DIM
+from auv_env.env import AUVAttitudeEnv, advance_schedule, step_info
+from auv_env.fins import unmix
+from auv_env.kernel import INFO_DIM, INFO_SLICES, control_step_batch, diagnostics, write_observation
+from auv_env.task.observation import NOISE_STD, OBS_DIM, measure
+from auv_env.task.scenarios import Scenario
+
+__all__ = ["AUVAttitudeVectorEnv"]
+
+_REWARD = INFO_SLICES["reward"]
+_NUMERICAL_OK = INFO_SLICES["numerical_ok"]
+_ENVELOPE_OK = INFO_SLICES["envelope_ok"]
+# a schedule switch is "due" within this margin; advance_schedule then decides exactly
+_DUE_MARGIN_S = 1e-6
+# same truncation tolerance as AUVAttitudeEnv.step
+_TIME_TOL_S = 1e-9
+
+
+class AUVAttitudeVectorEnv(VectorEnv):
+    r"""``num_envs`` independent copies of :class:`~auv_env.env.AUVAttitudeEnv`, stepped together.
+
+    Spaces, observations, rewards, termination and truncation of each sub-env are those of the
+    single env (see its docstring); ``single_observation_space`` / ``single_action_space`` are
+    the single env's spaces, ``observation_space`` is ``Box((n, 18))`` and ``action_space``
+    ``Box(-1, 1, (n, 3))``.
+
+    **Equivalence.** Sub-env i reset with seed s + i produces the same episodes (scenario,
+    buoyancy events, initial state, sensor noise) and the same trajectory as
+    ``gym.make("AUVAttitude-v0")`` reset with seed s + i under the same actions, and the same
+    outputs as Gymnasium's ``SyncVectorEnv`` over single envs in the same autoreset mode.
+
+    **Seeding.** ``reset(seed=s)`` seeds sub-env i with s + i; ``seed`` may also be a list of
+    n ints or ``None`` entries. Each sub-env has its own generator (``np_random`` is a tuple).
+
+    **Autoreset** (``autoreset_mode``, declared in ``metadata["autoreset_mode"]``):
+
+    * ``NEXT_STEP`` (default, as Gymnasium 1.x): the step after a sub-env terminated or was
+      truncated ignores its action and returns its reset observation, reward 0,
+      ``terminated = truncated = False`` and its reset info.
+    * ``SAME_STEP``: a sub-env that ends is reset in the same step; its observation is the reset
+      one, the last observation and info are in ``info["final_obs"]`` (object array, ``None``
+      for the others) and ``info["final_info"]``, masked by ``info["_final_obs"]``.
+    * ``DISABLED``: ended sub-envs must be reset with ``reset(options={"reset_mask": mask})``
+      before the next step (stepping one raises ``RuntimeError``).
+
+    Autoresets start episodes with default options (as ``SyncVectorEnv``, which calls
+    ``env.reset()``); for shorter training episodes pass ``max_episode_steps``.
+
+    **Reset options**: those of the single env, applied to every sub-env being reset, plus
+    ``"reset_mask"`` (bool array (n,)): reset only those sub-envs; the others keep their state
+    and their last observation, and ``info`` then carries only the reset sub-envs' entries.
+
+    **Info**: a dict of arrays with leading dimension n, one per key of the single env's info,
+    each with a boolean ``"_key"`` mask (Gymnasium's vector convention).
+
+    :param num_envs: number of vehicles n (>= 1)
+    :param vehicle, scenario, speed, control_dt, physics_dt, fin_time_constant, sensor_noise,
+        hydro_perturbation, max_attitude_deg, reward_weights: as :class:`AUVAttitudeEnv`
+    :param render_mode: ``None`` or ``"rgb_array"`` (``render()`` returns one frame per sub-env)
+    :param autoreset_mode: an :class:`~gymnasium.vector.AutoresetMode` or its value string
+    :param max_episode_steps: truncate each episode after this many steps (what ``TimeLimit``
+        does for ``gym.make``); ``None``: only the scenario's duration truncates
+    """
+
+    metadata = {
+        "render_modes": ["rgb_array"],
+        "render_fps": AUVAttitudeEnv.metadata["render_fps"],
+        "autoreset_mode": AutoresetMode.NEXT_STEP,
+    }
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        vehicle: Any = "vt690_rev12",
+        scenario: str = "random",
+        render_mode: str | None = None,
+        *,
+        speed: float = 1.5,
+        control_dt: float = 0.1,
+        physics_dt: float = 0.01,
+        fin_time_constant: float = 0.0,
+        sensor_noise: float = 0.0,
+        hydro_perturbation: float = 0.0,
+        max_attitude_deg: float = 60.0,
+        reward_weights: dict[str, float] | None = None,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        max_episode_steps: int | None = None,
+    ) -> None:
+        super().__init__()
+        if not (_is_int(num_envs) and num_envs >= 1):
+            raise ValueError(f"num_envs must be an int >= 1, got {num_envs!r}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode={render_mode!r} is not supported by the vector env; "
+                             f"use one of {self.metadata['render_modes']} or None")
+        steps = max_episode_steps
+        steps_ok = steps is None or (_is_int(steps) and steps >= 1)
+        if not steps_ok:
+            raise ValueError(
+                f"max_episode_steps must be None or an int >= 1, got {max_episode_steps!r}")
+        # the template validates every other argument and draws the episodes
+        self._template = AUVAttitudeEnv(
+            vehicle, scenario, None, speed=speed, control_dt=control_dt, physics_dt=physics_dt,
+            fin_time_constant=fin_time_constant, sensor_noise=sensor_noise,
+            hydro_perturbation=hydro_perturbation, max_attitude_deg=max_attitude_deg,
+            reward_weights=reward_weights,
+        )
+        self.autoreset_mode = _autoreset_mode(autoreset_mode)
+        self.metadata = {**type(self).metadata, "autoreset_mode": self.autoreset_mode}
+        self.num_envs = int(num_envs)
+        self.render_mode = render_mode
+        self.max_episode_steps = None if max_episode_steps is None else int(max_episode_steps)
+        self.single_observation_space = self._template.observation_space
+        self.single_action_space = self._template.action_space
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self._allocate()
+        self._renderers: list[Any] | None = None
+
+    # ------------------------------------------------------------------ attributes
+    @property
+    def obs_names(self) -> tuple[str, ...]:
+        """Names of the 18 observation entries (as the single env)."""
+        return self._template.obs_names
+
+    @property
+    def control_dt(self) -> float:
+        """Control period, s."""
+        return self._template.control_dt
+
+    @property
+    def physics_dt(self) -> float:
+        """RK4 step, s."""
+        return self._template.physics_dt
+
+    @property
+    def fin_limit_rad(self) -> float:
+        """Per-fin deflection limit, rad (the action unit)."""
+        return self._template.fin_limit_rad
+
+    @property
+    def speed(self) -> float:
+        """Commanded speed, m/s."""
+        return self._template.speed
+
+    @property
+    def sensor_noise(self) -> float:
+        """Multiplier of the sensor-noise standard deviations."""
+        return self._template.sensor_noise
+
+    @property
+    def scenario_name(self) -> str:
+        """Default scenario of every episode (``reset(options={"scenario": ...})`` overrides)."""
+        return self._template.scenario_name
+
+    def design_model(self) -> tuple[np.ndarray, np.ndarray]:
+        """(A, B) of the paper's form (27) for the nominal vehicle (as the single env)."""
+        return self._template.design_model()
+
+    @property
+    def states(self) -> np.ndarray:
+        """A copy of the (n, 17) simulator states (layout of :mod:`auv_env.dynamics.model`)."""
+        return self._states.copy()
+
+    @property
+    def np_random(self) -> tuple[np.random.Generator, ...]:
+        """The sub-envs' generators (each created on first use if never seeded)."""
+        return tuple(self._rng(i) for i in range(self.num_envs))
+
+    @property
+    def np_random_seed(self) -> tuple[int | None, ...]:
+        """The seed of each sub-env's generator (-1 if it was set directly)."""
+        for i in range(self.num_envs):
+            self._rng(i)
+        return tuple(self._seeds)
+
+    # ------------------------------------------------------------------ gymnasium API
+    def reset(
+        self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Reset all sub-envs (or those of ``options["reset_mask"]``); returns (obs, info)."""
+        seeds = self._seed_list(seed)
+        options = dict(options or {})
+        mask = self._reset_mask(options.pop("reset_mask", None))
+        if options:
+            # validate before any sub-env changes (the draw uses a throwaway generator)
+            self._template.new_episode(np.random.default_rng(0), options)
+        rows = np.flatnonzero(mask)
+        for i in rows:
+            if seeds[i] is not None:
+                self._rngs[i], self._seeds[i] = seeding.np_random(seeds[i])
+        self._start_episodes(rows, options or None)
+        self._needs_reset[rows] = False
+        self._has_reset = True
+        info = self._batch_info()
+        if not mask.all():
+            info = _masked_info(info, mask)
+        return self._obs.copy(), info
+
+    def step(
+        self, actions: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        """Advance every sub-env by one control period (autoresetting as ``autoreset_mode``)."""
+        if not self._has_reset:
+            raise RuntimeError("step() called before reset()")
+        actions = self._validate_actions(actions)
+        pending = self._needs_reset.copy()
+        any_pending = bool(pending.any())
+        if self.autoreset_mode == AutoresetMode.DISABLED and any_pending:
+            raise RuntimeError(
+                f"sub-envs {np.flatnonzero(pending).tolist()} ended; with autoreset_mode=DISABLED "
+                "reset them with reset(options={'reset_mask': mask}) before stepping"
+            )
+        stepping = ~pending
+        t_next = self._time + self.control_dt
+        betas_during = self._advance_schedules(t_next, stepping)
+        if self._template.sensor_noise > 0:
+            self._draw_step_noise(np.flatnonzero(stepping))
+        template = self._template
+        control_step_batch(
+            self._states, self._pvs, betas_during, self._thrusts, actions, self._limits,
+            self._fin_taus, template.physics_dt, template.n_substeps, template.max_attitude_rad,
+            self._commands, self._noise, self._prev_actions, template._reward_vec,
+            self._design_bs, template._obs_low, template._obs_high, self._meas, self._obs,
+            self._diag, self._valid,
+        )
+        self._time = t_next
+        self._elapsed += 1
+        terminated = ~self._valid
+        truncated = ~terminated & (self._time >= self._duration - _TIME_TOL_S)
+        if self.max_episode_steps is not None:
+            truncated |= self._elapsed >= self.max_episode_steps
+        rewards = self._diag[:, _REWARD].copy()
+        if self.render_mode is not None:
+            self._record_history(np.flatnonzero(stepping))
+        if any_pending:                                     # NEXT_STEP autoreset
+            self._start_episodes(np.flatnonzero(pending), None)
+            rewards[pending] = 0.0
+            terminated[pending] = truncated[pending] = False
+        done = terminated | truncated
+        info = self._batch_info()
+        if self.autoreset_mode == AutoresetMode.SAME_STEP and done.any():
+            info = self._same_step_reset(done, info)
+            self._needs_reset[:] = False
+        else:
+            self._needs_reset = done
+        return self._obs.copy(), rewards, terminated, truncated, info
+
+    def render(self) -> tuple[np.ndarray, ...] | None:
+        """One rgb frame per sub-env (``render_mode="rgb_array"``), each drawn by its own
+        renderer exactly as the single env draws it."""
+        if self.render_mode is None:
+            from gymnasium import logger
+
+            logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
+            return None
+        from auv_env.render import AttitudeRenderer
+
+        if self._renderers is None:
+            fps = self.metadata["render_fps"]
+            self._renderers = [AttitudeRenderer(self.render_mode, fps)
+                               for _ in range(self.num_envs)]
+        return tuple(
+            renderer.draw(self._meas[i, 0:3], self._commands[i], self._history[i],
+                          self._prev_actions[i], float(self._time[i]))
+            for i, renderer in enumerate(self._renderers)
+        )
+
+    def close_extras(self, **kwargs: Any) -> None:
+        for renderer in self._renderers or ():
+            renderer.close()
+        self._renderers = None
+
+    # ------------------------------------------------------------------ internals: setup
+    def _allocate(self) -> None:
+        """Per-sub-env arrays: row i belongs to sub-env i."""
+        n, template = self.num_envs, self._template
+        self._states = np.zeros((n, STATE_DIM))
+        self._pvs = np.tile(template._pv, (n, 1))
+        self._betas = np.zeros(n)
+        self._thrusts = np.full(n, template._thrust)
+        self._limits = np.full(n, template.fin_limit_rad)
+        self._fin_taus = np.full(n, template.fin_time_constant)
+        self._design_bs = np.tile(template._design_b, (n, 1))
+        self._commands = np.zeros((n, 3))
+        self._noise = np.zeros((n, 9))
+        self._noise_scale = template.sensor_noise * NOISE_STD
+        self._prev_actions = np.zeros((n, 3))
+        self._meas = np.zeros((n, 12))
+        self._obs = np.zeros((n, OBS_DIM), dtype=np.float32)
+        self._diag = np.zeros((n, INFO_DIM))
+        self._valid = np.ones(n, dtype=np.bool_)
+        self._time = np.zeros(n)
+        self._elapsed = np.zeros(n, dtype=np.int64)
+        self._duration = np.full(n, np.inf)
+        self._cmd_index = np.zeros(n, dtype=np.int64)
+        self._buoy_index = np.zeros(n, dtype=np.int64)
+        self._next_cmd_time = np.full(n, np.inf)
+        self._next_buoy_time = np.full(n, np.inf)
+        self._command_changed = np.zeros(n, dtype=np.bool_)
+        self._buoyancy_event = np.zeros(n, dtype=np.bool_)
+        self._needs_reset = np.zeros(n, dtype=np.bool_)
+        self._all_true = np.ones(n, dtype=np.bool_)
+        self._has_reset = False
+        self._scenarios: list[Scenario | None] = [None] * n
+        self._rngs: list[np.random.Generator | None] = [None] * n
+        self._seeds: list[int | None] = [None] * n
+        self._history: list[list[np.ndarray]] = [[] for _ in range(n)]
+
+    def _rng(self, i: int) -> np.random.Generator:
+        if self._rngs[i] is None:
+            self._rngs[i], self._seeds[i] = seeding.np_random()
+        return self._rngs[i]
+
+    def _seed_list(self, seed: int | list[int | None] | None) -> list[int | None]:
+        if seed is None:
+            return [None] * self.num_envs
+        if _is_int(seed):
+            return [int(seed) + i for i in range(self.num_envs)]
+        if isinstance(seed, (list, tuple)) and len(seed) == self.num_envs:
+            return list(seed)
+        raise ValueError(
+            f"seed must be None, an int or a list of {self.num_envs} ints/None, got {seed!r}")
+
+    def _reset_mask(self, mask: Any) -> np.ndarray:
+        if mask is None:
+            return np.ones(self.num_envs, dtype=np.bool_)
+        n = self.num_envs
+        if not (isinstance(mask, np.ndarray) and mask.dtype == np.bool_ and mask.shape == (n,)):
+            raise ValueError(f"options['reset_mask'] must be a bool numpy array of shape "
+                             f"({self.num_envs},), got {mask!r}")
+        if not mask.any():
+            raise ValueError("options['reset_mask'] must select at least one sub-env, got none")
+        return mask
+
+    def _validate_actions(self, actions: Any) -> np.ndarray:
+        arr = np.array(actions, dtype=np.float64)
+        if arr.shape != (self.num_envs, 3):
+            raise ValueError(f"actions must have shape ({self.num_envs}, 3) (roll, elevator, "
+                             f"rudder per sub-env), got shape {arr.shape}")
+        if not np.isfinite(arr.sum()) and not np.isfinite(arr).all():    # cheap test first
+            bad = np.flatnonzero(~np.isfinite(arr).all(axis=1)).tolist()
+            raise ValueError(f"actions must be finite; sub-envs {bad} got {arr[bad].tolist()}")
+        return np.clip(arr, -1.0, 1.0, out=arr)
+
+    # ------------------------------------------------------------------ internals: episodes
+    def _start_episodes(self, rows: np.ndarray, options: dict[str, Any] | None) -> None:
+        """Reset the sub-envs ``rows``: the single env's reset, row by row (same RNG draws)."""
+        for i in rows:
+            self._start_episode(int(i), options)
+        self._command_changed[rows] = False
+        self._buoyancy_event[rows] = False
+        self._time[rows] = 0.0
+        self._elapsed[rows] = 0
+        self._cmd_index[rows] = 0
+        self._buoy_index[rows] = 0
+
+    def _start_episode(self, i: int, options: dict[str, Any] | None) -> None:
+        template = self._template
+        episode = template.new_episode(self._rng(i), options)
+        scenario = episode.scenario
+        self._scenarios[i] = scenario
+        self._pvs[i], self._thrusts[i] = episode.param_vector, episode.thrust
+        self._states[i], self._betas[i] = episode.state, episode.beta
+        self._commands[i], self._prev_actions[i] = episode.command, episode.prev_action
+        self._duration[i] = scenario.duration_s
+        self._next_cmd_time[i] = _next_switch_time(scenario.commands.times, 0)
+        self._next_buoy_time[i] = _next_switch_time(scenario.buoyancy.times, 0)
+        state, meas = self._states[i], self._meas[i]
+        if not measure(state, self._pvs[i], self._betas[i], self._thrusts[i], meas):
+            raise RuntimeError(f"sub-env {i}: initial attitude is singular")
+        write_observation(meas, self._commands[i], self._reset_noise(i), self._prev_actions[i],
+                          template._obs_low, template._obs_high, self._obs[i])
+        diag = self._diag[i]
+        diag[:] = 0.0
+        diagnostics(state, meas, self._commands[i], unmix(state[13:17]), template.fin_limit_rad,
+                    self._design_bs[i], diag)
+        diag[_NUMERICAL_OK] = diag[_ENVELOPE_OK] = 1.0
+        self._valid[i] = True
+        self._history[i] = []
+
+    def _same_step_reset(self, done: np.ndarray, step_info: dict[str, Any]) -> dict[str, Any]:
+        """Reset the ended sub-envs now; their last obs and info go to final_obs / final_info."""
+        rows = np.flatnonzero(done)
+        final_obs = np.full(self.num_envs, None, dtype=object)
+        for i in rows:
+            final_obs[i] = self._obs[i].copy()
+        final_info = _masked_info(step_info, done)
+        self._start_episodes(rows, None)
+        info = self._batch_info()
+        info["final_obs"], info["_final_obs"] = final_obs, done.copy()
+        info["final_info"], info["_final_info"] = final_info, done.copy()
+        return info
+
+    # ------------------------------------------------------------------ internals: stepping
+    def _advance_schedules(self, t_next: np.ndarray, stepping: np.ndarray) -> np.ndarray:
+        """Switch commands and buoyancy where due (as the single env's step); returns the
+        buoyancy fractions in force during this step (the values before the switch)."""
+        self._command_changed[:] = False
+        self._buoyancy_event[:] = False
+        due = np.minimum(self._next_cmd_time, self._next_buoy_time) <= t_next + _DUE_MARGIN_S
+        if not due.any():                          # the common case: nothing switches
+            return self._betas
+        due_cmd = stepping & (self._next_cmd_time <= t_next + _DUE_MARGIN_S)
+        due_buoy = stepping & (self._next_buoy_time <= t_next + _DUE_MARGIN_S)
+        betas_during = self._betas.copy() if due_buoy.any() else self._betas
+        for i in np.flatnonzero(due_cmd):
+            schedule = self._scenarios[i].commands
+            index, changed = advance_schedule(schedule, int(self._cmd_index[i]), t_next[i])
+            if index != self._cmd_index[i]:
+                self._cmd_index[i], self._commands[i] = index, schedule.values[index]
+                self._next_cmd_time[i] = _next_switch_time(schedule.times, index)
+            self._command_changed[i] = changed
+        for i in np.flatnonzero(due_buoy):
+            schedule = self._scenarios[i].buoyancy
+            index, changed = advance_schedule(schedule, int(self._buoy_index[i]), t_next[i])
+            if index != self._buoy_index[i]:
+                self._buoy_index[i], self._betas[i] = index, schedule.values[index, 0]
+                self._next_buoy_time[i] = _next_switch_time(schedule.times, index)
+            self._buoyancy_event[i] = changed
+        return betas_during
+
+    def _reset_noise(self, i: int) -> np.ndarray:
+        if self._template.sensor_noise > 0:
+            return self._noise_scale * self._rng(i).standard_normal(9)
+        return self._template._zero_noise
+
+    def _draw_step_noise(self, rows: np.ndarray) -> None:
+        """One standard-normal draw of 9 per stepping sub-env, from its own generator."""
+        if self._template.sensor_noise > 0 and rows.size:
+            draws = np.stack([self._rngs[i].standard_normal(9) for i in rows])
+            self._noise[rows] = self._noise_scale * draws
+
+    def _record_history(self, rows: np.ndarray) -> None:
+        for i in rows:
+            self._history[i].append(
+                np.concatenate([[self._time[i]], self._meas[i, 0:3], self._commands[i]]))
+
+    def _batch_info(self) -> dict[str, Any]:
+        """The single env's info (:func:`auv_env.env.step_info`) with one row per sub-env, and
+        a ``_key`` mask per key."""
+        info = step_info(self._diag.copy(), self._meas, self._time.copy(), self._commands,
+                         self._betas.copy(), self._buoyancy_event.copy(),
+                         self._command_changed.copy())
+        for key in list(info):
+            info[f"_{key}"] = self._all_true.copy()
+        return info
+
+def _autoreset_mode(mode: AutoresetMode | str) -> AutoresetMode:
+    try:
+        return mode if isinstance(mode, AutoresetMode) else AutoresetMode(mode)
+    except ValueError:
+        valid = [m.value for m in AutoresetMode]
+        raise ValueError(
+            f"autoreset_mode={mode!r} is not known; use an AutoresetMode or one of {valid}"
+        ) from None
+
+
+def _is_int(value: Any) -> bool:
+    return isinstance(value, (int, np.integer)) and not isinstance(value, bool)
+
+
+def _next_switch_time(times: np.ndarray, index: int) -> float:
+    return float(times[index + 1]) if index + 1 < times.size else np.inf
+
+
+def _masked_info(info: dict[str, Any], mask: np.ndarray) -> dict[str, Any]:
+    """Only the entries of the sub-envs in ``mask`` (zeros elsewhere), as Gymnasium's
+    ``VectorEnv._add_info`` builds the info of a subset of sub-envs."""
+    out: dict[str, Any] = {}
+    for key, value in info.items():
+        if key.startswith("_"):
+            continue
+        kept = np.zeros_like(value)
+        kept[mask] = value[mask]
+        out[key], out[f"_{key}"] = kept, mask.copy()
+    return out

@@ -1,0 +1,222 @@
+"""Benchmark AUVAttitude-v0 against baselines measured in the same run; prints Markdown tables.
+
+1. microseconds per ``step`` of ``gym.make("AUVAttitude-v0")`` and of ``gym.make("CartPole-v1")``;
+2. env-steps per second of the batched env (``gym.make_vec("AUVAttitude-v0", n)``) next to
+   Gymnasium's ``SyncVectorEnv`` over the same env and CartPole's own vector env;
+3. stable-baselines3 PPO training throughput with ``DummyVecEnv`` of single envs and with the
+   batched adapter (``auv_env.sb3_vec``), one torch thread, CPU.
+
+Random actions (drawn before timing), JIT warm-up excluded, each figure the best of
+``--repeats`` timed windows (the machine may be shared: compare the ratios, which are measured
+in the same run, rather than the absolute figures).
+
+    python scripts/bench_env.py            # full (about two minutes)
+    python scripts/bench_env.py --quick    # a few seconds per figure, smaller sizes
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import gymnasium as gym  # noqa: E402
+import numpy as np  # noqa: E402
+
+import auv_env  # noqa: E402,F401  (registers AUVAttitude-v0)
+
+ENV_ID = "AUVAttitude-v0"
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Sizes and time budgets of one run."""
+
+    window_s: float               # length of one timed window
+    repeats: int                  # timed windows per figure (the best is reported)
+    sizes: tuple[int, ...]        # numbers of envs of the vector-env table
+    sb3_sizes: tuple[int, ...]    # numbers of envs of the SB3 table
+    sb3_timesteps: int            # env steps per PPO learn() run
+
+
+FULL = Settings(window_s=1.0, repeats=3, sizes=(1, 64, 256, 1024), sb3_sizes=(8, 64),
+                sb3_timesteps=32_768)
+QUICK = Settings(window_s=0.2, repeats=1, sizes=(1, 64, 256), sb3_sizes=(8, 64),
+                 sb3_timesteps=4_096)
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--quick", action="store_true", help="short windows, fewer sizes")
+    parser.add_argument("--sizes", type=int, nargs="+", default=None,
+                        help="numbers of envs of the vector-env table (default 1 64 256 1024)")
+    parser.add_argument("--no-sb3", action="store_true", help="skip the SB3 training table")
+    return parser.parse_args(argv)
+
+
+# ---------------------------------------------------------------------- timing
+def best_rate(step: Callable[[int], None], settings: Settings, min_calls: int = 3) -> float:
+    """Calls per second of ``step(k)`` (k = call counter), best of the timed windows."""
+    best = 0.0
+    for _ in range(settings.repeats):
+        calls, start = 0, time.perf_counter()
+        while True:
+            step(calls)
+            calls += 1
+            elapsed = time.perf_counter() - start
+            if elapsed >= settings.window_s and calls >= min_calls:
+                break
+        best = max(best, calls / elapsed)
+    return best
+
+
+def single_env_step_us(env_id: str, settings: Settings) -> float:
+    """Microseconds per step of gym.make(env_id), resetting at episode ends."""
+    env = gym.make(env_id)
+    env.reset(seed=0)
+    env.action_space.seed(0)
+    actions = [env.action_space.sample() for _ in range(1024)]
+
+    def step(k: int) -> None:
+        _, _, terminated, truncated, _ = env.step(actions[k % 1024])
+        if terminated or truncated:
+            env.reset()
+
+    for k in range(20):                                   # warm-up (JIT, first-step checks)
+        step(k)
+    rate = best_rate(step, settings, min_calls=100)
+    env.close()
+    return 1e6 / rate
+
+
+def vector_env_steps_per_s(make: Callable[[], gym.vector.VectorEnv], settings: Settings) -> float:
+    """Env-steps per second (vector steps x num_envs) of a vector env under random actions."""
+    envs = make()
+    envs.reset(seed=0)
+    envs.action_space.seed(0)
+    actions = [envs.action_space.sample() for _ in range(16)]
+    for k in range(3):                                    # warm-up
+        envs.step(actions[k])
+    rate = best_rate(lambda k: envs.step(actions[k % 16]), settings)
+    n = envs.num_envs
+    envs.close()
+    return rate * n
+
+
+# ---------------------------------------------------------------------- tables
+def single_env_table(settings: Settings) -> list[str]:
+    auv = single_env_step_us(ENV_ID, settings)
+    cartpole = single_env_step_us("CartPole-v1", settings)
+    return [
+        "| single env, gym.make | us per step | ratio to CartPole-v1 |",
+        "|---|---:|---:|",
+        f"| {ENV_ID} (10 RK4 substeps of a 6-DOF model) | {auv:.1f} | {auv / cartpole:.2f}x |",
+        f"| CartPole-v1 | {cartpole:.1f} | 1.00x |",
+    ]
+
+
+def vector_env_table(settings: Settings) -> list[str]:
+    lines = [
+        f"| num_envs | batched {ENV_ID} (env-steps/s) | SyncVectorEnv of {ENV_ID} | "
+        "batched / sync | CartPole-v1 vector env | CartPole / batched |",
+        "|---:|---:|---:|---:|---:|---:|",
+    ]
+    for n in settings.sizes:
+        batched = vector_env_steps_per_s(lambda n=n: gym.make_vec(ENV_ID, num_envs=n), settings)
+        sync = vector_env_steps_per_s(
+            lambda n=n: gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="sync"), settings)
+        cartpole = vector_env_steps_per_s(
+            lambda n=n: gym.make_vec("CartPole-v1", num_envs=n,
+                                     vectorization_mode="vector_entry_point"), settings)
+        lines.append(f"| {n} | {batched:,.0f} | {sync:,.0f} | {batched / sync:.1f}x | "
+                     f"{cartpole:,.0f} | {cartpole / batched:.1f}x |")
+    return lines
+
+
+def ppo_throughput(
+    make_env: Callable[[], object], n_envs: int, timesteps: int
+) -> tuple[float, float]:
+    """(env-steps/s over the whole learn(), env-steps/s while collecting rollouts) of PPO."""
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class RolloutTimer(BaseCallback):
+        def __init__(self) -> None:
+            super().__init__()
+            self.rollout_s, self._start = 0.0, 0.0
+
+        def _on_rollout_start(self) -> None:
+            self._start = time.perf_counter()
+
+        def _on_rollout_end(self) -> None:
+            self.rollout_s += time.perf_counter() - self._start
+
+        def _on_step(self) -> bool:
+            return True
+
+    env = make_env()
+    n_steps = max(2048 // n_envs, 16)                 # 2048 samples per rollout
+    model = PPO("MlpPolicy", env, n_steps=n_steps, batch_size=256, n_epochs=4, device="cpu",
+                seed=0, verbose=0)
+    model.learn(n_steps * n_envs)                     # warm-up: JIT, torch kernels
+    timer = RolloutTimer()
+    start = time.perf_counter()
+    model.learn(timesteps, callback=timer, reset_num_timesteps=True)
+    total_s = time.perf_counter() - start
+    steps = model.num_timesteps
+    env.close()
+    return steps / total_s, steps / timer.rollout_s
+
+
+def sb3_table(settings: Settings) -> list[str]:
+    import torch
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from auv_env.sb3_vec import make_sb3_vec_env
+
+    torch.set_num_threads(1)
+    lines = [
+        "| PPO, n_envs | DummyVecEnv learn() env-steps/s | batched learn() | speed-up | "
+        "DummyVecEnv rollout env-steps/s | batched rollout | speed-up |",
+        "|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for n in settings.sb3_sizes:
+        dummy = ppo_throughput(
+            lambda n=n: make_vec_env(ENV_ID, n_envs=n, seed=0, vec_env_cls=DummyVecEnv),
+            n, settings.sb3_timesteps)
+        batched = ppo_throughput(lambda n=n: make_sb3_vec_env(n, seed=0), n,
+                                 settings.sb3_timesteps)
+        lines.append(f"| {n} | {dummy[0]:,.0f} | {batched[0]:,.0f} | {batched[0] / dummy[0]:.1f}x"
+                     f" | {dummy[1]:,.0f} | {batched[1]:,.0f} | {batched[1] / dummy[1]:.1f}x |")
+    return lines
+
+
+def header() -> list[str]:
+    import numba
+
+    return [f"python {platform.python_version()}, numpy {np.__version__}, numba "
+            f"{numba.__version__}, gymnasium {gym.__version__}, {platform.machine()}, "
+            f"{os.cpu_count()} logical CPUs; single process, single thread"]
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = parse_args(argv)
+    settings = QUICK if args.quick else FULL
+    if args.sizes:
+        settings = Settings(settings.window_s, settings.repeats, tuple(args.sizes),
+                            settings.sb3_sizes, settings.sb3_timesteps)
+    sections = [header(), single_env_table(settings), vector_env_table(settings)]
+    for lines in sections:
+        print("\n".join(lines) + "\n", flush=True)
+    if not args.no_sb3:
+        print("\n".join(sb3_table(settings)), flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,427 @@
+"""The batched vector env against Gymnasium's SyncVectorEnv and single envs, and its SB3 adapter.
+
+Both envs run the same compiled per-vehicle step, so the comparisons are exact (bit for bit),
+not within a tolerance.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_space_limit, data_equivalence
+from gymnasium.vector import AutoresetMode, SyncVectorEnv
+from gymnasium.wrappers.vector import DictInfoToList, RecordEpisodeStatistics
+
+import auv_env  # noqa: F401  (registers AUVAttitude-v0)
+from auv_env.env import AUVAttitudeEnv
+from auv_env.vector_env import AUVAttitudeVectorEnv
+
+N_ENVS = 3
+SEED = 11
+
+# first-episode options with command and buoyancy switches inside a short episode, some of them
+# on step boundaries (0.5 s, 1.2 s), where the accumulated time is off by round-off
+SCRIPTED = {
+    "commands": [[0.0, 0.0, 0.0, 0.0], [0.5, 0.0, 0.08, 0.2], [1.2, 0.05, -0.08, -0.3]],
+    "buoyancy": [[0.0, 0.01], [0.75, -0.01], [1.2, 0.004]],
+    "duration_s": 2.0,
+}
+# (env kwargs, first reset options, max_episode_steps or None)
+CASES = {
+    "random-scripted": ({}, SCRIPTED, None),
+    "paper-exp2": ({"scenario": "paper-exp2"}, {"duration_s": 2.5}, 30),
+    "noise-perturbed": ({"sensor_noise": 1.0, "hydro_perturbation": 0.2}, {"duration_s": 1.5}, 40),
+    "envelope": ({"max_attitude_deg": 5.0}, None, None),     # random actions terminate episodes
+}
+
+
+def random_actions(rng: np.random.Generator, n: int) -> np.ndarray:
+    """float32 actions, some outside [-1, 1] (both envs clip them)."""
+    return rng.uniform(-1.3, 1.3, size=(n, 3)).astype(np.float32)
+
+
+def sync_reference(
+    n: int, kwargs: dict, max_steps: int | None, mode: AutoresetMode
+) -> SyncVectorEnv:
+    """Gymnasium's SyncVectorEnv over single envs made as a user would (gym.make)."""
+    extra = {} if max_steps is None else {"max_episode_steps": max_steps}
+    return SyncVectorEnv([lambda: gym.make("AUVAttitude-v0", **kwargs, **extra)] * n,
+                         autoreset_mode=mode)
+
+
+def assert_same(batched, reference, what: str) -> None:
+    assert data_equivalence(batched, reference, exact=True), f"{what} differs"
+
+
+# ---------------------------------------------------------------------------- construction
+def test_make_vec_returns_the_native_class_with_declared_autoreset():
+    envs = gym.make_vec("AUVAttitude-v0", num_envs=4)
+    assert isinstance(envs.unwrapped, AUVAttitudeVectorEnv)
+    assert envs.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
+    assert envs.spec.id == "AUVAttitude-v0"
+    same_step = gym.make_vec("AUVAttitude-v0", num_envs=2, scenario="paper-exp1",
+                             autoreset_mode=AutoresetMode.SAME_STEP)
+    assert same_step.metadata["autoreset_mode"] == AutoresetMode.SAME_STEP
+    assert same_step.unwrapped.scenario_name == "paper-exp1"
+
+
+def test_spaces_dtypes_and_batch_shapes():
+    single = AUVAttitudeEnv()
+    envs = AUVAttitudeVectorEnv(N_ENVS)
+    assert envs.single_observation_space == single.observation_space
+    assert envs.single_action_space == single.action_space
+    assert envs.observation_space.shape == (N_ENVS, 18)
+    assert envs.action_space.shape == (N_ENVS, 3)
+    assert envs.observation_space.dtype == envs.action_space.dtype == np.float32
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")           # Gymnasium's space checks warn on problems
+        check_space_limit(envs.single_observation_space, "observation")
+        check_space_limit(envs.single_action_space, "action")
+    obs, info = envs.reset(seed=SEED)
+    assert obs.dtype == np.float32 and envs.observation_space.contains(obs)
+    envs.action_space.seed(0)
+    obs, rewards, terminated, truncated, info = envs.step(envs.action_space.sample())
+    assert envs.observation_space.contains(obs)
+    assert rewards.shape == terminated.shape == truncated.shape == (N_ENVS,)
+    assert rewards.dtype == np.float64 and terminated.dtype == truncated.dtype == np.bool_
+    for key, value in info.items():
+        assert len(value) == N_ENVS, key
+        if not key.startswith("_"):
+            assert info[f"_{key}"].dtype == np.bool_ and info[f"_{key}"].all(), key
+
+
+# ---------------------------------------------------------------------------- equivalence
+@pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
+@pytest.mark.parametrize("case", list(CASES))
+def test_matches_sync_vector_env_step_by_step(case, mode):
+    """obs, rewards, flags and the whole info dict (incl. final_obs / final_info) are identical
+    to Gymnasium's SyncVectorEnv over gym.make envs, across episode ends and autoresets."""
+    kwargs, options, max_steps = CASES[case]
+    batched = AUVAttitudeVectorEnv(N_ENVS, autoreset_mode=mode, max_episode_steps=max_steps,
+                                   **kwargs)
+    reference = sync_reference(N_ENVS, kwargs, max_steps, mode)
+    assert_same(batched.reset(seed=SEED, options=options),
+                reference.reset(seed=SEED, options=options), "reset")
+    rng = np.random.default_rng(0)
+    n_done = n_switches = 0
+    for t in range(150):
+        actions = random_actions(rng, N_ENVS)
+        out, ref = batched.step(actions), reference.step(actions)
+        for k, name in enumerate(("obs", "reward", "terminated", "truncated", "info")):
+            assert_same(out[k], ref[k], f"{name} at step {t}")
+        n_done += int(np.sum(out[2] | out[3]))
+        n_switches += int(np.sum(out[4]["buoyancy_event"]) + np.sum(out[4]["command_changed"]))
+    assert n_done >= 2, "the case must exercise episode ends"
+    if options is SCRIPTED:
+        assert n_switches >= 4 * N_ENVS, "the scripted case must exercise schedule switches"
+
+
+def test_sub_env_i_is_a_single_env_seeded_s_plus_i():
+    """Written out by hand: env i of the batch against its own single env, whose episode ends
+    are followed (next-step autoreset) by env.reset() with the generator it already has."""
+    kwargs = {"sensor_noise": 2.0, "scenario": "paper-exp2"}
+    batched = AUVAttitudeVectorEnv(N_ENVS, **kwargs)
+    singles = [AUVAttitudeEnv(**kwargs) for _ in range(N_ENVS)]
+    obs, _ = batched.reset(seed=SEED, options={"duration_s": 1.0})
+    for i, env in enumerate(singles):
+        assert np.array_equal(obs[i], env.reset(seed=SEED + i, options={"duration_s": 1.0})[0])
+    rng = np.random.default_rng(1)
+    ended = [False] * N_ENVS
+    for t in range(120):
+        actions = random_actions(rng, N_ENVS)
+        obs, rewards, terminated, truncated, info = batched.step(actions)
+        for i, env in enumerate(singles):
+            if ended[i]:
+                expected_obs, expected_info = env.reset()
+                expected = (expected_obs, 0.0, False, False)
+            else:
+                *step, expected_info = env.step(actions[i])
+                expected = tuple(step)
+            got = (obs[i], rewards[i], terminated[i], truncated[i])
+            assert np.array_equal(got[0], expected[0]), (t, i)
+            assert got[1:] == expected[1:], (t, i)
+            assert np.array_equal(info["attitude_rad"][i], expected_info["attitude_rad"])
+            assert info["time_s"][i] == expected_info["time_s"]
+            ended[i] = bool(expected[2] or expected[3])
+    assert info["time_s"].max() > 1.0, "episodes must have restarted with default options"
+
+
+def test_reset_seeding_determinism_and_seed_lists():
+    envs = AUVAttitudeVectorEnv(N_ENVS)
+    obs_a, info_a = envs.reset(seed=SEED)
+    obs_b, info_b = envs.reset(seed=SEED)
+    assert_same((obs_a, info_a), (obs_b, info_b), "reset with the same seed")
+    assert envs.np_random_seed == tuple(SEED + i for i in range(N_ENVS))
+    assert not np.array_equal(obs_a[0], obs_a[1]), "sub-envs must draw different episodes"
+    obs_list, _ = envs.reset(seed=[SEED + i for i in range(N_ENVS)])
+    assert np.array_equal(obs_list, obs_a)
+    obs_other, _ = envs.reset(seed=SEED + 100)
+    assert not np.array_equal(obs_other, obs_a)
+    single = AUVAttitudeEnv()
+    assert np.array_equal(obs_a[2], single.reset(seed=SEED + 2)[0])
+
+
+def test_reset_mask_resets_only_the_masked_envs_like_sync_vector_env():
+    batched = AUVAttitudeVectorEnv(N_ENVS)
+    reference = sync_reference(N_ENVS, {}, None, AutoresetMode.NEXT_STEP)
+    batched.reset(seed=SEED)
+    reference.reset(seed=SEED)
+    rng = np.random.default_rng(2)
+    for _ in range(5):
+        actions = random_actions(rng, N_ENVS)
+        last_obs = batched.step(actions)[0]
+        reference.step(actions)
+    mask = np.array([False, True, False])
+    options = {"scenario": "paper-exp1"}
+    out = batched.reset(seed=[None, 5, None], options={**options, "reset_mask": mask})
+    ref = reference.reset(seed=[None, 5, None], options={**options, "reset_mask": mask.copy()})
+    assert_same(out, ref, "masked reset")
+    obs, info = out
+    assert np.array_equal(obs[~mask], last_obs[~mask]), "unmasked envs keep their observation"
+    assert np.array_equal(info["_time_s"], mask) and info["time_s"][1] == 0.0
+    for _ in range(5):
+        actions = random_actions(rng, N_ENVS)
+        assert_same(batched.step(actions), reference.step(actions), "step after masked reset")
+
+
+# ---------------------------------------------------------------------------- autoreset semantics
+def test_next_step_autoreset_ignores_the_action_and_returns_the_reset_obs():
+    envs = [AUVAttitudeVectorEnv(2, max_episode_steps=3) for _ in range(2)]
+    zeros = np.zeros((2, 3))
+    for env in envs:
+        env.reset(seed=SEED)
+        for t in range(3):
+            _, _, terminated, truncated, info = env.step(zeros)
+            assert not terminated.any() and truncated.all() == (t == 2)
+    first = envs[0].step(zeros)
+    second = envs[1].step(np.ones((2, 3)))            # a different action, ignored
+    assert_same(first, second, "autoreset step")
+    obs, rewards, terminated, truncated, info = first
+    assert np.array_equal(rewards, [0.0, 0.0]) and not terminated.any() and not truncated.any()
+    assert np.array_equal(info["time_s"], [0.0, 0.0])
+    following = envs[0].step(zeros)[4]["time_s"]
+    assert np.allclose(following, envs[0].control_dt, rtol=0, atol=1e-12)
+
+
+def test_same_step_autoreset_reports_final_obs_and_final_info():
+    next_step = AUVAttitudeVectorEnv(2, max_episode_steps=3)
+    same_step = AUVAttitudeVectorEnv(2, max_episode_steps=3, autoreset_mode="SameStep")
+    actions = np.full((2, 3), 0.3)
+    next_step.reset(seed=SEED)
+    same_step.reset(seed=SEED)
+    for _ in range(2):
+        assert_same(next_step.step(actions), same_step.step(actions), "before the end")
+    end_obs, _, _, end_truncated, end_info = next_step.step(actions)
+    obs, rewards, terminated, truncated, info = same_step.step(actions)
+    assert truncated.all() and np.array_equal(truncated, end_truncated)
+    assert np.array_equal(info["_final_obs"], [True, True])
+    for i in range(2):
+        assert np.array_equal(info["final_obs"][i], end_obs[i])
+    final = {k: v for k, v in info["final_info"].items()}
+    assert_same(final, end_info, "final_info")
+    assert np.array_equal(info["time_s"], [0.0, 0.0]), "the returned obs is the reset one"
+    reset_obs = next_step.step(actions)[0]          # next-step mode returns it one step later
+    assert np.array_equal(obs, reset_obs)
+
+
+def test_disabled_autoreset_requires_a_masked_reset():
+    envs = AUVAttitudeVectorEnv(2, max_attitude_deg=5.0, autoreset_mode=AutoresetMode.DISABLED)
+    envs.reset(seed=SEED)
+    rng = np.random.default_rng(3)
+    done = np.zeros(2, dtype=bool)
+    while not done.any():
+        _, _, terminated, truncated, _ = envs.step(random_actions(rng, 2))
+        done = terminated | truncated
+    with pytest.raises(RuntimeError, match="reset_mask"):
+        envs.step(random_actions(rng, 2))
+    obs, info = envs.reset(options={"reset_mask": done})
+    assert np.array_equal(info["_time_s"], done) and np.all(info["time_s"][done] == 0.0)
+    envs.step(random_actions(rng, 2))
+
+
+def test_gymnasium_vector_wrappers_accept_it():
+    """RecordEpisodeStatistics reads the autoreset mode from the metadata; DictInfoToList
+    needs the info masks to be consistent."""
+    stats = RecordEpisodeStatistics(AUVAttitudeVectorEnv(2, max_episode_steps=4))
+    envs = DictInfoToList(stats)
+    envs.reset(seed=SEED)
+    zeros = np.zeros((2, 3))
+    total = np.zeros(2)
+    for _ in range(4):
+        _, rewards, _, truncated, infos = envs.step(zeros)
+        total += rewards
+    assert isinstance(infos, list) and len(infos) == 2 and truncated.all()
+    assert infos[0]["time_s"] == pytest.approx(0.4, abs=1e-12)
+    for i in range(2):     # the episode statistics are in the info of the step that ended it
+        assert infos[i]["episode"]["l"] == 4
+        assert infos[i]["episode"]["r"] == pytest.approx(total[i], rel=1e-6)
+    _, rewards, _, _, infos = envs.step(zeros)        # the next-step autoreset
+    assert np.array_equal(rewards, [0.0, 0.0]) and "episode" not in infos[0]
+
+
+def test_render_rgb_array_matches_the_single_env_frame():
+    envs = AUVAttitudeVectorEnv(2, render_mode="rgb_array")
+    single = AUVAttitudeEnv(render_mode="rgb_array")
+    envs.reset(seed=SEED)
+    single.reset(seed=SEED + 1)
+    actions = np.array([[0.1, -0.2, 0.3], [0.4, 0.2, -0.1]])
+    for _ in range(3):
+        envs.step(actions)
+        single.step(actions[1])
+    frames = envs.render()
+    assert len(frames) == 2 and frames[1].dtype == np.uint8 and frames[1].ndim == 3
+    assert np.array_equal(frames[1], single.render())
+    envs.close()
+    single.close()
+
+
+# ---------------------------------------------------------------------------- bad input
+def test_bad_inputs_raise_value_errors_naming_the_argument():
+    envs = AUVAttitudeVectorEnv(2)
+    with pytest.raises(RuntimeError, match="reset"):
+        envs.step(np.zeros((2, 3)))
+    obs, _ = envs.reset(seed=SEED)
+    with pytest.raises(ValueError, match="actions"):
+        envs.step(np.zeros(3))
+    with pytest.raises(ValueError, match="actions"):
+        envs.step(np.array([[0.0, np.nan, 0.0], [0.0, 0.0, 0.0]]))
+    with pytest.raises(ValueError, match="reset_mask"):
+        envs.reset(options={"reset_mask": np.array([1, 0])})
+    with pytest.raises(ValueError, match="unknown key"):
+        envs.reset(seed=SEED + 50, options={"not_an_option": 1})
+    assert np.array_equal(envs.step(np.zeros((2, 3)))[4]["time_s"], [0.1, 0.1]), \
+        "a rejected reset must leave the envs untouched"
+    with pytest.raises(ValueError, match="seed"):
+        envs.reset(seed=[1, 2, 3])
+    bad = (({"num_envs": 0}, "num_envs"), ({"autoreset_mode": "bogus"}, "autoreset_mode"),
+           ({"render_mode": "human"}, "render_mode"), ({"speed": -1.0}, "speed"),
+           ({"max_episode_steps": 0}, "max_episode_steps"))
+    for kwargs, name in bad:
+        with pytest.raises(ValueError, match=name):
+            AUVAttitudeVectorEnv(**kwargs)
+    with pytest.raises(TypeError):
+        AUVAttitudeVectorEnv(2, not_an_argument=1)
+
+
+# ---------------------------------------------------------------------------- SB3 adapter
+sb3 = pytest.importorskip("stable_baselines3")
+
+
+@pytest.fixture(scope="module")
+def torch_single_thread():
+    import torch
+
+    torch.set_num_threads(1)
+    return torch
+
+
+def dummy_reference(n: int, max_steps: int):
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    return DummyVecEnv([lambda: gym.make("AUVAttitude-v0", max_episode_steps=max_steps)] * n)
+
+
+@pytest.mark.parametrize(
+    "options", [{"duration_s": 1.5}, [{"duration_s": 1.0}, {"duration_s": 2.0}]]
+)
+def test_sb3_adapter_matches_dummy_vec_env(options):
+    """reset returns obs only, step a 4-tuple; dones, rewards, terminal_observation,
+    TimeLimit.truncated and reset_infos equal those of SB3's DummyVecEnv over gym.make envs."""
+    from auv_env.sb3_vec import SB3VecEnv
+
+    n, max_steps = 2, 25
+    venv = AUVAttitudeVectorEnv(n, max_episode_steps=max_steps, autoreset_mode="SameStep")
+    ours, reference = SB3VecEnv(venv, info_keys=("error_norm",)), dummy_reference(n, max_steps)
+    for vec in (ours, reference):
+        vec.seed(SEED)
+        vec.set_options(options)
+    obs = ours.reset()
+    assert isinstance(obs, np.ndarray) and obs.shape == (n, 18) and obs.dtype == np.float32
+    assert np.array_equal(obs, reference.reset())
+    for i in range(n):
+        assert_same(ours.reset_infos[i], reference.reset_infos[i], "reset_infos")
+    rng = np.random.default_rng(4)
+    ends = 0
+    for t in range(60):
+        actions = random_actions(rng, n)
+        result = ours.step(actions)
+        assert len(result) == 4
+        obs, rewards, dones, infos = result
+        ref_obs, ref_rewards, ref_dones, ref_infos = reference.step(actions)
+        assert np.array_equal(obs, ref_obs) and np.array_equal(dones, ref_dones), t
+        assert rewards.dtype == ref_rewards.dtype and np.array_equal(rewards, ref_rewards), t
+        for i in range(n):
+            assert infos[i]["TimeLimit.truncated"] == ref_infos[i]["TimeLimit.truncated"]
+            assert infos[i]["error_norm"] == ref_infos[i]["error_norm"]
+            assert ("terminal_observation" in infos[i]) == dones[i]
+            if dones[i]:
+                ends += 1
+                assert np.array_equal(infos[i]["terminal_observation"],
+                                      ref_infos[i]["terminal_observation"])
+                assert_same(ours.reset_infos[i], reference.reset_infos[i], "autoreset info")
+    assert ends >= 4
+
+
+def test_sb3_adapter_rejects_next_step_autoreset_and_partial_set_attr():
+    from auv_env.sb3_vec import SB3VecEnv, make_sb3_vec_env
+
+    with pytest.raises(ValueError, match="autoreset_mode"):
+        SB3VecEnv(AUVAttitudeVectorEnv(2))
+    vec = make_sb3_vec_env(2, seed=0, monitor=False)
+    assert vec.get_attr("control_dt") == [0.1, 0.1]
+    assert vec.env_is_wrapped(gym.Wrapper) == [False, False]
+    with pytest.raises(ValueError, match="indices"):
+        vec.set_attr("render_mode", None, indices=[0])
+
+
+class ErrorPenalty(gym.Wrapper):
+    """A reward-shaping wrapper with its batched form, as make_sb3_vec_env requires."""
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        return obs, reward - 0.5 * info["error_norm"], terminated, truncated, info
+
+    def batch_reward(self, rewards: np.ndarray, info: dict) -> np.ndarray:
+        return rewards - 0.5 * info["error_norm"]
+
+
+def test_sb3_reward_shaping_matches_make_vec_env_wrapper_class():
+    """Shaped rewards equal DummyVecEnv's with the same wrapper_class; the monitor logs the
+    unshaped episode return in both."""
+    from stable_baselines3.common.env_util import make_vec_env
+
+    from auv_env.sb3_vec import make_sb3_vec_env
+
+    kwargs = {"max_episode_steps": 12}
+    ours = make_sb3_vec_env(2, seed=SEED, env_kwargs=kwargs, wrapper_class=ErrorPenalty)
+    reference = make_vec_env("AUVAttitude-v0", n_envs=2, seed=SEED, env_kwargs=kwargs,
+                             wrapper_class=ErrorPenalty)
+    assert np.array_equal(ours.reset(), reference.reset())
+    rng = np.random.default_rng(5)
+    for _ in range(12):
+        actions = random_actions(rng, 2)
+        obs, rewards, dones, infos = ours.step(actions)
+        ref_obs, ref_rewards, ref_dones, ref_infos = reference.step(actions)
+        assert np.array_equal(obs, ref_obs) and np.array_equal(rewards, ref_rewards)
+    assert dones.all() and ref_dones.all()
+    for i in range(2):
+        assert infos[i]["episode"]["l"] == ref_infos[i]["episode"]["l"] == 12
+        assert infos[i]["episode"]["r"] == pytest.approx(ref_infos[i]["episode"]["r"], abs=1e-5)
+    with pytest.raises(ValueError, match="wrapper_class"):
+        make_sb3_vec_env(2, wrapper_class=lambda env: gym.wrappers.ClipReward(env, 0.0, 1.0))
+
+
+def test_ppo_learns_on_the_adapter(torch_single_thread):
+    from stable_baselines3 import PPO
+
+    from auv_env.sb3_vec import make_sb3_vec_env
+
+    vec = make_sb3_vec_env(2, seed=0, env_kwargs={"max_episode_steps": 50})
+    model = PPO("MlpPolicy", vec, n_steps=64, batch_size=64, n_epochs=1, device="cpu", seed=0)
+    model.learn(128)
+    assert model.num_timesteps >= 128
+    # VecMonitor saw finished (time-limited) episodes of the right length
+    assert len(model.ep_info_buffer) >= 2 and model.ep_info_buffer[0]["l"] == 50
