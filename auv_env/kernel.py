@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from auv_env.dynamics.model import rk4_advance, virtual_from_physical
 from auv_env.task.observation import OBS_DIM, measure
@@ -147,12 +147,17 @@ def control_step(state, pv, beta, thrust, action, limit, fin_tau, dt, n_sub, max
     return ok_num and ok_env
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def control_step_batch(states, pvs, betas, thrusts, actions, limits, fin_taus, dt, n_sub, max_att,
                        commands, noises, prev_actions, rw, design_bs, obs_low, obs_high,
                        meas, obs, info, valid):
-    """:func:`control_step` for every row of the batch arrays; ``valid[i]`` receives the flag."""
-    for i in range(states.shape[0]):
+    """:func:`control_step` for every row of the batch arrays; ``valid[i]`` receives the flag.
+
+    Vehicles are independent, so they are spread over numba's threads (``prange``); each vehicle
+    runs exactly the single env's :func:`control_step`, so results do not depend on the number
+    of threads (``numba.set_num_threads``).
+    """
+    for i in prange(states.shape[0]):
         valid[i] = control_step(states[i], pvs[i], betas[i], thrusts[i], actions[i], limits[i],
                                 fin_taus[i], dt, n_sub, max_att, commands[i], noises[i],
                                 prev_actions[i], rw, design_bs[i], obs_low, obs_high,

@@ -23,7 +23,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from auv_env.dynamics.params import VehicleParams
 
@@ -149,8 +149,9 @@ def virtual_from_physical(top: float, bottom: float, port: float, starboard: flo
 
 # ---------------------------------------------------------------------------- kinetics
 @njit(cache=True)
-def _generalised_forces(s, pv, buoyancy_fraction, thrust, out):
-    """Right-hand side tau - C(nu) nu - g(eta) of the 6 body equations, written into out[0:6]."""
+def _generalised_forces(s, pv, buoyancy_fraction, thrust):
+    """Right-hand side tau - C(nu) nu - g(eta) of the 6 body equations, as a 6-tuple (the hot
+    path allocates nothing)."""
     q0, q1, q2, q3 = s[3], s[4], s[5], s[6]
     u, v, w, p, q, r = s[7], s[8], s[9], s[10], s[11], s[12]
     m, zg = pv[I_MASS], pv[I_ZG]
@@ -220,12 +221,8 @@ def _generalised_forces(s, pv, buoyancy_fraction, thrust, out):
     tm = pv[I_MUUDE] * uu * d_elev
     tn = pv[I_NUUDR] * uu * d_rud_eff
 
-    out[0] = tx + dx - crb0 - ca0 - g0
-    out[1] = ty + dy - crb1 - ca1 - g1
-    out[2] = tz + dz - crb2 - ca2 - g2
-    out[3] = tk + dk - crb3 - ca3 - g3
-    out[4] = tm + dm - crb4 - ca4 - g4
-    out[5] = tn + dn - crb5 - ca5
+    return (tx + dx - crb0 - ca0 - g0, ty + dy - crb1 - ca1 - g1, tz + dz - crb2 - ca2 - g2,
+            tk + dk - crb3 - ca3 - g3, tm + dm - crb4 - ca4 - g4, tn + dn - crb5 - ca5)
 
 
 @njit(cache=True)
@@ -253,13 +250,11 @@ def state_derivative(s, pv, buoyancy_fraction, thrust, fin_cmd, fin_time_constan
     ds[5] = 0.5 * (q3 * p + q0 * q - q1 * r)
     ds[6] = 0.5 * (-q2 * p + q1 * q + q0 * r)
     # kinetics: nu_dot = M^-1 (tau - C nu - g)
-    rhs = np.empty(6)
-    _generalised_forces(s, pv, buoyancy_fraction, thrust, rhs)
+    f0, f1, f2, f3, f4, f5 = _generalised_forces(s, pv, buoyancy_fraction, thrust)
     for i in range(6):
-        acc = 0.0
-        for j in range(6):
-            acc += pv[I_MINV + 6 * i + j] * rhs[j]
-        ds[7 + i] = acc
+        row = I_MINV + 6 * i
+        ds[7 + i] = (pv[row] * f0 + pv[row + 1] * f1 + pv[row + 2] * f2 + pv[row + 3] * f3
+                     + pv[row + 4] * f4 + pv[row + 5] * f5)
     for k in range(4):
         if fin_time_constant > 0.0:
             ds[13 + k] = (fin_cmd[k] - s[13 + k]) / fin_time_constant
@@ -304,10 +299,10 @@ def rk4_advance(s, pv, beta, thrust, fin_cmd, fin_time_constant, dt, n_substeps)
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def rk4_advance_batch(states, pvs, betas, thrusts, fin_cmds, fin_time_constants, dt, n_substeps, ok):
     """:func:`rk4_advance` for a batch: row i of every array is vehicle i; ``ok[i]`` is set."""
-    for i in range(states.shape[0]):
+    for i in prange(states.shape[0]):
         ok[i] = rk4_advance(states[i], pvs[i], betas[i], thrusts[i], fin_cmds[i],
                             fin_time_constants[i], dt, n_substeps)
 
