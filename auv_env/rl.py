@@ -213,16 +213,17 @@ def _parse_value(key: str, value: Any) -> Any:
 
 # ---------------------------------------------------------------------- training-reward shaping
 class TrackingRewardShaping(gym.Wrapper):
-    r"""Training-only reward shaping: a wide tracking kernel and a heavier fin-rate penalty.
+    r"""Training-only reward shaping: a wide tracking kernel and heavier fin penalties.
 
-    .. math:: r' = r + c \sum_i w_i e^{-|e_i| / \sigma_c} - k\, r_{smooth}
+    .. math:: r' = r + c \sum_i w_i e^{-|e_i| / \sigma_c} - k_s r_{smooth} - k_e r_{effort}
 
     with the env's own axis weights w = (roll, pitch, yaw) of ``RewardWeights``, e =
-    ``info["tracking_error"]`` and r_smooth = ``info["reward_smoothness"]`` (the env's
-    c_s * mean((a - a_prev)^2) term, so the total smoothness weight becomes (1 + k) c_s).
+    ``info["tracking_error"]``, r_smooth = ``info["reward_smoothness"]`` (the env's
+    c_s * mean((a - a_prev)^2) term, so the total smoothness weight becomes (1 + k_s) c_s) and
+    r_effort = ``info["reward_effort"]`` (c_a * mean(a^2); total weight (1 + k_e) c_a).
     The env's kernel (sigma = 0.1 rad) is flat beyond about 30 deg, so a 60 deg heading step
     gives almost no gradient; the wide kernel (sigma_c = 0.5 rad) does, while the env's narrow
-    kernel still sets the precision; k > 0 discourages bang-bang fin chatter.
+    kernel still sets the precision; k_s, k_e > 0 discourage bang-bang fin chatter.
 
     Applied after ``Monitor`` (by ``make_vec_env``'s ``wrapper_class`` and by the zoo's
     ``env_wrapper``) or, for the batched env, through :meth:`batch_reward` outside its monitor;
@@ -231,14 +232,16 @@ class TrackingRewardShaping(gym.Wrapper):
     :param env: an ``AUVAttitude-v0`` env
     :param coarse_weight: c, >= 0
     :param coarse_sigma_rad: sigma_c, rad, > 0
-    :param extra_smoothness: k, >= 0
+    :param extra_smoothness: k_s, >= 0
+    :param extra_effort: k_e, >= 0
     """
 
     def __init__(self, env: gym.Env, coarse_weight: float = 1.0, coarse_sigma_rad: float = 0.5,
-                 extra_smoothness: float = 0.0) -> None:
+                 extra_smoothness: float = 0.0, extra_effort: float = 0.0) -> None:
         super().__init__(env)
         for name, value in (("coarse_weight", coarse_weight),
-                            ("extra_smoothness", extra_smoothness)):
+                            ("extra_smoothness", extra_smoothness),
+                            ("extra_effort", extra_effort)):
             if not (np.isfinite(value) and value >= 0):
                 raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
         if not (np.isfinite(coarse_sigma_rad) and coarse_sigma_rad > 0):
@@ -247,23 +250,26 @@ class TrackingRewardShaping(gym.Wrapper):
         weights = env.unwrapped.reward_weights
         self.axis_weights = np.array([weights.roll, weights.pitch, weights.yaw])
         self.coarse_weight, self.coarse_sigma_rad = float(coarse_weight), float(coarse_sigma_rad)
-        self.extra_smoothness = float(extra_smoothness)
+        self.extra_smoothness, self.extra_effort = float(extra_smoothness), float(extra_effort)
 
-    def shaping(self, tracking_error: np.ndarray, reward_smoothness: np.ndarray) -> np.ndarray:
-        """r' - r for errors (..., 3) in rad and the env's smoothness terms (...)."""
+    def shaping(self, tracking_error: np.ndarray, reward_smoothness: np.ndarray,
+                reward_effort: np.ndarray) -> np.ndarray:
+        """r' - r for errors (..., 3) in rad and the env's smoothness and effort terms (...)."""
         error = np.abs(np.asarray(tracking_error, dtype=np.float64))
         bonus = np.exp(-error / self.coarse_sigma_rad) @ self.axis_weights
-        return self.coarse_weight * bonus - self.extra_smoothness * np.asarray(reward_smoothness)
+        return (self.coarse_weight * bonus - self.extra_smoothness * np.asarray(reward_smoothness)
+                - self.extra_effort * np.asarray(reward_effort))
 
     def step(self, action):
         obs, reward, terminated, truncated, info = self.env.step(action)
-        extra = float(self.shaping(info["tracking_error"], info["reward_smoothness"]))
+        extra = float(self.shaping(info["tracking_error"], info["reward_smoothness"],
+                                   info["reward_effort"]))
         return obs, float(reward) + extra, terminated, truncated, info
 
     def batch_reward(self, rewards: np.ndarray, info: dict[str, np.ndarray]) -> np.ndarray:
         """The same shaping for a batch (``auv_env.sb3_vec``): rewards (n,), batched info."""
         return np.asarray(rewards, dtype=np.float64) + self.shaping(
-            info["tracking_error"], info["reward_smoothness"])
+            info["tracking_error"], info["reward_smoothness"], info["reward_effort"])
 
 
 #: Wrappers a zoo entry may name in ``env_wrapper`` (the zoo's own format), by import path.

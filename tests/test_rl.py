@@ -1,0 +1,310 @@
+"""RL side: zoo hyperparameter files, training-reward shaping, shipped agents, raw-obs policy."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import auv_env
+from auv_env.rl import (
+    LinearSchedule,
+    RLPolicy,
+    TrackingRewardShaping,
+    ZeroPolicy,
+    evaluate_tracking,
+    load_agent,
+    load_hyperparams,
+    load_metadata,
+    make_env_wrapper,
+    parse_zoo_expression,
+    zoo_to_sb3,
+)
+
+torch = pytest.importorskip("torch")
+sb3 = pytest.importorskip("stable_baselines3")
+from stable_baselines3.common.env_util import make_vec_env  # noqa: E402
+from stable_baselines3.common.evaluation import evaluate_policy  # noqa: E402
+from stable_baselines3.common.vec_env import VecNormalize  # noqa: E402
+
+torch.set_num_threads(1)
+ROOT = Path(__file__).resolve().parents[1]
+HYPERPARAMS = ROOT / "hyperparams"
+AGENTS = ROOT / "agents"
+ALGOS = ("ppo", "sac")
+ENV_ID = auv_env.ENV_ID
+
+
+def _shipped(algo: str) -> Path:
+    directory = AGENTS / algo
+    if not (directory / "model.zip").is_file():
+        pytest.skip(f"no shipped agent in agents/{algo} yet (train: scripts/train_rl.py --train)")
+    return directory
+
+
+# ---------------------------------------------------------------------- zoo strings
+def test_parse_zoo_expression_literals_and_dict_calls():
+    value = parse_zoo_expression("dict(log_std_init=-1.0, net_arch=dict(pi=[64, 64], vf=[32]))")
+    assert value == {"log_std_init": -1.0, "net_arch": {"pi": [64, 64], "vf": [32]}}
+    assert parse_zoo_expression("{'norm_obs': True, 'norm_reward': False}") == {
+        "norm_obs": True, "norm_reward": False}
+    assert parse_zoo_expression("(1, 'step')") == (1, "step")
+
+
+def test_parse_zoo_expression_resolves_activations_only():
+    assert parse_zoo_expression("dict(activation_fn=nn.Tanh)")["activation_fn"] is torch.nn.Tanh
+    assert parse_zoo_expression("th.nn.ReLU") is torch.nn.ReLU
+
+
+@pytest.mark.parametrize("text", [
+    "__import__('os').system('true')", "dict(**x)", "nn.Module", "os.system", "[1, 2][0]",
+    "lambda: 1", "dict(a=open('f'))", "not an expression (",
+])
+def test_parse_zoo_expression_rejects_code(text):
+    with pytest.raises(ValueError, match="hyperparameter string"):
+        parse_zoo_expression(text)
+
+
+def test_linear_schedule_is_the_zoo_one():
+    config = zoo_to_sb3({"n_envs": 1, "n_timesteps": 10, "policy": "MlpPolicy",
+                         "learning_rate": "lin_3e-4", "clip_range": "lin_0.2"})
+    assert isinstance(config.algo_kwargs["learning_rate"], LinearSchedule)
+    for progress in (1.0, 0.5, 0.0):
+        assert config.algo_kwargs["learning_rate"](progress) == pytest.approx(3e-4 * progress)
+        assert config.algo_kwargs["clip_range"](progress) == pytest.approx(0.2 * progress)
+
+
+def test_zoo_to_sb3_normalize_forms_and_errors():
+    base = {"n_envs": 2, "n_timesteps": "1e3", "policy": "MlpPolicy", "gamma": 0.98}
+    assert zoo_to_sb3({**base, "normalize": True}).normalize == {
+        "norm_obs": True, "norm_reward": True, "gamma": 0.98}
+    assert zoo_to_sb3({**base, "normalize": False}).normalize == {}
+    assert zoo_to_sb3(base).n_timesteps == 1000
+    with pytest.raises(ValueError, match="missing 'policy'"):
+        zoo_to_sb3({"n_envs": 1, "n_timesteps": 10})
+    with pytest.raises(ValueError, match="not supported"):
+        zoo_to_sb3({**base, "frame_stack": 4})
+    with pytest.raises(ValueError, match="not allowed"):
+        zoo_to_sb3({**base, "env_wrapper": "gymnasium.wrappers.ClipAction"})
+
+
+# ---------------------------------------------------------------------- yml files
+@pytest.mark.parametrize("algo", ALGOS)
+def test_yml_parses_and_builds_the_model(algo):
+    entry = load_hyperparams(HYPERPARAMS / f"{algo}.yml", ENV_ID)
+    config = zoo_to_sb3(entry)
+    assert config.policy == "MlpPolicy"
+    assert config.normalize["norm_obs"] and config.normalize["norm_reward"]
+    assert config.normalize["gamma"] == entry["gamma"]
+    venv = VecNormalize(make_vec_env(ENV_ID, n_envs=config.n_envs, seed=0,
+                                     wrapper_class=make_env_wrapper(config.env_wrapper)),
+                        **config.normalize)
+    model = getattr(sb3, algo.upper())(config.policy, venv, device="cpu", seed=0,
+                                       **config.algo_kwargs)
+    assert model.gamma == pytest.approx(entry["gamma"])
+    net_arch = config.algo_kwargs["policy_kwargs"]["net_arch"]
+    hidden = net_arch["pi"] if isinstance(net_arch, dict) else net_arch
+    first = next(m for m in model.policy.modules() if isinstance(m, torch.nn.Linear))
+    assert (first.in_features, first.out_features) == (18, hidden[0])
+    venv.close()
+
+
+@pytest.mark.parametrize("algo", ALGOS)
+def test_yml_without_the_env_id_is_an_error(algo):
+    with pytest.raises(ValueError, match="no entry env_id='Pendulum-v1'"):
+        load_hyperparams(HYPERPARAMS / f"{algo}.yml", "Pendulum-v1")
+
+
+# ---------------------------------------------------------------------- shaping wrapper
+SHAPING = {"coarse_weight": 0.7, "coarse_sigma_rad": 0.4, "extra_smoothness": 2.0,
+           "extra_effort": 3.0}
+
+
+def test_shaping_adds_exactly_its_terms_and_monitor_sees_the_env_reward():
+    """r' - r = c sum_i w_i exp(-|e_i|/sigma_c) - k_s r_smooth - k_e r_effort, step by step;
+    the Monitor sits inside the wrapper and records the env reward."""
+    plain = gym.make(ENV_ID)
+    wrapper = make_env_wrapper([{"auv_env.rl.TrackingRewardShaping": SHAPING}])
+    shaped = make_vec_env(ENV_ID, n_envs=1, seed=3, wrapper_class=wrapper)
+    shaped.reset()
+    plain.reset(seed=3)
+    w = np.array([0.2, 0.4, 0.4])          # the env's default axis weights (RewardWeights)
+    rng = np.random.default_rng(0)
+    for _ in range(30):
+        action = rng.uniform(-1, 1, size=3).astype(np.float32)
+        _, reward, _, _, info = plain.step(action)
+        _, shaped_reward, _, _ = shaped.step(action[None])
+        bonus = 0.7 * float(w @ np.exp(-np.abs(info["tracking_error"]) / 0.4))
+        expected = reward + bonus - 2.0 * info["reward_smoothness"] - 3.0 * info["reward_effort"]
+        assert shaped_reward[0] == pytest.approx(expected, rel=1e-6, abs=1e-6)
+    monitor = shaped.envs[0].env
+    assert monitor.rewards[-1] == pytest.approx(reward, abs=1e-6)
+    shaped.close()
+
+
+def test_shaping_batch_reward_equals_the_per_env_shaping():
+    env = TrackingRewardShaping(gym.make(ENV_ID), **SHAPING)
+    rng = np.random.default_rng(1)
+    errors, smooth = rng.normal(size=(6, 3)), rng.uniform(0, 0.4, size=6)
+    effort, rewards = rng.uniform(0, 0.05, size=6), rng.uniform(-0.1, 1, size=6)
+    batch = env.batch_reward(rewards, {"tracking_error": errors, "reward_smoothness": smooth,
+                                       "reward_effort": effort})
+    single = [r + float(env.shaping(e, s, a))
+              for r, e, s, a in zip(rewards, errors, smooth, effort, strict=True)]
+    np.testing.assert_allclose(batch, single, rtol=1e-12)
+
+
+@pytest.mark.parametrize("kwargs", [{"coarse_weight": -1.0}, {"coarse_sigma_rad": 0.0},
+                                    {"extra_smoothness": float("nan")}, {"extra_effort": -2.0}])
+def test_shaping_rejects_bad_arguments(kwargs):
+    with pytest.raises(ValueError, match=next(iter(kwargs))):
+        TrackingRewardShaping(gym.make(ENV_ID), **kwargs)
+
+
+def test_batched_training_env_accepts_the_shaping():
+    sb3_vec = pytest.importorskip("auv_env.sb3_vec")
+    wrapper = make_env_wrapper([{"auv_env.rl.TrackingRewardShaping": SHAPING}])
+    batched = sb3_vec.make_sb3_vec_env(2, seed=3, wrapper_class=wrapper)
+    dummy = make_vec_env(ENV_ID, n_envs=2, seed=3, wrapper_class=wrapper)
+    np.testing.assert_allclose(batched.reset(), dummy.reset(), atol=1e-6)
+    actions = np.random.default_rng(2).uniform(-1, 1, size=(2, 3)).astype(np.float32)
+    for _ in range(5):
+        _, r_batched, _, _ = batched.step(actions)
+        _, r_dummy, _, _ = dummy.step(actions)
+        np.testing.assert_allclose(r_batched, r_dummy, rtol=1e-5, atol=1e-6)
+    batched.close()
+    dummy.close()
+
+
+# ---------------------------------------------------------------------- smoke training
+@pytest.mark.parametrize("algo", ALGOS)
+def test_tiny_training_runs(algo):
+    venv = VecNormalize(make_vec_env(ENV_ID, n_envs=2, seed=0))
+    kwargs = {"n_steps": 64, "batch_size": 64} if algo == "ppo" else {
+        "learning_starts": 64, "batch_size": 32, "buffer_size": 1_000}
+    model = getattr(sb3, algo.upper())("MlpPolicy", venv, device="cpu", seed=0, **kwargs)
+    model.learn(256)
+    assert model.num_timesteps >= 256
+    assert np.all(np.isfinite(venv.obs_rms.mean)) and venv.obs_rms.count > 256
+    venv.close()
+
+
+# ---------------------------------------------------------------------- shipped agents
+@pytest.mark.parametrize("algo", ALGOS)
+def test_shipped_agent_files_and_metadata(algo):
+    directory = _shipped(algo)
+    meta = load_metadata(directory)
+    assert meta["algo"] == algo and meta["env_id"] == ENV_ID
+    for key in ("seed", "timesteps", "wall_time_s", "hardware", "hyperparameters", "versions",
+                "final_eval"):
+        assert key in meta, key
+    assert meta["timesteps"] > 0 and meta["wall_time_s"] > 0
+    total = sum(p.stat().st_size for p in directory.iterdir())
+    assert total < 5e6 / len(ALGOS)
+    final = meta["final_eval"]
+    assert final[algo]["mean_reward"] > final["zero_action"]["mean_reward"]
+    assert final[algo]["mean_reward"] > final["random_action"]["mean_reward"]
+
+
+@pytest.mark.parametrize("algo", ALGOS)
+def test_shipped_agent_reproduces_its_recorded_evaluation(algo):
+    """The metrics in metadata.json are those of the shipped files (raw obs through RLPolicy),
+    and the shipped model names no TensorBoard directory of the training machine."""
+    directory = _shipped(algo)
+    final = load_metadata(directory)["final_eval"]
+    policy = RLPolicy.load(algo, directory)
+    assert policy.model.tensorboard_log is None
+    summary = evaluate_tracking(policy, final["seeds"], duration_s=final["duration_s"]).summary()
+    for key in ("mean_reward", "mean_abs_pitch_error_deg", "mean_abs_yaw_error_deg"):
+        assert summary[key] == pytest.approx(final[algo][key], rel=1e-3), key
+
+
+@pytest.mark.parametrize("algo", ALGOS)
+def test_rl_policy_on_raw_obs_matches_sb3_on_normalised_obs(algo):
+    model, vec_normalize = load_agent(algo, _shipped(algo))
+    assert not vec_normalize.training and not vec_normalize.norm_reward
+    policy = RLPolicy(model, vec_normalize)
+    env = gym.make(ENV_ID)
+    raw = np.stack([env.reset(seed=s)[0] for s in range(5)])
+    batch, _ = policy.predict(raw, deterministic=True)
+    assert batch.shape == (5, 3) and batch.dtype == np.float32
+    assert np.all(np.abs(batch) <= 1.0)
+    expected, _ = model.predict(vec_normalize.normalize_obs(raw), deterministic=True)
+    np.testing.assert_allclose(batch, expected, rtol=1e-6, atol=1e-6)
+    single, _ = policy.predict(raw[0], deterministic=True)
+    assert single.shape == (3,)
+    np.testing.assert_allclose(single, expected[0], rtol=1e-6, atol=1e-6)
+    with pytest.raises(ValueError, match="last dimension"):
+        policy.predict(raw[:, :17])
+
+
+@pytest.mark.parametrize("algo", ALGOS)
+def test_rl_policy_plugs_into_evaluate_policy_on_raw_obs(algo):
+    policy = RLPolicy.load(algo, _shipped(algo))
+    env = gym.make(ENV_ID, max_episode_steps=50)      # a shortened episode (5 s)
+    returns, lengths = evaluate_policy(policy, env, n_eval_episodes=1,
+                                       return_episode_rewards=True)
+    assert lengths == [50]
+    assert np.isfinite(returns[0]) and -0.15 * 50 <= returns[0] <= 50
+    metrics = evaluate_tracking(policy, [7, 8], duration_s=5.0)
+    assert len(metrics.returns) == 2 and np.all(np.isfinite(metrics.returns))
+
+
+def test_evaluate_tracking_zero_policy_errors_follow_the_trace():
+    """With zero fins and a scripted constant command, the reported mean |errors| are the time
+    means of |info['tracking_error']| of the same episode rolled out by hand."""
+    options = {"commands": [[0.0, 0.0, 0.1, 0.3]], "duration_s": 3.0}
+    env = gym.make(ENV_ID)
+    env.reset(seed=5, options=options)
+    errors, total = [], 0.0
+    for _ in range(30):
+        _, reward, _, _, info = env.step(np.zeros(3, np.float32))
+        errors.append(np.abs(info["tracking_error"][1:3]))
+        total += reward
+
+    class Scripted(ZeroPolicy):
+        pass
+
+    import auv_env.rl as rl
+
+    metrics = rl.TrackingMetrics(*zip(*[rl._episode(gym.make(ENV_ID), Scripted(), 5, options,
+                                                    True)], strict=True))
+    assert metrics.returns[0] == pytest.approx(total)
+    np.testing.assert_allclose([metrics.pitch_error_deg[0], metrics.yaw_error_deg[0]],
+                               np.rad2deg(np.mean(errors, axis=0)))
+    with pytest.raises(ValueError, match="seeds"):
+        evaluate_tracking(ZeroPolicy(), [])
+
+
+# ---------------------------------------------------------------------- the script
+def _script():
+    spec = importlib.util.spec_from_file_location("train_rl", ROOT / "scripts" / "train_rl.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_script_trains_ships_and_reports(tmp_path):
+    script = _script()
+    code = script.main(["--train", "--algo", "ppo", "--timesteps", "512", "--n-envs", "2",
+                        "--eval-freq", "512", "--eval-episodes", "1", "--checkpoint-freq", "512",
+                        "--out", str(tmp_path / "agents"), "--run-dir", str(tmp_path / "runs"),
+                        "--report-seeds", "1", "--vec", "dummy"])
+    assert code == 0
+    shipped = tmp_path / "agents" / "ppo"
+    assert {p.name for p in shipped.iterdir()} == {"model.zip", "vecnormalize.pkl",
+                                                   "metadata.json"}
+    meta = json.loads((shipped / "metadata.json").read_text())
+    assert meta["timesteps"] >= 512 and meta["n_envs"] == 2 and meta["seed"] == 0
+    assert meta["shipped_model"]["which"] == "best"
+    assert (tmp_path / "runs" / "ppo_s0" / "checkpoints").is_dir()
+    assert any((tmp_path / "runs" / "ppo_s0" / "tb").iterdir())
+    # without --train it only reports what is shipped
+    assert script.main(["--algo", "ppo", "--out", str(tmp_path / "agents"),
+                        "--report-seeds", "1"]) == 0
+    assert script.main(["--algo", "sac", "--out", str(tmp_path / "agents"),
+                        "--report-seeds", "1"]) == 1
