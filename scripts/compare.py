@@ -1,0 +1,309 @@
+"""Compare RKHS-MRAC, classical MRAC, fixed gain, PPO and SAC on the same seeded episodes.
+
+Every controller runs through one evaluation loop (``auv_env.evaluation.run_episode``) on the
+same raw observations, fin limits, sensor noise and seeds; the metrics are those of
+``auv_env.evaluation.METRIC_DOC``. Results: ``metrics.csv`` (one row per run), ``summary.json``
+(mean and std over seeds), ``table.md``, ``traces.npz`` and the figures ``fig_*.png``.
+
+    python scripts/compare.py --quick          # short version of everything (< ~3 min)
+    python scripts/compare.py                  # the full comparison (see README for its wall time)
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import gymnasium as gym  # noqa: E402
+import numpy as np  # noqa: E402
+
+import auv_env  # noqa: E402, F401
+from auv_env.evaluation import METRIC_DOC, episode_metrics, run_episode  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@dataclass
+class Args:
+    """Command-line arguments."""
+
+    out: Path = ROOT / "results"          # where results go
+    quick: bool = False                   # short episodes, one seed, small sweep
+    seeds: int = 3                        # seeds per (controller, scenario)
+    controllers: list[str] = field(default_factory=list)   # subset (default: all available)
+    scenarios: list[str] = field(default_factory=list)     # subset (default: all)
+    agents: Path = ROOT / "agents"        # shipped RL agents
+    sweep: list[int] = field(default_factory=lambda: [243, 729, 1458, 4374])
+
+
+def parse_args(argv: list[str] | None = None) -> Args:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--out", type=Path, default=Args.out, help="output directory (default: results/)")
+    p.add_argument("--quick", action="store_true", help="short version of everything (smoke test)")
+    p.add_argument("--seeds", type=int, default=3, help="seeds per controller and scenario")
+    p.add_argument("--controllers", nargs="*", default=[], help=f"subset of {list(CONTROLLERS)}")
+    p.add_argument("--scenarios", nargs="*", default=[], help=f"subset of {list(SCENARIOS)}")
+    p.add_argument("--agents", type=Path, default=Args.agents, help="directory of the shipped agents")
+    p.add_argument("--sweep", type=int, nargs="*", default=[243, 729, 1458, 4374],
+                   help="numbers of kernel centres for the Fig. 1 sweep (empty: skip)")
+    ns = p.parse_args(argv)
+    if ns.seeds < 1:
+        p.error(f"--seeds must be >= 1, got {ns.seeds}")
+    for name in ns.controllers:
+        if name not in CONTROLLERS:
+            p.error(f"--controllers: unknown {name!r}; choose from {list(CONTROLLERS)}")
+    for name in ns.scenarios:
+        if name not in SCENARIOS:
+            p.error(f"--scenarios: unknown {name!r}; choose from {list(SCENARIOS)}")
+    return Args(out=ns.out, quick=ns.quick, seeds=ns.seeds, controllers=ns.controllers,
+                scenarios=ns.scenarios, agents=ns.agents, sweep=ns.sweep)
+
+
+# ----------------------------------------------------------------------------- scenarios
+#: name -> (env kwargs, reset options, description). The last four are out of distribution for
+#: the RL agents (trained on ``random`` with the nominal vt690_rev12, +-1 % buoyancy, no noise).
+SCENARIOS: dict[str, tuple[dict, dict, str]] = {
+    "paper-exp1": (dict(scenario="paper-exp1"), {}, "paper experiment 1: +-5 deg pitch, +-10 deg yaw, +1 %"),
+    "paper-exp2": (dict(scenario="paper-exp2"), {}, "experiment 2: buoyancy +1 % -> -1 % at 650 s"),
+    "random": (dict(scenario="random"), {}, "the RL training distribution (random steps and events)"),
+    "buoyancy-2pct": (dict(scenario="paper-exp2"), {"buoyancy": [[0.0, 0.02], [650.0, -0.02]]},
+                      "OOD: +2 % -> -2 % at 650 s"),
+    "vt690-avl": (dict(scenario="paper-exp2", vehicle="vt690_avl"), {},
+                  "OOD: the AVL coefficient set as a different vehicle"),
+    "hydro-30pct": (dict(scenario="paper-exp2", hydro_perturbation=0.3), {},
+                    "OOD: every hydrodynamic coefficient x U(0.7, 1.3), per seed"),
+    "sensor-noise": (dict(scenario="paper-exp2", sensor_noise=2.0), {},
+                     "OOD: sensor noise 0.4 deg, 0.4 deg/s, 0.02 m/s (1 sigma)"),
+}
+
+
+# ----------------------------------------------------------------------------- controllers
+def _mrac(kind: str, **settings):
+    def build(env, args: Args):
+        import controllers
+
+        cls = {"rkhs": controllers.RKHSMRAC, "classic": controllers.ClassicMRAC,
+               "fixed": controllers.FixedGain}[kind]
+        return cls.from_env(env, **settings)
+    return build
+
+
+def _rl(algo: str):
+    def build(env, args: Args):
+        from auv_env.rl import RLPolicy
+
+        directory = args.agents / algo
+        if not (directory / "model.zip").exists():
+            raise FileNotFoundError(f"no shipped {algo} agent in {directory} (train: scripts/train_rl.py --train)")
+        return RLPolicy.load(algo, directory)
+    return build
+
+
+CONTROLLERS = {
+    "rkhs-mrac (paper)": _mrac("rkhs", n_centers=1458),
+    # best of a small search on shortened paper-exp2 and random episodes (README, "Tuning"):
+    # the paper's grid and kernel with a 4x larger adaptation gain gamma_f
+    "rkhs-mrac (best)": _mrac("rkhs", n_centers=1458, gamma_f=80.0),
+    "classic-mrac": _mrac("classic"),
+    "fixed-gain": _mrac("fixed"),
+    "ppo": _rl("ppo"),
+    "sac": _rl("sac"),
+}
+
+
+def _function_estimate(policy, state, obs):
+    """f_hat at the current kernel input, with the state the policy will use next (f_hat = 0
+    before the first step, as the coefficients start at zero)."""
+    if state is None:
+        return np.zeros(3)
+    return policy.f_hat(state, policy.kernel_input(obs))
+
+
+def _has_f_hat(policy) -> bool:
+    return getattr(policy, "basis", None) is not None
+
+
+def reference_matrices():
+    """The common reference model (the MRAC controllers' default reference model (7), exactly
+    discretised over the 0.1 s step) as (A_d, B_d): every controller is measured against it."""
+    import controllers
+
+    env = gym.make("AUVAttitude-v0")
+    reference = controllers.FixedGain.from_env(env).discrete_reference
+    return reference.a_d, reference.b_d_r
+
+
+# ----------------------------------------------------------------------------- running
+def _shorten(scen: str, options: dict, duration: float | None) -> dict:
+    """Options for a shortened run (``--quick``): the buoyancy change moves to mid-run."""
+    if duration is None:
+        return options
+    options["duration_s"] = 200.0 if scen == "random" else duration
+    if scen not in ("paper-exp1", "random"):
+        before, after = (options["buoyancy"][0][1], options["buoyancy"][-1][1]) if "buoyancy" in options \
+            else (0.01, -0.01)
+        options["buoyancy"] = [[0.0, before], [duration / 2, after]]
+    return options
+
+
+def run_all(args: Args) -> tuple[list[dict], dict]:
+    duration = 300.0 if args.quick else None
+    seeds = list(range(1 if args.quick else args.seeds))
+    names = args.controllers or list(CONTROLLERS)
+    scen_names = args.scenarios or list(SCENARIOS)
+    a_d, b_d = reference_matrices()
+    rows, traces = [], {}
+    for scen in scen_names:
+        env_kwargs, options, _ = SCENARIOS[scen]
+        options = _shorten(scen, dict(options), duration)
+        for name in names:
+            for seed in seeds:
+                env = gym.make("AUVAttitude-v0", **env_kwargs)
+                try:
+                    policy = CONTROLLERS[name](env, args)
+                except FileNotFoundError as err:
+                    print(f"  skip {name}: {err}", file=sys.stderr)
+                    break
+                est = _function_estimate if _has_f_hat(policy) else None
+                t0 = time.perf_counter()
+                trace = run_episode(env, policy, seed=seed, options=options, function_estimate=est)
+                wall = time.perf_counter() - t0
+                m = episode_metrics(trace, a_d, b_d)
+                rows.append({"scenario": scen, "controller": name, "seed": seed, "wall_s": wall, **m})
+                if seed == 0:
+                    traces[(scen, name)] = trace
+                print(f"{scen:14s} {name:18s} seed {seed}: ||e|| {m['mean_error_norm_ref']:.4f} "
+                      f"rms pitch {m['rms_pitch_deg']:.2f} yaw {m['rms_yaw_deg']:.2f} deg "
+                      f"({wall:.1f} s)", flush=True)
+                env.close()
+    return rows, traces
+
+
+def centers_sweep(args: Args, a_d, b_d) -> list[dict]:
+    """Fig. 1: average state and function error norms against the number of centres."""
+    import controllers
+
+    duration = 300.0 if args.quick else None
+    sweep = [n for n in args.sweep if not (args.quick and n > 1458)]
+    out = []
+    for n in sweep:
+        env = gym.make("AUVAttitude-v0", scenario="paper-exp1")
+        policy = controllers.RKHSMRAC.from_env(env, n_centers=n)
+        options = {"duration_s": duration} if duration else {}
+        trace = run_episode(env, policy, seed=0, options=options, function_estimate=_function_estimate)
+        m = episode_metrics(trace, a_d, b_d)
+        out.append({"n_centers": policy.n_centres, "mean_error_norm_ref": m["mean_error_norm_ref"],
+                    "mean_function_error": m["mean_function_error"],
+                    "compute_us_per_step": m["compute_us_per_step"]})
+        print(f"sweep N={policy.n_centres}: ||e|| {m['mean_error_norm_ref']:.4f}, "
+              f"||f~|| {m['mean_function_error']:.4f}", flush=True)
+    return out
+
+
+# ----------------------------------------------------------------------------- outputs
+def summarise(rows: list[dict]) -> dict:
+    summary: dict = {}
+    for row in rows:
+        key = f"{row['scenario']}|{row['controller']}"
+        summary.setdefault(key, {k: [] for k in METRIC_DOC})
+        for k in METRIC_DOC:
+            summary[key][k].append(row[k])
+    out = {}
+    for key, metrics in summary.items():
+        scen, ctrl = key.split("|")
+        out.setdefault(scen, {})[ctrl] = {
+            k: {"mean": float(np.nanmean(v)) if np.any(np.isfinite(v)) else float("nan"),
+                "std": float(np.nanstd(v)) if np.any(np.isfinite(v)) else float("nan"), "n": len(v)}
+            for k, v in metrics.items()
+        }
+    return out
+
+
+TABLE_METRICS = ["mean_error_norm_ref", "rms_pitch_deg", "rms_yaw_deg", "overshoot_pitch_pct",
+                 "settling_yaw_s", "event_peak_pitch_dev_deg", "event_recovery_s", "rms_fin_deg",
+                 "saturated_fraction", "mean_function_error", "compute_us_per_step"]
+
+
+def _fmt(stat: dict) -> str:
+    mean, std = stat["mean"], stat["std"]
+    if not np.isfinite(mean):
+        return "-"
+    digits = 4 if abs(mean) < 1 else 2 if abs(mean) < 100 else 0
+    return f"{mean:.{digits}f} ± {std:.{digits}f}" if stat["n"] > 1 else f"{mean:.{digits}f}"
+
+
+def write_table(summary: dict, path: Path, training_note: str) -> None:
+    lines = ["# RKHS-MRAC vs PPO/SAC on AUVAttitude-v0", "",
+             "Mean ± std over seeds (std 0 where the scenario and controller are deterministic). "
+             "Lower is better for every column. Units and definitions: `auv_env.evaluation.METRIC_DOC`.",
+             "", training_note, ""]
+    for scen, ctrls in summary.items():
+        lines += [f"## {scen}: {SCENARIOS[scen][2]}", "",
+                  "| controller | " + " | ".join(TABLE_METRICS) + " |",
+                  "|---" * (len(TABLE_METRICS) + 1) + "|"]
+        best = {}
+        for metric in TABLE_METRICS:
+            vals = {c: s[metric]["mean"] for c, s in ctrls.items() if np.isfinite(s[metric]["mean"])}
+            if vals and metric not in ("compute_us_per_step",):
+                best[metric] = min(vals, key=vals.get)
+        for ctrl, stats in ctrls.items():
+            cells = []
+            for metric in TABLE_METRICS:
+                cell = _fmt(stats[metric])
+                cells.append(f"**{cell}**" if best.get(metric) == ctrl else cell)
+            lines.append(f"| {ctrl} | " + " | ".join(cells) + " |")
+        lines.append("")
+    path.write_text("\n".join(lines))
+
+
+def training_note(args: Args) -> str:
+    notes = []
+    for algo in ("ppo", "sac"):
+        meta = args.agents / algo / "metadata.json"
+        if meta.exists():
+            data = json.loads(meta.read_text())
+            notes.append(f"{algo.upper()}: {data.get('total_timesteps', '?')} env steps, "
+                         f"{data.get('wall_time_s', float('nan')) / 60:.0f} min of training on "
+                         f"{data.get('hardware', 'CPU')}, seed {data.get('seed', '?')}")
+    mrac = "MRAC controllers: no training (they adapt online within each episode, from the design model)."
+    return "Training compute: " + ("; ".join(notes) if notes else "no RL agents found") + ". " + mrac
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+    t_start = time.perf_counter()
+    rows, traces = run_all(args)
+    a_d, b_d = reference_matrices()
+    sweep = centers_sweep(args, a_d, b_d) if args.sweep else []
+    summary = summarise(rows)
+    with open(args.out / "metrics.csv", "w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    wall = time.perf_counter() - t_start
+    (args.out / "summary.json").write_text(json.dumps(
+        {"summary": summary, "centers_sweep": sweep, "wall_time_s": wall, "quick": args.quick,
+         "metric_doc": METRIC_DOC, "scenarios": {k: v[2] for k, v in SCENARIOS.items()}}, indent=1))
+    write_table(summary, args.out / "table.md", training_note(args))
+    np.savez_compressed(args.out / "traces.npz", **{
+        f"{scen}|{ctrl}|{k}": v for (scen, ctrl), tr in traces.items() for k, v in tr.to_arrays().items()})
+    from figures import make_figures
+
+    make_figures(traces, sweep, a_d, b_d, args.out)
+    print(f"\nwrote {args.out}/table.md, summary.json, metrics.csv, traces.npz, fig_*.png")
+    print(f"wall time {wall:.1f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    raise SystemExit(main())

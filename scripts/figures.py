@@ -1,0 +1,123 @@
+"""Figures in the style of the paper's Figs. 1-7, from the comparison's traces."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from auv_env.evaluation import reference_response  # noqa: E402
+
+DEG = np.pi / 180.0
+
+
+def _axis_figure(traces: dict, scen: str, axis: int, label: str, path: Path) -> None:
+    fig, ax = plt.subplots(figsize=(9, 3.6))
+    first = None
+    for (s, ctrl), tr in traces.items():
+        if s != scen:
+            continue
+        ax.plot(tr.time_s, tr.attitude[:, axis] / DEG, lw=1.0, label=ctrl)
+        first = tr
+    if first is None:
+        plt.close(fig)
+        return
+    ax.plot(first.time_s, first.command[:, axis] / DEG, "k:", lw=1.2, label="command")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel(f"{label} (deg)")
+    ax.set_title(f"{scen}: vehicle {label}")
+    ax.legend(fontsize=7, ncol=4, loc="upper right")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _error_figure(traces: dict, scen: str, a_d, b_d, path: Path) -> None:
+    fig, (ax_e, ax_f) = plt.subplots(2, 1, figsize=(9, 5.5), sharex=True)
+    found = False
+    for (s, ctrl), tr in traces.items():
+        if s != scen:
+            continue
+        found = True
+        x = np.concatenate([tr.attitude, tr.rates], axis=1)
+        err = np.linalg.norm(x - reference_response(tr, a_d, b_d), axis=1)
+        ax_e.plot(tr.time_s, err, lw=0.9, label=ctrl)
+        if tr.f_hat is not None:
+            ax_f.plot(tr.time_s, np.linalg.norm(tr.f_hat - tr.f_true, axis=1), lw=0.9, label=ctrl)
+    if not found:
+        plt.close(fig)
+        return
+    ax_e.set_ylabel("||e|| = ||x - x_r||")
+    ax_e.set_title(f"{scen}: state error norm and function error norm")
+    ax_e.legend(fontsize=7, ncol=3)
+    ax_f.set_ylabel("||f_hat - f|| (rad)")
+    ax_f.set_xlabel("time (s)")
+    ax_f.legend(fontsize=7)
+    for ax in (ax_e, ax_f):
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _event_figure(traces: dict, scen: str, a_d, b_d, path: Path) -> None:
+    fig, ax = plt.subplots(figsize=(9, 3.6))
+    found = False
+    for (s, ctrl), tr in traces.items():
+        if s != scen:
+            continue
+        events = np.flatnonzero(np.abs(np.diff(tr.buoyancy)) > 1e-12) + 1
+        if events.size == 0:
+            continue
+        found = True
+        k0 = events[0]
+        t = tr.time_s - tr.time_s[k0]
+        window = (t > -60) & (t < 200)
+        dev = (tr.attitude[:, 1] - reference_response(tr, a_d, b_d)[:, 1]) / DEG
+        ax.plot(t[window], dev[window], lw=1.0, label=ctrl)
+    if not found:
+        plt.close(fig)
+        return
+    ax.axvline(0.0, color="k", lw=0.8)
+    ax.set_xlabel("time after the buoyancy change (s)")
+    ax.set_ylabel("pitch - reference model (deg)")
+    ax.set_title(f"{scen}: before and after the buoyancy change")
+    ax.legend(fontsize=7, ncol=3)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _centers_figure(sweep: list[dict], path: Path) -> None:
+    if not sweep:
+        return
+    n = [row["n_centers"] for row in sweep]
+    fig, ax = plt.subplots(figsize=(6, 3.6))
+    ax.plot(n, [row["mean_error_norm_ref"] for row in sweep], "o-", label="average ||e||")
+    ax.plot(n, [row["mean_function_error"] for row in sweep], "s-", label="average ||f_hat - f||")
+    ax.set_xscale("log")
+    ax.set_xlabel("number of kernel centres N")
+    ax.set_ylabel("error norm")
+    ax.set_title("paper-exp1: error against the number of centres (Fig. 1)")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def make_figures(traces: dict, sweep: list[dict], a_d, b_d, out: Path) -> None:
+    """Write fig_pitch_*, fig_yaw_*, fig_errors_*, fig_event_* and fig_centers.png into ``out``."""
+    out = Path(out)
+    for scen in ("paper-exp1", "paper-exp2"):
+        _axis_figure(traces, scen, 1, "pitch", out / f"fig_pitch_{scen}.png")
+        _axis_figure(traces, scen, 2, "yaw", out / f"fig_yaw_{scen}.png")
+        _error_figure(traces, scen, a_d, b_d, out / f"fig_errors_{scen}.png")
+    _event_figure(traces, "paper-exp2", a_d, b_d, out / "fig_event_paper-exp2.png")
+    _centers_figure(sweep, out / "fig_centers.png")
