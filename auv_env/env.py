@@ -11,14 +11,21 @@ import numpy as np
 from gymnasium import spaces
 
 from auv_env.dynamics.analysis import design_model, trim
-from auv_env.dynamics.model import STATE_DIM, make_state, pack_params, rk4_advance
+from auv_env.dynamics.model import STATE_DIM, make_state, pack_params
 from auv_env.dynamics.params import VehicleParams, vehicle_params
 from auv_env.fins import mix_and_clip, unmix
-from auv_env.kernel import INFO_DIM, INFO_SLICES, control_step, diagnostics, pack_reward, write_observation
+from auv_env.kernel import (
+    INFO_DIM,
+    INFO_SLICES,
+    control_step,
+    diagnostics,
+    pack_reward,
+    write_observation,
+)
 from auv_env.task.observation import NOISE_STD, OBS_DIM, OBS_NAMES, measure, observation_bounds
 from auv_env.task.reward import RewardWeights
 from auv_env.task.scenarios import SCENARIOS, Scenario, make_scenario
-from auv_env.task.schedules import PiecewiseConstant, wrap_angle
+from auv_env.task.schedules import PiecewiseConstant
 
 __all__ = ["AUVAttitudeEnv"]
 
@@ -164,7 +171,9 @@ class AUVAttitudeEnv(gym.Env):
         super().__init__()
         self.nominal_params = vehicle_params(vehicle)
         if scenario not in SCENARIOS:
-            raise ValueError(f"scenario={scenario!r} is not known; valid scenarios: {list(SCENARIOS)}")
+            raise ValueError(
+                f"scenario={scenario!r} is not known; valid scenarios: {list(SCENARIOS)}"
+            )
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
                 f"render_mode={render_mode!r} is not supported; use one of {self.metadata['render_modes']} or None"
@@ -177,7 +186,10 @@ class AUVAttitudeEnv(gym.Env):
             raise ValueError(
                 f"physics_dt={physics_dt!r} must divide control_dt={control_dt!r} into a whole number of steps"
             )
-        for name, value in (("fin_time_constant", fin_time_constant), ("sensor_noise", sensor_noise)):
+        for name, value in (
+            ("fin_time_constant", fin_time_constant),
+            ("sensor_noise", sensor_noise),
+        ):
             if not (np.isfinite(value) and value >= 0):
                 raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
         if not (0.0 <= hydro_perturbation < 1.0):
@@ -240,11 +252,25 @@ class AUVAttitudeEnv(gym.Env):
         ok = measure(self._state, self._pv, self._beta, self._thrust, self._meas)
         assert ok, "initial attitude is singular"
         self._obs = np.empty(OBS_DIM, dtype=np.float32)
-        write_observation(self._meas, self._command, self._draw_noise(), self._prev_action,
-                          self._obs_low, self._obs_high, self._obs)
+        write_observation(
+            self._meas,
+            self._command,
+            self._draw_noise(),
+            self._prev_action,
+            self._obs_low,
+            self._obs_high,
+            self._obs,
+        )
         diag = np.zeros(INFO_DIM)
-        diagnostics(self._state, self._meas, self._command, unmix(self._state[13:17]),
-                    self.fin_limit_rad, self._design_b, diag)
+        diagnostics(
+            self._state,
+            self._meas,
+            self._command,
+            unmix(self._state[13:17]),
+            self.fin_limit_rad,
+            self._design_b,
+            diag,
+        )
         diag[INFO_SLICES["numerical_ok"]] = diag[INFO_SLICES["envelope_ok"]] = 1.0
         self._history = []
         info = self._info(diag, buoyancy_event=False, command_changed=False)
@@ -262,10 +288,26 @@ class AUVAttitudeEnv(gym.Env):
         buoyancy_event = self._advance_schedule("buoyancy", t_next)
         diag = np.empty(INFO_DIM)
         valid = control_step(
-            self._state, self._pv, beta_during, self._thrust, action, self.fin_limit_rad,
-            self.fin_time_constant, self.physics_dt, self.n_substeps, self.max_attitude_rad,
-            self._command, self._draw_noise(), self._prev_action, self._reward_vec,
-            self._design_b, self._obs_low, self._obs_high, self._meas, self._obs, diag,
+            self._state,
+            self._pv,
+            beta_during,
+            self._thrust,
+            action,
+            self.fin_limit_rad,
+            self.fin_time_constant,
+            self.physics_dt,
+            self.n_substeps,
+            self.max_attitude_rad,
+            self._command,
+            self._draw_noise(),
+            self._prev_action,
+            self._reward_vec,
+            self._design_b,
+            self._obs_low,
+            self._obs_high,
+            self._meas,
+            self._obs,
+            diag,
         )
         self._time = t_next
         terminated = not valid
@@ -279,21 +321,26 @@ class AUVAttitudeEnv(gym.Env):
 
     def render(self):
         if self.render_mode is None:
-            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
+            gym.logger.warn(
+                "render() called without a render_mode; pass render_mode='rgb_array' or 'human'"
+            )
             return None
         from auv_env.render import AttitudeRenderer
 
         if self._renderer is None:
             self._renderer = AttitudeRenderer(self.render_mode, self.metadata["render_fps"])
-        return self._renderer.draw(self._meas[0:3], self._command, self._history,
-                                   self._prev_action, self._time)
+        return self._renderer.draw(
+            self._meas[0:3], self._command, self._history, self._prev_action, self._time
+        )
 
     def close(self):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
 
-    def new_episode(self, rng: np.random.Generator, options: dict[str, Any] | None = None) -> Episode:
+    def new_episode(
+        self, rng: np.random.Generator, options: dict[str, Any] | None = None
+    ) -> Episode:
         """Draw one episode's scenario, vehicle and initial state from ``rng`` (used by ``reset``
         and by the batched vector env, so that both start episodes identically)."""
         scenario = make_scenario(self.scenario_name, rng, options)
@@ -304,8 +351,12 @@ class AUVAttitudeEnv(gym.Env):
         beta = float(scenario.buoyancy.at(0.0)[0])
         state = self._initial_state(params, scenario, beta)
         return Episode(
-            scenario=scenario, params=params, param_vector=pack_params(params),
-            thrust=params.thrust(self.speed), state=state, beta=beta,
+            scenario=scenario,
+            params=params,
+            param_vector=pack_params(params),
+            thrust=params.thrust(self.speed),
+            state=state,
+            beta=beta,
             command=scenario.commands.at(0.0).copy(),
             prev_action=unmix(state[13:17]) / self.fin_limit_rad,
         )
@@ -314,7 +365,9 @@ class AUVAttitudeEnv(gym.Env):
     def _validate_action(self, action) -> np.ndarray:
         arr = np.array(action, dtype=np.float64)
         if arr.shape != (3,):
-            raise ValueError(f"action must have shape (3,) (roll, elevator, rudder), got shape {arr.shape}")
+            raise ValueError(
+                f"action must have shape (3,) (roll, elevator, rudder), got shape {arr.shape}"
+            )
         if not math.isfinite(arr[0] + arr[1] + arr[2]):
             raise ValueError(f"action must be finite, got {arr.tolist()}")
         return np.clip(arr, -1.0, 1.0, out=arr)
@@ -349,9 +402,12 @@ class AUVAttitudeEnv(gym.Env):
             return self.sensor_noise * NOISE_STD * self.np_random.standard_normal(9)
         return self._zero_noise
 
-    def _info(self, diag: np.ndarray, buoyancy_event: bool, command_changed: bool) -> dict[str, Any]:
-        return step_info(diag, self._meas, self._time, self._command, self._beta,
-                         buoyancy_event, command_changed)
+    def _info(
+        self, diag: np.ndarray, buoyancy_event: bool, command_changed: bool
+    ) -> dict[str, Any]:
+        return step_info(
+            diag, self._meas, self._time, self._command, self._beta, buoyancy_event, command_changed
+        )
 
 
 def step_info(

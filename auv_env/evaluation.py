@@ -9,8 +9,9 @@ series, so they can be recomputed from the saved traces.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -20,18 +21,30 @@ DEG = np.pi / 180.0
 
 #: name -> (unit, meaning) of every metric :func:`episode_metrics` returns
 METRIC_DOC: dict[str, tuple[str, str]] = {
-    "mean_error_norm_ref": ("-", "mean ||x - x_r|| over the episode, x = [phi, theta, psi, rates] "
-                                 "(rad, rad/s), x_r the common reference model's response (paper's ||e||)"),
+    "mean_error_norm_ref": (
+        "-",
+        "mean ||x - x_r|| over the episode, x = [phi, theta, psi, rates] "
+        "(rad, rad/s), x_r the common reference model's response (paper's ||e||)",
+    ),
     "mean_error_norm_cmd": ("deg", "mean ||attitude - command||"),
     "rms_roll_deg": ("deg", "RMS roll error against the command"),
     "rms_pitch_deg": ("deg", "RMS pitch error against the command"),
     "rms_yaw_deg": ("deg", "RMS yaw error against the command"),
     "overshoot_pitch_pct": ("%", "mean overshoot of the pitch steps"),
     "overshoot_yaw_pct": ("%", "mean overshoot of the yaw steps"),
-    "settling_pitch_s": ("s", "mean 5 % settling time of the pitch steps (an unsettled step counts its dwell)"),
+    "settling_pitch_s": (
+        "s",
+        "mean 5 % settling time of the pitch steps (an unsettled step counts its dwell)",
+    ),
     "settling_yaw_s": ("s", "mean 5 % settling time of the yaw steps"),
-    "event_peak_pitch_dev_deg": ("deg", "after the first buoyancy event: peak |theta - theta_r| within 100 s"),
-    "event_recovery_s": ("s", "after the first buoyancy event: time until |theta - theta_r| stays < 1 deg for 10 s"),
+    "event_peak_pitch_dev_deg": (
+        "deg",
+        "after the first buoyancy event: peak |theta - theta_r| within 100 s",
+    ),
+    "event_recovery_s": (
+        "s",
+        "after the first buoyancy event: time until |theta - theta_r| stays < 1 deg for 10 s",
+    ),
     "rms_fin_deg": ("deg", "RMS of the applied virtual fin commands"),
     "mean_fin_rate_dps": ("deg/s", "mean |d fin / dt| over the four physical fins"),
     "saturated_fraction": ("-", "fraction of steps with a fin at its limit"),
@@ -48,25 +61,36 @@ class Trace:
     """Time series of one episode (row k = after step k; row 0 = after reset)."""
 
     time_s: np.ndarray
-    attitude: np.ndarray            # (T, 3) rad, yaw unwrapped
-    rates: np.ndarray               # (T, 3) Euler rates, rad/s
-    command: np.ndarray             # (T, 3) rad, yaw unwrapped
-    fins_rad: np.ndarray            # (T, 4) physical fins
-    applied_rad: np.ndarray         # (T, 3) applied virtual fins
-    saturated: np.ndarray           # (T,) bool
-    buoyancy: np.ndarray            # (T,)
-    f_true: np.ndarray              # (T, 3)
-    f_hat: np.ndarray | None        # (T, 3) or None
-    reward: np.ndarray              # (T,) (reward[0] = 0)
-    compute_s: np.ndarray           # (T-1,) wall time per predict
+    attitude: np.ndarray  # (T, 3) rad, yaw unwrapped
+    rates: np.ndarray  # (T, 3) Euler rates, rad/s
+    command: np.ndarray  # (T, 3) rad, yaw unwrapped
+    fins_rad: np.ndarray  # (T, 4) physical fins
+    applied_rad: np.ndarray  # (T, 3) applied virtual fins
+    saturated: np.ndarray  # (T,) bool
+    buoyancy: np.ndarray  # (T,)
+    f_true: np.ndarray  # (T, 3)
+    f_hat: np.ndarray | None  # (T, 3) or None
+    reward: np.ndarray  # (T,) (reward[0] = 0)
+    compute_s: np.ndarray  # (T-1,) wall time per predict
     terminated: bool
     extra: dict[str, Any] = field(default_factory=dict)
 
     def to_arrays(self, prefix: str = "") -> dict[str, np.ndarray]:
         """Flat dict of arrays for ``np.savez``."""
         out = {}
-        for name in ("time_s", "attitude", "rates", "command", "fins_rad", "applied_rad", "saturated",
-                     "buoyancy", "f_true", "reward", "compute_s"):
+        for name in (
+            "time_s",
+            "attitude",
+            "rates",
+            "command",
+            "fins_rad",
+            "applied_rad",
+            "saturated",
+            "buoyancy",
+            "f_true",
+            "reward",
+            "compute_s",
+        ):
             out[prefix + name] = getattr(self, name)
         if self.f_hat is not None:
             out[prefix + "f_hat"] = self.f_hat
@@ -96,31 +120,50 @@ def run_episode(
     reward = 0.0
 
     def record(obs, info, reward):
-        rows.append((info["time_s"], info["euler_rates"].copy(), info["command"].copy(),
-                     info["tracking_error"].copy(), info["fins_rad"].copy(),
-                     info["applied_virtual_rad"].copy(), info["saturated"], info["buoyancy_fraction"],
-                     info["f_true"].copy(), reward))
+        rows.append(
+            (
+                info["time_s"],
+                info["euler_rates"].copy(),
+                info["command"].copy(),
+                info["tracking_error"].copy(),
+                info["fins_rad"].copy(),
+                info["applied_virtual_rad"].copy(),
+                info["saturated"],
+                info["buoyancy_fraction"],
+                info["f_true"].copy(),
+                reward,
+            )
+        )
         if function_estimate is not None:
             f_hats.append(np.asarray(function_estimate(policy, state, obs), dtype=float))
 
     record(obs, info, 0.0)
     while not (terminated or truncated):
         t0 = time.perf_counter()
-        action, state = policy.predict(obs[None, :], state=state, episode_start=start,
-                                       deterministic=deterministic)
+        action, state = policy.predict(
+            obs[None, :], state=state, episode_start=start, deterministic=deterministic
+        )
         compute.append(time.perf_counter() - t0)
         start = np.array([False])
         obs, reward, terminated, truncated, info = env.step(np.asarray(action).reshape(-1))
         record(obs, info, reward)
-    cols = list(zip(*rows))
+    cols = list(zip(*rows, strict=True))
     command = np.unwrap(np.array(cols[2]), axis=0)
-    attitude = command + np.array(cols[3])      # error = attitude - command (yaw wrapped)
+    attitude = command + np.array(cols[3])  # error = attitude - command (yaw wrapped)
     return Trace(
-        time_s=np.array(cols[0]), attitude=attitude, rates=np.array(cols[1]), command=command,
-        fins_rad=np.array(cols[4]), applied_rad=np.array(cols[5]), saturated=np.array(cols[6]),
-        buoyancy=np.array(cols[7]), f_true=np.array(cols[8]),
-        f_hat=np.array(f_hats) if f_hats else None, reward=np.array(cols[9]),
-        compute_s=np.array(compute), terminated=bool(terminated),
+        time_s=np.array(cols[0]),
+        attitude=attitude,
+        rates=np.array(cols[1]),
+        command=command,
+        fins_rad=np.array(cols[4]),
+        applied_rad=np.array(cols[5]),
+        saturated=np.array(cols[6]),
+        buoyancy=np.array(cols[7]),
+        f_true=np.array(cols[8]),
+        f_hat=np.array(f_hats) if f_hats else None,
+        reward=np.array(cols[9]),
+        compute_s=np.array(compute),
+        terminated=bool(terminated),
     )
 
 
@@ -168,7 +211,7 @@ def _event_metrics(trace: Trace, x_ref: np.ndarray, dt: float) -> tuple[float, f
         return float("nan"), float("nan")
     k0 = int(events[0])
     dev = np.abs(trace.attitude[:, 1] - x_ref[:, 1])
-    window = dev[k0:k0 + int(round(100.0 / dt))]
+    window = dev[k0 : k0 + int(round(100.0 / dt))]
     peak = float(np.max(window)) / DEG
     hold = int(round(10.0 / dt))
     bad = np.flatnonzero(dev[k0:] >= 1.0 * DEG)
@@ -176,7 +219,7 @@ def _event_metrics(trace: Trace, x_ref: np.ndarray, dt: float) -> tuple[float, f
         return peak, 0.0
     recovered = bad[-1] + 1
     if dev[k0:].size - recovered < hold:
-        return peak, float("nan")      # never recovered for 10 s before the episode ended
+        return peak, float("nan")  # never recovered for 10 s before the episode ended
     # first time after which it stays inside for at least `hold` steps
     gaps = np.diff(np.concatenate([bad, [dev[k0:].size]]))
     long_enough = np.flatnonzero(gaps > hold)
@@ -209,9 +252,14 @@ def episode_metrics(trace: Trace, a_d: np.ndarray, b_d: np.ndarray) -> dict[str,
         "rms_fin_deg": float(np.sqrt(np.mean(trace.applied_rad[1:] ** 2))) / DEG,
         "mean_fin_rate_dps": float(np.mean(fin_rate)) / DEG if fin_rate.size else 0.0,
         "saturated_fraction": float(np.mean(trace.saturated[1:])),
-        "mean_function_error": (float(np.mean(np.linalg.norm(trace.f_hat - trace.f_true, axis=1)))
-                                if trace.f_hat is not None else float("nan")),
-        "compute_us_per_step": float(np.mean(trace.compute_s)) * 1e6 if trace.compute_s.size else 0.0,
+        "mean_function_error": (
+            float(np.mean(np.linalg.norm(trace.f_hat - trace.f_true, axis=1)))
+            if trace.f_hat is not None
+            else float("nan")
+        ),
+        "compute_us_per_step": float(np.mean(trace.compute_s)) * 1e6
+        if trace.compute_s.size
+        else 0.0,
         "episode_return": float(np.sum(trace.reward)),
         "steps": float(trace.time_s.size - 1),
         "terminated": float(trace.terminated),

@@ -22,17 +22,17 @@ VIRTUAL_NAMES = ("roll", "elevator", "rudder")
 # physical = MIX @ virtual, virtual = UNMIX @ physical
 MIX = np.array(
     [
-        [1.0, 0.0, -1.0],   # top
-        [1.0, 0.0, 1.0],    # bottom
-        [1.0, 1.0, 0.0],    # port
-        [1.0, -1.0, 0.0],   # starboard
+        [1.0, 0.0, -1.0],  # top
+        [1.0, 0.0, 1.0],  # bottom
+        [1.0, 1.0, 0.0],  # port
+        [1.0, -1.0, 0.0],  # starboard
     ]
 )
 UNMIX = np.array(
     [
-        [0.25, 0.25, 0.25, 0.25],   # roll = mean of the four
-        [0.0, 0.0, 0.5, -0.5],      # elevator = (port - starboard) / 2
-        [-0.5, 0.5, 0.0, 0.0],      # rudder = (bottom - top) / 2
+        [0.25, 0.25, 0.25, 0.25],  # roll = mean of the four
+        [0.0, 0.0, 0.5, -0.5],  # elevator = (port - starboard) / 2
+        [-0.5, 0.5, 0.0, 0.0],  # rudder = (bottom - top) / 2
     ]
 )
 

@@ -16,7 +16,14 @@ from numba import njit, prange
 from auv_env.dynamics.model import rk4_advance, virtual_from_physical
 from auv_env.task.observation import OBS_DIM, measure
 
-__all__ = ["INFO_DIM", "INFO_SLICES", "STEP_OK", "control_step", "control_step_batch", "pack_reward"]
+__all__ = [
+    "INFO_DIM",
+    "INFO_SLICES",
+    "STEP_OK",
+    "control_step",
+    "control_step_batch",
+    "pack_reward",
+]
 
 # layout of the per-step diagnostics vector
 INFO_SLICES = {
@@ -41,8 +48,16 @@ STEP_OK = 0
 
 def pack_reward(weights) -> np.ndarray:
     """Reward weights as the float64 vector the kernel reads."""
-    return np.array([weights.roll, weights.pitch, weights.yaw, weights.sigma_rad,
-                     weights.effort, weights.smoothness])
+    return np.array(
+        [
+            weights.roll,
+            weights.pitch,
+            weights.yaw,
+            weights.sigma_rad,
+            weights.effort,
+            weights.smoothness,
+        ]
+    )
 
 
 @njit(cache=True)
@@ -96,8 +111,28 @@ def diagnostics(state, meas, command, applied, limit, design_b, info):
 
 
 @njit(cache=True)
-def control_step(state, pv, beta, thrust, action, limit, fin_tau, dt, n_sub, max_att,
-                 command, noise, prev_action, rw, design_b, obs_low, obs_high, meas, obs, info):
+def control_step(
+    state,
+    pv,
+    beta,
+    thrust,
+    action,
+    limit,
+    fin_tau,
+    dt,
+    n_sub,
+    max_att,
+    command,
+    noise,
+    prev_action,
+    rw,
+    design_b,
+    obs_low,
+    obs_high,
+    meas,
+    obs,
+    info,
+):
     """Advance one vehicle by one control period and fill ``obs`` and ``info``.
 
     ``prev_action`` (3,) is read for the smoothness term and then overwritten with the applied
@@ -123,12 +158,17 @@ def control_step(state, pv, beta, thrust, action, limit, fin_tau, dt, n_sub, max
         measure(state, pv, beta, thrust, meas)
     ok_env = abs(meas[0]) <= max_att and abs(meas[1]) <= max_att
     applied = np.empty(3)
-    applied[0], applied[1], applied[2] = virtual_from_physical(state[13], state[14], state[15], state[16])
+    applied[0], applied[1], applied[2] = virtual_from_physical(
+        state[13], state[14], state[15], state[16]
+    )
     diagnostics(state, meas, command, applied, limit, design_b, info)
     # reward (auv_env.task.reward): tracking - effort - smoothness
     s = rw[3]
-    track = (rw[0] * math.exp(-abs(info[0]) / s) + rw[1] * math.exp(-abs(info[1]) / s)
-             + rw[2] * math.exp(-abs(info[2]) / s))
+    track = (
+        rw[0] * math.exp(-abs(info[0]) / s)
+        + rw[1] * math.exp(-abs(info[1]) / s)
+        + rw[2] * math.exp(-abs(info[2]) / s)
+    )
     effort = 0.0
     smooth = 0.0
     for i in range(3):
@@ -148,9 +188,29 @@ def control_step(state, pv, beta, thrust, action, limit, fin_tau, dt, n_sub, max
 
 
 @njit(cache=True, parallel=True)
-def control_step_batch(states, pvs, betas, thrusts, actions, limits, fin_taus, dt, n_sub, max_att,
-                       commands, noises, prev_actions, rw, design_bs, obs_low, obs_high,
-                       meas, obs, info, valid):
+def control_step_batch(
+    states,
+    pvs,
+    betas,
+    thrusts,
+    actions,
+    limits,
+    fin_taus,
+    dt,
+    n_sub,
+    max_att,
+    commands,
+    noises,
+    prev_actions,
+    rw,
+    design_bs,
+    obs_low,
+    obs_high,
+    meas,
+    obs,
+    info,
+    valid,
+):
     """:func:`control_step` for every row of the batch arrays; ``valid[i]`` receives the flag.
 
     Vehicles are independent, so they are spread over numba's threads (``prange``); each vehicle
@@ -158,7 +218,25 @@ def control_step_batch(states, pvs, betas, thrusts, actions, limits, fin_taus, d
     of threads (``numba.set_num_threads``).
     """
     for i in prange(states.shape[0]):
-        valid[i] = control_step(states[i], pvs[i], betas[i], thrusts[i], actions[i], limits[i],
-                                fin_taus[i], dt, n_sub, max_att, commands[i], noises[i],
-                                prev_actions[i], rw, design_bs[i], obs_low, obs_high,
-                                meas[i], obs[i], info[i])
+        valid[i] = control_step(
+            states[i],
+            pvs[i],
+            betas[i],
+            thrusts[i],
+            actions[i],
+            limits[i],
+            fin_taus[i],
+            dt,
+            n_sub,
+            max_att,
+            commands[i],
+            noises[i],
+            prev_actions[i],
+            rw,
+            design_bs[i],
+            obs_low,
+            obs_high,
+            meas[i],
+            obs[i],
+            info[i],
+        )

@@ -19,8 +19,9 @@ class AttitudeRenderer:
 
         self._plt = plt
         self.mode, self.fps = mode, fps
-        self.fig, self.axes = plt.subplots(1, 4, figsize=(12, 3), dpi=60,
-                                           gridspec_kw={"width_ratios": [1, 1, 1, 2]})
+        self.fig, self.axes = plt.subplots(
+            1, 4, figsize=(12, 3), dpi=60, gridspec_kw={"width_ratios": [1, 1, 1, 2]}
+        )
         if mode == "human":
             plt.ion()
 
@@ -29,9 +30,11 @@ class AttitudeRenderer:
         for ax in self.axes:
             ax.cla()
         hull = np.array([[-1.0, 1.0], [0.0, 0.0]])
-        views = ((ax_pitch, attitude[1], command[1], "pitch (side)"),
-                 (ax_yaw, -attitude[2], -command[2], "yaw (top)"),
-                 (ax_roll, attitude[0], command[0], "roll (rear)"))
+        views = (
+            (ax_pitch, attitude[1], command[1], "pitch (side)"),
+            (ax_yaw, -attitude[2], -command[2], "yaw (top)"),
+            (ax_roll, attitude[0], command[0], "roll (rear)"),
+        )
         for ax, angle, cmd, title in views:
             rot = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
             pts = rot @ hull

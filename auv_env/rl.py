@@ -50,9 +50,18 @@ ALGOS = ("ppo", "sac")
 MODEL_FILE, VECNORMALIZE_FILE, METADATA_FILE = "model.zip", "vecnormalize.pkl", "metadata.json"
 
 #: Keys of a zoo entry that configure the experiment rather than the algorithm's constructor.
-_ZOO_EXPERIMENT_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_wrapper",
-                        "env_kwargs", "monitor_kwargs", "callback", "frame_stack",
-                        "vec_env_wrapper")
+_ZOO_EXPERIMENT_KEYS = (
+    "n_envs",
+    "n_timesteps",
+    "policy",
+    "normalize",
+    "env_wrapper",
+    "env_kwargs",
+    "monitor_kwargs",
+    "callback",
+    "frame_stack",
+    "vec_env_wrapper",
+)
 #: Constructor arguments that the zoo may write as a ``lin_<x>`` schedule.
 _SCHEDULE_KEYS = ("learning_rate", "clip_range")
 #: Names the restricted evaluator resolves (torch activations, by their usual zoo spellings).
@@ -80,9 +89,9 @@ class ZooConfig:
     n_envs: int
     n_timesteps: int
     policy: str
-    normalize: dict[str, Any]          # VecNormalize kwargs; empty = no normalisation
+    normalize: dict[str, Any]  # VecNormalize kwargs; empty = no normalisation
     algo_kwargs: dict[str, Any] = field(default_factory=dict)
-    env_wrapper: Any = None            # the zoo's env_wrapper spec (see make_env_wrapper)
+    env_wrapper: Any = None  # the zoo's env_wrapper spec (see make_env_wrapper)
     env_kwargs: dict[str, Any] = field(default_factory=dict)
 
 
@@ -98,8 +107,9 @@ def parse_zoo_expression(text: str) -> Any:
     try:
         tree = ast.parse(text.strip(), mode="eval")
     except SyntaxError as err:
-        raise ValueError(f"hyperparameter string {text!r} is not a Python expression: "
-                         f"{err}") from err
+        raise ValueError(
+            f"hyperparameter string {text!r} is not a Python expression: {err}"
+        ) from err
     return _eval_node(tree.body, text)
 
 
@@ -116,8 +126,13 @@ def _eval_node(node: ast.AST, text: str) -> Any:
         value = _eval_node(node.operand, text)
         if isinstance(value, (int, float)) and not isinstance(value, bool):
             return -value if isinstance(node.op, ast.USub) else value
-    if (isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id == "dict"
-            and not node.args and all(k.arg is not None for k in node.keywords)):
+    if (
+        isinstance(node, ast.Call)
+        and isinstance(node.func, ast.Name)
+        and node.func.id == "dict"
+        and not node.args
+        and all(k.arg is not None for k in node.keywords)
+    ):
         return {k.arg: _eval_node(k.value, text) for k in node.keywords}
     if isinstance(node, ast.Attribute) and _dotted_name(node) is not None:
         return _activation(_dotted_name(node), text)
@@ -139,8 +154,10 @@ def _dotted_name(node: ast.AST) -> str | None:
 def _activation(name: str, text: str) -> type:
     prefix, _, cls = name.rpartition(".")
     if prefix not in ("nn", "th.nn", "torch.nn") or cls not in _ACTIVATIONS:
-        raise ValueError(f"hyperparameter string {text!r}: {name!r} is not an allowed activation; "
-                         f"allowed: nn.{{{', '.join(_ACTIVATIONS)}}}")
+        raise ValueError(
+            f"hyperparameter string {text!r}: {name!r} is not an allowed activation; "
+            f"allowed: nn.{{{', '.join(_ACTIVATIONS)}}}"
+        )
     import torch.nn
 
     return getattr(torch.nn, cls)
@@ -174,8 +191,9 @@ def zoo_to_sb3(entry: dict[str, Any]) -> ZooConfig:
     for key in ("n_envs", "n_timesteps", "policy"):
         if key not in entry:
             raise ValueError(f"zoo entry is missing {key!r}; it has {sorted(entry)}")
-    unsupported = sorted(k for k in ("callback", "frame_stack", "vec_env_wrapper", "monitor_kwargs")
-                         if entry.get(k))
+    unsupported = sorted(
+        k for k in ("callback", "frame_stack", "vec_env_wrapper", "monitor_kwargs") if entry.get(k)
+    )
     if unsupported:
         raise ValueError(f"zoo keys {unsupported} are not supported by this package's trainer")
     normalize = _normalize_kwargs(entry.get("normalize", False), entry.get("gamma"))
@@ -183,9 +201,16 @@ def zoo_to_sb3(entry: dict[str, Any]) -> ZooConfig:
     n_envs, n_timesteps = int(entry["n_envs"]), int(float(entry["n_timesteps"]))
     if n_envs < 1 or n_timesteps < 1:
         raise ValueError(f"n_envs={n_envs!r} and n_timesteps={n_timesteps!r} must be >= 1")
-    make_env_wrapper(entry.get("env_wrapper"))          # validate early
-    return ZooConfig(n_envs, n_timesteps, str(entry["policy"]), normalize, algo_kwargs,
-                     entry.get("env_wrapper"), dict(entry.get("env_kwargs") or {}))
+    make_env_wrapper(entry.get("env_wrapper"))  # validate early
+    return ZooConfig(
+        n_envs,
+        n_timesteps,
+        str(entry["policy"]),
+        normalize,
+        algo_kwargs,
+        entry.get("env_wrapper"),
+        dict(entry.get("env_kwargs") or {}),
+    )
 
 
 def _normalize_kwargs(value: Any, gamma: Any) -> dict[str, Any]:
@@ -203,11 +228,11 @@ def _normalize_kwargs(value: Any, gamma: Any) -> dict[str, Any]:
 
 def _parse_value(key: str, value: Any) -> Any:
     if key in _SCHEDULE_KEYS and isinstance(value, str) and value.startswith("lin_"):
-        return LinearSchedule(float(value[len("lin_"):]))
+        return LinearSchedule(float(value[len("lin_") :]))
     if key == "policy_kwargs" and isinstance(value, str):
         return parse_zoo_expression(value)
     if key == "train_freq" and isinstance(value, list):
-        return tuple(value)              # SB3 wants (frequency, "step" | "episode")
+        return tuple(value)  # SB3 wants (frequency, "step" | "episode")
     return value
 
 
@@ -236,40 +261,55 @@ class TrackingRewardShaping(gym.Wrapper):
     :param extra_effort: k_e, >= 0
     """
 
-    def __init__(self, env: gym.Env, coarse_weight: float = 1.0, coarse_sigma_rad: float = 0.5,
-                 extra_smoothness: float = 0.0, extra_effort: float = 0.0) -> None:
+    def __init__(
+        self,
+        env: gym.Env,
+        coarse_weight: float = 1.0,
+        coarse_sigma_rad: float = 0.5,
+        extra_smoothness: float = 0.0,
+        extra_effort: float = 0.0,
+    ) -> None:
         super().__init__(env)
-        for name, value in (("coarse_weight", coarse_weight),
-                            ("extra_smoothness", extra_smoothness),
-                            ("extra_effort", extra_effort)):
+        for name, value in (
+            ("coarse_weight", coarse_weight),
+            ("extra_smoothness", extra_smoothness),
+            ("extra_effort", extra_effort),
+        ):
             if not (np.isfinite(value) and value >= 0):
                 raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
         if not (np.isfinite(coarse_sigma_rad) and coarse_sigma_rad > 0):
-            raise ValueError("coarse_sigma_rad must be a finite number > 0, "
-                             f"got {coarse_sigma_rad!r}")
+            raise ValueError(
+                f"coarse_sigma_rad must be a finite number > 0, got {coarse_sigma_rad!r}"
+            )
         weights = env.unwrapped.reward_weights
         self.axis_weights = np.array([weights.roll, weights.pitch, weights.yaw])
         self.coarse_weight, self.coarse_sigma_rad = float(coarse_weight), float(coarse_sigma_rad)
         self.extra_smoothness, self.extra_effort = float(extra_smoothness), float(extra_effort)
 
-    def shaping(self, tracking_error: np.ndarray, reward_smoothness: np.ndarray,
-                reward_effort: np.ndarray) -> np.ndarray:
+    def shaping(
+        self, tracking_error: np.ndarray, reward_smoothness: np.ndarray, reward_effort: np.ndarray
+    ) -> np.ndarray:
         """r' - r for errors (..., 3) in rad and the env's smoothness and effort terms (...)."""
         error = np.abs(np.asarray(tracking_error, dtype=np.float64))
         bonus = np.exp(-error / self.coarse_sigma_rad) @ self.axis_weights
-        return (self.coarse_weight * bonus - self.extra_smoothness * np.asarray(reward_smoothness)
-                - self.extra_effort * np.asarray(reward_effort))
+        return (
+            self.coarse_weight * bonus
+            - self.extra_smoothness * np.asarray(reward_smoothness)
+            - self.extra_effort * np.asarray(reward_effort)
+        )
 
     def step(self, action):
         obs, reward, terminated, truncated, info = self.env.step(action)
-        extra = float(self.shaping(info["tracking_error"], info["reward_smoothness"],
-                                   info["reward_effort"]))
+        extra = float(
+            self.shaping(info["tracking_error"], info["reward_smoothness"], info["reward_effort"])
+        )
         return obs, float(reward) + extra, terminated, truncated, info
 
     def batch_reward(self, rewards: np.ndarray, info: dict[str, np.ndarray]) -> np.ndarray:
         """The same shaping for a batch (``auv_env.sb3_vec``): rewards (n,), batched info."""
         return np.asarray(rewards, dtype=np.float64) + self.shaping(
-            info["tracking_error"], info["reward_smoothness"], info["reward_effort"])
+            info["tracking_error"], info["reward_smoothness"], info["reward_effort"]
+        )
 
 
 #: Wrappers a zoo entry may name in ``env_wrapper`` (the zoo's own format), by import path.
@@ -298,8 +338,9 @@ def make_env_wrapper(spec: Any):
 def _wrapper_item(item: Any) -> tuple[type, dict[str, Any]]:
     name, kwargs = (item, {}) if isinstance(item, str) else _single_pair(item)
     if name not in _ALLOWED_WRAPPERS:
-        raise ValueError(f"env_wrapper {name!r} is not allowed; "
-                         f"allowed: {sorted(_ALLOWED_WRAPPERS)}")
+        raise ValueError(
+            f"env_wrapper {name!r} is not allowed; allowed: {sorted(_ALLOWED_WRAPPERS)}"
+        )
     return _ALLOWED_WRAPPERS[name], dict(kwargs or {})
 
 
@@ -313,8 +354,13 @@ def _single_pair(item: Any) -> tuple[str, dict[str, Any]]:
 class Predictor(Protocol):
     """The SB3 ``PolicyPredictor`` protocol (``evaluate_policy`` accepts any such object)."""
 
-    def predict(self, observation: np.ndarray, state: Any = None, episode_start: Any = None,
-                deterministic: bool = False) -> tuple[np.ndarray, Any]: ...
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: Any = None,
+        deterministic: bool = False,
+    ) -> tuple[np.ndarray, Any]: ...
 
 
 def _algo_class(algo: str):
@@ -338,8 +384,9 @@ def load_agent(algo: str, directory: str | Path, env_id: str = "AUVAttitude-v0")
     directory = Path(directory)
     model_path = directory / MODEL_FILE
     if not model_path.is_file():
-        raise FileNotFoundError(f"no {MODEL_FILE} in {directory}; "
-                                "train with scripts/train_rl.py --train")
+        raise FileNotFoundError(
+            f"no {MODEL_FILE} in {directory}; train with scripts/train_rl.py --train"
+        )
     model = _algo_class(algo).load(model_path, device="cpu")
     stats_path = directory / VECNORMALIZE_FILE
     if not stats_path.is_file():
@@ -377,8 +424,9 @@ class RLPolicy:
         self.normalize_obs = vec_normalize is not None and bool(vec_normalize.norm_obs)
         if self.normalize_obs:
             self.obs_mean = np.array(vec_normalize.obs_rms.mean, dtype=np.float64)
-            self.obs_std = np.sqrt(np.array(vec_normalize.obs_rms.var, dtype=np.float64)
-                                   + vec_normalize.epsilon)
+            self.obs_std = np.sqrt(
+                np.array(vec_normalize.obs_rms.var, dtype=np.float64) + vec_normalize.epsilon
+            )
             self.clip_obs = float(vec_normalize.clip_obs)
 
     @classmethod
@@ -390,18 +438,29 @@ class RLPolicy:
         """Raw observation(s) (..., 18) to what the network was trained on."""
         obs = np.asarray(observation, dtype=np.float64)
         if obs.shape[-1:] != self.observation_space.shape:
-            raise ValueError("observation must have last dimension "
-                             f"{self.observation_space.shape}, got shape {obs.shape}")
+            raise ValueError(
+                "observation must have last dimension "
+                f"{self.observation_space.shape}, got shape {obs.shape}"
+            )
         if not self.normalize_obs:
             return obs.astype(np.float32)
         scaled = np.clip((obs - self.obs_mean) / self.obs_std, -self.clip_obs, self.clip_obs)
         return scaled.astype(np.float32)
 
-    def predict(self, observation: np.ndarray, state: Any = None, episode_start: Any = None,
-                deterministic: bool = True) -> tuple[np.ndarray, Any]:
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: Any = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, Any]:
         """Actions in [-1, 1]^3 for one (18,) or a batch (n, 18) of raw observations."""
-        return self.model.predict(self.normalize(observation), state=state,
-                                  episode_start=episode_start, deterministic=deterministic)
+        return self.model.predict(
+            self.normalize(observation),
+            state=state,
+            episode_start=episode_start,
+            deterministic=deterministic,
+        )
 
 
 # ---------------------------------------------------------------------- evaluation
@@ -426,10 +485,15 @@ class TrackingMetrics:
         }
 
 
-def evaluate_tracking(policy: Predictor, seeds: list[int] | tuple[int, ...], *,
-                      env_id: str = "AUVAttitude-v0", env_kwargs: dict[str, Any] | None = None,
-                      duration_s: float | None = None,
-                      deterministic: bool = True) -> TrackingMetrics:
+def evaluate_tracking(
+    policy: Predictor,
+    seeds: list[int] | tuple[int, ...],
+    *,
+    env_id: str = "AUVAttitude-v0",
+    env_kwargs: dict[str, Any] | None = None,
+    duration_s: float | None = None,
+    deterministic: bool = True,
+) -> TrackingMetrics:
     """Roll ``policy`` out on one episode per seed of ``gym.make(env_id, **env_kwargs)``.
 
     The policy gets raw observations, one at a time, with ``episode_start`` True on the first
@@ -451,14 +515,16 @@ def evaluate_tracking(policy: Predictor, seeds: list[int] | tuple[int, ...], *,
     return TrackingMetrics(returns, pitch, yaw, terminated)
 
 
-def _episode(env: gym.Env, policy: Predictor, seed: int, options: dict | None,
-             deterministic: bool) -> tuple[float, float, float, bool]:
+def _episode(
+    env: gym.Env, policy: Predictor, seed: int, options: dict | None, deterministic: bool
+) -> tuple[float, float, float, bool]:
     obs, _ = env.reset(seed=seed, options=options)
     state, start, total, abs_error, steps = None, True, 0.0, np.zeros(2), 0
     terminated = truncated = False
     while not (terminated or truncated):
-        action, state = policy.predict(obs, state=state, episode_start=np.array([start]),
-                                       deterministic=deterministic)
+        action, state = policy.predict(
+            obs, state=state, episode_start=np.array([start]), deterministic=deterministic
+        )
         obs, reward, terminated, truncated, info = env.step(np.asarray(action).reshape(3))
         total, start, steps = total + reward, False, steps + 1
         abs_error += np.abs(info["tracking_error"][1:3])
@@ -469,8 +535,13 @@ def _episode(env: gym.Env, policy: Predictor, seed: int, options: dict | None,
 class ZeroPolicy:
     """Fins at zero (the reference the RL agents must beat); SB3 ``predict`` interface."""
 
-    def predict(self, observation: np.ndarray, state: Any = None, episode_start: Any = None,
-                deterministic: bool = True) -> tuple[np.ndarray, Any]:
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: Any = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, Any]:
         obs = np.asarray(observation)
         return np.zeros(obs.shape[:-1] + (3,), dtype=np.float32), state
 
@@ -481,8 +552,12 @@ class RandomPolicy:
     def __init__(self, seed: int = 0) -> None:
         self.rng = np.random.default_rng(seed)
 
-    def predict(self, observation: np.ndarray, state: Any = None, episode_start: Any = None,
-                deterministic: bool = True) -> tuple[np.ndarray, Any]:
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: Any = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, Any]:
         shape = np.asarray(observation).shape[:-1] + (3,)
         return self.rng.uniform(-1.0, 1.0, size=shape).astype(np.float32), state
-

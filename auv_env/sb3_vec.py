@@ -142,12 +142,19 @@ class SB3VecEnv(VecEnv):
 
     def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
         if sorted(self._get_indices(indices)) != list(range(self.num_envs)):
-            raise ValueError(f"indices={indices!r}: the batched env shares its attributes across "
-                             "sub-envs, so set_attr only accepts all of them (indices=None)")
+            raise ValueError(
+                f"indices={indices!r}: the batched env shares its attributes across "
+                "sub-envs, so set_attr only accepts all of them (indices=None)"
+            )
         setattr(self.venv, attr_name, value)
 
-    def env_method(self, method_name: str, *method_args: Any, indices: VecEnvIndices = None,
-                   **method_kwargs: Any) -> list[Any]:
+    def env_method(
+        self,
+        method_name: str,
+        *method_args: Any,
+        indices: VecEnvIndices = None,
+        **method_kwargs: Any,
+    ) -> list[Any]:
         result = getattr(self.venv, method_name)(*method_args, **method_kwargs)
         return [result for _ in self._get_indices(indices)]
 
@@ -230,8 +237,9 @@ def make_sb3_vec_env(
     return vec_env
 
 
-def _shaping_layers(wrapper_class: Callable[[gym.Env], gym.Env] | None,
-                    env_kwargs: dict[str, Any]) -> list[Any]:
+def _shaping_layers(
+    wrapper_class: Callable[[gym.Env], gym.Env] | None, env_kwargs: dict[str, Any]
+) -> list[Any]:
     """The layers ``wrapper_class`` puts around a single env, innermost first; each must
     have ``batch_reward``."""
     if wrapper_class is None:
@@ -243,7 +251,8 @@ def _shaping_layers(wrapper_class: Callable[[gym.Env], gym.Env] | None,
         if not callable(getattr(type(env), "batch_reward", None)):
             raise ValueError(
                 f"wrapper_class: {type(env).__name__} has no batch_reward(rewards, info) method; "
-                "a batched env can only take reward-shaping wrappers that provide one")
+                "a batched env can only take reward-shaping wrappers that provide one"
+            )
         layers.append(env)
         env = env.env
     return layers[::-1]
@@ -261,9 +270,13 @@ def _python(value: Any) -> Any:
 def _info_row(info: dict[str, Any], i: int) -> dict[str, Any]:
     """Env i's entries of a batched info dict (keys whose ``_key`` mask is set for i), scalars
     as Python numbers (as a single env returns them)."""
-    return {key: _python(value[i]) for key, value in info.items()
-            if not key.startswith("_") and key not in ("final_obs", "final_info")
-            and info.get(f"_{key}", np.ones(i + 1, dtype=np.bool_))[i]}
+    return {
+        key: _python(value[i])
+        for key, value in info.items()
+        if not key.startswith("_")
+        and key not in ("final_obs", "final_info")
+        and info.get(f"_{key}", np.ones(i + 1, dtype=np.bool_))[i]
+    }
 
 
 def _group_options(options: list[dict[str, Any]]) -> list[tuple[dict[str, Any], list[int]]]:
@@ -282,5 +295,6 @@ def _group_options(options: list[dict[str, Any]]) -> list[tuple[dict[str, Any], 
 def _same_options(a: dict[str, Any], b: dict[str, Any]) -> bool:
     if a.keys() != b.keys():
         return False
-    return all(np.array_equal(np.asarray(a[k], dtype=object), np.asarray(b[k], dtype=object))
-               for k in a)
+    return all(
+        np.array_equal(np.asarray(a[k], dtype=object), np.asarray(b[k], dtype=object)) for k in a
+    )

@@ -110,18 +110,28 @@ class AUVAttitudeVectorEnv(VectorEnv):
         if not (_is_int(num_envs) and num_envs >= 1):
             raise ValueError(f"num_envs must be an int >= 1, got {num_envs!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode={render_mode!r} is not supported by the vector env; "
-                             f"use one of {self.metadata['render_modes']} or None")
+            raise ValueError(
+                f"render_mode={render_mode!r} is not supported by the vector env; "
+                f"use one of {self.metadata['render_modes']} or None"
+            )
         steps = max_episode_steps
         steps_ok = steps is None or (_is_int(steps) and steps >= 1)
         if not steps_ok:
             raise ValueError(
-                f"max_episode_steps must be None or an int >= 1, got {max_episode_steps!r}")
+                f"max_episode_steps must be None or an int >= 1, got {max_episode_steps!r}"
+            )
         # the template validates every other argument and draws the episodes
         self._template = AUVAttitudeEnv(
-            vehicle, scenario, None, speed=speed, control_dt=control_dt, physics_dt=physics_dt,
-            fin_time_constant=fin_time_constant, sensor_noise=sensor_noise,
-            hydro_perturbation=hydro_perturbation, max_attitude_deg=max_attitude_deg,
+            vehicle,
+            scenario,
+            None,
+            speed=speed,
+            control_dt=control_dt,
+            physics_dt=physics_dt,
+            fin_time_constant=fin_time_constant,
+            sensor_noise=sensor_noise,
+            hydro_perturbation=hydro_perturbation,
+            max_attitude_deg=max_attitude_deg,
             reward_weights=reward_weights,
         )
         self.autoreset_mode = _autoreset_mode(autoreset_mode)
@@ -237,11 +247,27 @@ class AUVAttitudeVectorEnv(VectorEnv):
             self._draw_step_noise(np.flatnonzero(stepping))
         template = self._template
         control_step_batch(
-            self._states, self._pvs, betas_during, self._thrusts, actions, self._limits,
-            self._fin_taus, template.physics_dt, template.n_substeps, template.max_attitude_rad,
-            self._commands, self._noise, self._prev_actions, template._reward_vec,
-            self._design_bs, template._obs_low, template._obs_high, self._meas, self._obs,
-            self._diag, self._valid,
+            self._states,
+            self._pvs,
+            betas_during,
+            self._thrusts,
+            actions,
+            self._limits,
+            self._fin_taus,
+            template.physics_dt,
+            template.n_substeps,
+            template.max_attitude_rad,
+            self._commands,
+            self._noise,
+            self._prev_actions,
+            template._reward_vec,
+            self._design_bs,
+            template._obs_low,
+            template._obs_high,
+            self._meas,
+            self._obs,
+            self._diag,
+            self._valid,
         )
         self._time = t_next
         self._elapsed += 1
@@ -252,7 +278,7 @@ class AUVAttitudeVectorEnv(VectorEnv):
         rewards = self._diag[:, _REWARD].copy()
         if self.render_mode is not None:
             self._record_history(np.flatnonzero(stepping))
-        if any_pending:                                     # NEXT_STEP autoreset
+        if any_pending:  # NEXT_STEP autoreset
             self._start_episodes(np.flatnonzero(pending), None)
             rewards[pending] = 0.0
             terminated[pending] = truncated[pending] = False
@@ -277,11 +303,17 @@ class AUVAttitudeVectorEnv(VectorEnv):
 
         if self._renderers is None:
             fps = self.metadata["render_fps"]
-            self._renderers = [AttitudeRenderer(self.render_mode, fps)
-                               for _ in range(self.num_envs)]
+            self._renderers = [
+                AttitudeRenderer(self.render_mode, fps) for _ in range(self.num_envs)
+            ]
         return tuple(
-            renderer.draw(self._meas[i, 0:3], self._commands[i], self._history[i],
-                          self._prev_actions[i], float(self._time[i]))
+            renderer.draw(
+                self._meas[i, 0:3],
+                self._commands[i],
+                self._history[i],
+                self._prev_actions[i],
+                float(self._time[i]),
+            )
             for i, renderer in enumerate(self._renderers)
         )
 
@@ -339,15 +371,18 @@ class AUVAttitudeVectorEnv(VectorEnv):
         if isinstance(seed, (list, tuple)) and len(seed) == self.num_envs:
             return list(seed)
         raise ValueError(
-            f"seed must be None, an int or a list of {self.num_envs} ints/None, got {seed!r}")
+            f"seed must be None, an int or a list of {self.num_envs} ints/None, got {seed!r}"
+        )
 
     def _reset_mask(self, mask: Any) -> np.ndarray:
         if mask is None:
             return np.ones(self.num_envs, dtype=np.bool_)
         n = self.num_envs
         if not (isinstance(mask, np.ndarray) and mask.dtype == np.bool_ and mask.shape == (n,)):
-            raise ValueError(f"options['reset_mask'] must be a bool numpy array of shape "
-                             f"({self.num_envs},), got {mask!r}")
+            raise ValueError(
+                f"options['reset_mask'] must be a bool numpy array of shape "
+                f"({self.num_envs},), got {mask!r}"
+            )
         if not mask.any():
             raise ValueError("options['reset_mask'] must select at least one sub-env, got none")
         return mask
@@ -355,9 +390,11 @@ class AUVAttitudeVectorEnv(VectorEnv):
     def _validate_actions(self, actions: Any) -> np.ndarray:
         arr = np.array(actions, dtype=np.float64)
         if arr.shape != (self.num_envs, 3):
-            raise ValueError(f"actions must have shape ({self.num_envs}, 3) (roll, elevator, "
-                             f"rudder per sub-env), got shape {arr.shape}")
-        if not np.isfinite(arr.sum()) and not np.isfinite(arr).all():    # cheap test first
+            raise ValueError(
+                f"actions must have shape ({self.num_envs}, 3) (roll, elevator, "
+                f"rudder per sub-env), got shape {arr.shape}"
+            )
+        if not np.isfinite(arr.sum()) and not np.isfinite(arr).all():  # cheap test first
             bad = np.flatnonzero(~np.isfinite(arr).all(axis=1)).tolist()
             raise ValueError(f"actions must be finite; sub-envs {bad} got {arr[bad].tolist()}")
         return np.clip(arr, -1.0, 1.0, out=arr)
@@ -388,12 +425,26 @@ class AUVAttitudeVectorEnv(VectorEnv):
         state, meas = self._states[i], self._meas[i]
         if not measure(state, self._pvs[i], self._betas[i], self._thrusts[i], meas):
             raise RuntimeError(f"sub-env {i}: initial attitude is singular")
-        write_observation(meas, self._commands[i], self._reset_noise(i), self._prev_actions[i],
-                          template._obs_low, template._obs_high, self._obs[i])
+        write_observation(
+            meas,
+            self._commands[i],
+            self._reset_noise(i),
+            self._prev_actions[i],
+            template._obs_low,
+            template._obs_high,
+            self._obs[i],
+        )
         diag = self._diag[i]
         diag[:] = 0.0
-        diagnostics(state, meas, self._commands[i], unmix(state[13:17]), template.fin_limit_rad,
-                    self._design_bs[i], diag)
+        diagnostics(
+            state,
+            meas,
+            self._commands[i],
+            unmix(state[13:17]),
+            template.fin_limit_rad,
+            self._design_bs[i],
+            diag,
+        )
         diag[_NUMERICAL_OK] = diag[_ENVELOPE_OK] = 1.0
         self._valid[i] = True
         self._history[i] = []
@@ -418,7 +469,7 @@ class AUVAttitudeVectorEnv(VectorEnv):
         self._command_changed[:] = False
         self._buoyancy_event[:] = False
         due = np.minimum(self._next_cmd_time, self._next_buoy_time) <= t_next + _DUE_MARGIN_S
-        if not due.any():                          # the common case: nothing switches
+        if not due.any():  # the common case: nothing switches
             return self._betas
         due_cmd = stepping & (self._next_cmd_time <= t_next + _DUE_MARGIN_S)
         due_buoy = stepping & (self._next_buoy_time <= t_next + _DUE_MARGIN_S)
@@ -453,17 +504,25 @@ class AUVAttitudeVectorEnv(VectorEnv):
     def _record_history(self, rows: np.ndarray) -> None:
         for i in rows:
             self._history[i].append(
-                np.concatenate([[self._time[i]], self._meas[i, 0:3], self._commands[i]]))
+                np.concatenate([[self._time[i]], self._meas[i, 0:3], self._commands[i]])
+            )
 
     def _batch_info(self) -> dict[str, Any]:
         """The single env's info (:func:`auv_env.env.step_info`) with one row per sub-env, and
         a ``_key`` mask per key."""
-        info = step_info(self._diag.copy(), self._meas, self._time.copy(), self._commands,
-                         self._betas.copy(), self._buoyancy_event.copy(),
-                         self._command_changed.copy())
+        info = step_info(
+            self._diag.copy(),
+            self._meas,
+            self._time.copy(),
+            self._commands,
+            self._betas.copy(),
+            self._buoyancy_event.copy(),
+            self._command_changed.copy(),
+        )
         for key in list(info):
             info[f"_{key}"] = self._all_true.copy()
         return info
+
 
 def _autoreset_mode(mode: AutoresetMode | str) -> AutoresetMode:
     try:

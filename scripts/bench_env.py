@@ -37,24 +37,31 @@ ENV_ID = "AUVAttitude-v0"
 class Settings:
     """Sizes and time budgets of one run."""
 
-    window_s: float               # length of one timed window
-    repeats: int                  # timed windows per figure (the best is reported)
-    sizes: tuple[int, ...]        # numbers of envs of the vector-env table
-    sb3_sizes: tuple[int, ...]    # numbers of envs of the SB3 table
-    sb3_timesteps: int            # env steps per PPO learn() run
+    window_s: float  # length of one timed window
+    repeats: int  # timed windows per figure (the best is reported)
+    sizes: tuple[int, ...]  # numbers of envs of the vector-env table
+    sb3_sizes: tuple[int, ...]  # numbers of envs of the SB3 table
+    sb3_timesteps: int  # env steps per PPO learn() run
 
 
-FULL = Settings(window_s=1.0, repeats=3, sizes=(1, 64, 256, 1024), sb3_sizes=(8, 64),
-                sb3_timesteps=32_768)
-QUICK = Settings(window_s=0.2, repeats=1, sizes=(1, 64, 256), sb3_sizes=(8, 64),
-                 sb3_timesteps=4_096)
+FULL = Settings(
+    window_s=1.0, repeats=3, sizes=(1, 64, 256, 1024), sb3_sizes=(8, 64), sb3_timesteps=32_768
+)
+QUICK = Settings(
+    window_s=0.2, repeats=1, sizes=(1, 64, 256), sb3_sizes=(8, 64), sb3_timesteps=4_096
+)
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true", help="short windows, fewer sizes")
-    parser.add_argument("--sizes", type=int, nargs="+", default=None,
-                        help="numbers of envs of the vector-env table (default 1 64 256 1024)")
+    parser.add_argument(
+        "--sizes",
+        type=int,
+        nargs="+",
+        default=None,
+        help="numbers of envs of the vector-env table (default 1 64 256 1024)",
+    )
     parser.add_argument("--no-sb3", action="store_true", help="skip the SB3 training table")
     return parser.parse_args(argv)
 
@@ -87,7 +94,7 @@ def single_env_step_us(env_id: str, settings: Settings) -> float:
         if terminated or truncated:
             env.reset()
 
-    for k in range(20):                                   # warm-up (JIT, first-step checks)
+    for k in range(20):  # warm-up (JIT, first-step checks)
         step(k)
     rate = best_rate(step, settings, min_calls=100)
     env.close()
@@ -100,7 +107,7 @@ def vector_env_steps_per_s(make: Callable[[], gym.vector.VectorEnv], settings: S
     envs.reset(seed=0)
     envs.action_space.seed(0)
     actions = [envs.action_space.sample() for _ in range(16)]
-    for k in range(3):                                    # warm-up
+    for k in range(3):  # warm-up
         envs.step(actions[k])
     rate = best_rate(lambda k: envs.step(actions[k % 16]), settings)
     n = envs.num_envs
@@ -129,12 +136,18 @@ def vector_env_table(settings: Settings) -> list[str]:
     for n in settings.sizes:
         batched = vector_env_steps_per_s(lambda n=n: gym.make_vec(ENV_ID, num_envs=n), settings)
         sync = vector_env_steps_per_s(
-            lambda n=n: gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="sync"), settings)
+            lambda n=n: gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="sync"), settings
+        )
         cartpole = vector_env_steps_per_s(
-            lambda n=n: gym.make_vec("CartPole-v1", num_envs=n,
-                                     vectorization_mode="vector_entry_point"), settings)
-        lines.append(f"| {n} | {batched:,.0f} | {sync:,.0f} | {batched / sync:.1f}x | "
-                     f"{cartpole:,.0f} | {cartpole / batched:.1f}x |")
+            lambda n=n: gym.make_vec(
+                "CartPole-v1", num_envs=n, vectorization_mode="vector_entry_point"
+            ),
+            settings,
+        )
+        lines.append(
+            f"| {n} | {batched:,.0f} | {sync:,.0f} | {batched / sync:.1f}x | "
+            f"{cartpole:,.0f} | {cartpole / batched:.1f}x |"
+        )
     return lines
 
 
@@ -160,10 +173,18 @@ def ppo_throughput(
             return True
 
     env = make_env()
-    n_steps = max(2048 // n_envs, 16)                 # 2048 samples per rollout
-    model = PPO("MlpPolicy", env, n_steps=n_steps, batch_size=256, n_epochs=4, device="cpu",
-                seed=0, verbose=0)
-    model.learn(n_steps * n_envs)                     # warm-up: JIT, torch kernels
+    n_steps = max(2048 // n_envs, 16)  # 2048 samples per rollout
+    model = PPO(
+        "MlpPolicy",
+        env,
+        n_steps=n_steps,
+        batch_size=256,
+        n_epochs=4,
+        device="cpu",
+        seed=0,
+        verbose=0,
+    )
+    model.learn(n_steps * n_envs)  # warm-up: JIT, torch kernels
     timer = RolloutTimer()
     start = time.perf_counter()
     model.learn(timesteps, callback=timer, reset_num_timesteps=True)
@@ -189,28 +210,38 @@ def sb3_table(settings: Settings) -> list[str]:
     for n in settings.sb3_sizes:
         dummy = ppo_throughput(
             lambda n=n: make_vec_env(ENV_ID, n_envs=n, seed=0, vec_env_cls=DummyVecEnv),
-            n, settings.sb3_timesteps)
-        batched = ppo_throughput(lambda n=n: make_sb3_vec_env(n, seed=0), n,
-                                 settings.sb3_timesteps)
-        lines.append(f"| {n} | {dummy[0]:,.0f} | {batched[0]:,.0f} | {batched[0] / dummy[0]:.1f}x"
-                     f" | {dummy[1]:,.0f} | {batched[1]:,.0f} | {batched[1] / dummy[1]:.1f}x |")
+            n,
+            settings.sb3_timesteps,
+        )
+        batched = ppo_throughput(lambda n=n: make_sb3_vec_env(n, seed=0), n, settings.sb3_timesteps)
+        lines.append(
+            f"| {n} | {dummy[0]:,.0f} | {batched[0]:,.0f} | {batched[0] / dummy[0]:.1f}x"
+            f" | {dummy[1]:,.0f} | {batched[1]:,.0f} | {batched[1] / dummy[1]:.1f}x |"
+        )
     return lines
 
 
 def header() -> list[str]:
     import numba
 
-    return [f"python {platform.python_version()}, numpy {np.__version__}, numba "
-            f"{numba.__version__}, gymnasium {gym.__version__}, {platform.machine()}, "
-            f"{os.cpu_count()} logical CPUs; single process, single thread"]
+    return [
+        f"python {platform.python_version()}, numpy {np.__version__}, numba "
+        f"{numba.__version__}, gymnasium {gym.__version__}, {platform.machine()}, "
+        f"{os.cpu_count()} logical CPUs; single process, single thread"
+    ]
 
 
 def main(argv: list[str] | None = None) -> None:
     args = parse_args(argv)
     settings = QUICK if args.quick else FULL
     if args.sizes:
-        settings = Settings(settings.window_s, settings.repeats, tuple(args.sizes),
-                            settings.sb3_sizes, settings.sb3_timesteps)
+        settings = Settings(
+            settings.window_s,
+            settings.repeats,
+            tuple(args.sizes),
+            settings.sb3_sizes,
+            settings.sb3_timesteps,
+        )
     sections = [header(), single_env_table(settings), vector_env_table(settings)]
     for lines in sections:
         print("\n".join(lines) + "\n", flush=True)

@@ -35,25 +35,36 @@ ROOT = Path(__file__).resolve().parent.parent
 class Args:
     """Command-line arguments."""
 
-    out: Path = ROOT / "results"          # where results go
-    quick: bool = False                   # short episodes, one seed, small sweep
-    seeds: int = 3                        # seeds per (controller, scenario)
-    controllers: list[str] = field(default_factory=list)   # subset (default: all available)
-    scenarios: list[str] = field(default_factory=list)     # subset (default: all)
-    agents: Path = ROOT / "agents"        # shipped RL agents
+    out: Path = ROOT / "results"  # where results go
+    quick: bool = False  # short episodes, one seed, small sweep
+    seeds: int = 3  # seeds per (controller, scenario)
+    controllers: list[str] = field(default_factory=list)  # subset (default: all available)
+    scenarios: list[str] = field(default_factory=list)  # subset (default: all)
+    agents: Path = ROOT / "agents"  # shipped RL agents
     sweep: list[int] = field(default_factory=lambda: [243, 729, 1458, 4374])
 
 
 def parse_args(argv: list[str] | None = None) -> Args:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--out", type=Path, default=Args.out, help="output directory (default: results/)")
+    p = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    p.add_argument(
+        "--out", type=Path, default=Args.out, help="output directory (default: results/)"
+    )
     p.add_argument("--quick", action="store_true", help="short version of everything (smoke test)")
     p.add_argument("--seeds", type=int, default=3, help="seeds per controller and scenario")
     p.add_argument("--controllers", nargs="*", default=[], help=f"subset of {list(CONTROLLERS)}")
     p.add_argument("--scenarios", nargs="*", default=[], help=f"subset of {list(SCENARIOS)}")
-    p.add_argument("--agents", type=Path, default=Args.agents, help="directory of the shipped agents")
-    p.add_argument("--sweep", type=int, nargs="*", default=[243, 729, 1458, 4374],
-                   help="numbers of kernel centres for the Fig. 1 sweep (empty: skip)")
+    p.add_argument(
+        "--agents", type=Path, default=Args.agents, help="directory of the shipped agents"
+    )
+    p.add_argument(
+        "--sweep",
+        type=int,
+        nargs="*",
+        default=[243, 729, 1458, 4374],
+        help="numbers of kernel centres for the Fig. 1 sweep (empty: skip)",
+    )
     ns = p.parse_args(argv)
     if ns.seeds < 1:
         p.error(f"--seeds must be >= 1, got {ns.seeds}")
@@ -63,25 +74,52 @@ def parse_args(argv: list[str] | None = None) -> Args:
     for name in ns.scenarios:
         if name not in SCENARIOS:
             p.error(f"--scenarios: unknown {name!r}; choose from {list(SCENARIOS)}")
-    return Args(out=ns.out, quick=ns.quick, seeds=ns.seeds, controllers=ns.controllers,
-                scenarios=ns.scenarios, agents=ns.agents, sweep=ns.sweep)
+    return Args(
+        out=ns.out,
+        quick=ns.quick,
+        seeds=ns.seeds,
+        controllers=ns.controllers,
+        scenarios=ns.scenarios,
+        agents=ns.agents,
+        sweep=ns.sweep,
+    )
 
 
 # ----------------------------------------------------------------------------- scenarios
 #: name -> (env kwargs, reset options, description). The last four are out of distribution for
 #: the RL agents (trained on ``random`` with the nominal vt690_rev12, +-1 % buoyancy, no noise).
 SCENARIOS: dict[str, tuple[dict, dict, str]] = {
-    "paper-exp1": (dict(scenario="paper-exp1"), {}, "paper experiment 1: +-5 deg pitch, +-10 deg yaw, +1 %"),
+    "paper-exp1": (
+        dict(scenario="paper-exp1"),
+        {},
+        "paper experiment 1: +-5 deg pitch, +-10 deg yaw, +1 %",
+    ),
     "paper-exp2": (dict(scenario="paper-exp2"), {}, "experiment 2: buoyancy +1 % -> -1 % at 650 s"),
-    "random": (dict(scenario="random"), {}, "the RL training distribution (random steps and events)"),
-    "buoyancy-2pct": (dict(scenario="paper-exp2"), {"buoyancy": [[0.0, 0.02], [650.0, -0.02]]},
-                      "OOD: +2 % -> -2 % at 650 s"),
-    "vt690-avl": (dict(scenario="paper-exp2", vehicle="vt690_avl"), {},
-                  "OOD: the AVL coefficient set as a different vehicle"),
-    "hydro-30pct": (dict(scenario="paper-exp2", hydro_perturbation=0.3), {},
-                    "OOD: every hydrodynamic coefficient x U(0.7, 1.3), per seed"),
-    "sensor-noise": (dict(scenario="paper-exp2", sensor_noise=2.0), {},
-                     "OOD: sensor noise 0.4 deg, 0.4 deg/s, 0.02 m/s (1 sigma)"),
+    "random": (
+        dict(scenario="random"),
+        {},
+        "the RL training distribution (random steps and events)",
+    ),
+    "buoyancy-2pct": (
+        dict(scenario="paper-exp2"),
+        {"buoyancy": [[0.0, 0.02], [650.0, -0.02]]},
+        "OOD: +2 % -> -2 % at 650 s",
+    ),
+    "vt690-avl": (
+        dict(scenario="paper-exp2", vehicle="vt690_avl"),
+        {},
+        "OOD: the AVL coefficient set as a different vehicle",
+    ),
+    "hydro-30pct": (
+        dict(scenario="paper-exp2", hydro_perturbation=0.3),
+        {},
+        "OOD: every hydrodynamic coefficient x U(0.7, 1.3), per seed",
+    ),
+    "sensor-noise": (
+        dict(scenario="paper-exp2", sensor_noise=2.0),
+        {},
+        "OOD: sensor noise 0.4 deg, 0.4 deg/s, 0.02 m/s (1 sigma)",
+    ),
 }
 
 
@@ -90,9 +128,13 @@ def _mrac(kind: str, **settings):
     def build(env, args: Args):
         import controllers
 
-        cls = {"rkhs": controllers.RKHSMRAC, "classic": controllers.ClassicMRAC,
-               "fixed": controllers.FixedGain}[kind]
+        cls = {
+            "rkhs": controllers.RKHSMRAC,
+            "classic": controllers.ClassicMRAC,
+            "fixed": controllers.FixedGain,
+        }[kind]
         return cls.from_env(env, **settings)
+
     return build
 
 
@@ -102,8 +144,11 @@ def _rl(algo: str):
 
         directory = args.agents / algo
         if not (directory / "model.zip").exists():
-            raise FileNotFoundError(f"no shipped {algo} agent in {directory} (train: scripts/train_rl.py --train)")
+            raise FileNotFoundError(
+                f"no shipped {algo} agent in {directory} (train: scripts/train_rl.py --train)"
+            )
         return RLPolicy.load(algo, directory)
+
     return build
 
 
@@ -148,8 +193,11 @@ def _shorten(scen: str, options: dict, duration: float | None) -> dict:
         return options
     options["duration_s"] = 200.0 if scen == "random" else duration
     if scen not in ("paper-exp1", "random"):
-        before, after = (options["buoyancy"][0][1], options["buoyancy"][-1][1]) if "buoyancy" in options \
+        before, after = (
+            (options["buoyancy"][0][1], options["buoyancy"][-1][1])
+            if "buoyancy" in options
             else (0.01, -0.01)
+        )
         options["buoyancy"] = [[0.0, before], [duration / 2, after]]
     return options
 
@@ -177,12 +225,17 @@ def run_all(args: Args) -> tuple[list[dict], dict]:
                 trace = run_episode(env, policy, seed=seed, options=options, function_estimate=est)
                 wall = time.perf_counter() - t0
                 m = episode_metrics(trace, a_d, b_d)
-                rows.append({"scenario": scen, "controller": name, "seed": seed, "wall_s": wall, **m})
+                rows.append(
+                    {"scenario": scen, "controller": name, "seed": seed, "wall_s": wall, **m}
+                )
                 if seed == 0:
                     traces[(scen, name)] = trace
-                print(f"{scen:14s} {name:18s} seed {seed}: ||e|| {m['mean_error_norm_ref']:.4f} "
-                      f"rms pitch {m['rms_pitch_deg']:.2f} yaw {m['rms_yaw_deg']:.2f} deg "
-                      f"({wall:.1f} s)", flush=True)
+                print(
+                    f"{scen:14s} {name:18s} seed {seed}: ||e|| {m['mean_error_norm_ref']:.4f} "
+                    f"rms pitch {m['rms_pitch_deg']:.2f} yaw {m['rms_yaw_deg']:.2f} deg "
+                    f"({wall:.1f} s)",
+                    flush=True,
+                )
                 env.close()
     return rows, traces
 
@@ -198,13 +251,23 @@ def centers_sweep(args: Args, a_d, b_d) -> list[dict]:
         env = gym.make("AUVAttitude-v0", scenario="paper-exp1")
         policy = controllers.RKHSMRAC.from_env(env, n_centers=n)
         options = {"duration_s": duration} if duration else {}
-        trace = run_episode(env, policy, seed=0, options=options, function_estimate=_function_estimate)
+        trace = run_episode(
+            env, policy, seed=0, options=options, function_estimate=_function_estimate
+        )
         m = episode_metrics(trace, a_d, b_d)
-        out.append({"n_centers": policy.n_centres, "mean_error_norm_ref": m["mean_error_norm_ref"],
-                    "mean_function_error": m["mean_function_error"],
-                    "compute_us_per_step": m["compute_us_per_step"]})
-        print(f"sweep N={policy.n_centres}: ||e|| {m['mean_error_norm_ref']:.4f}, "
-              f"||f~|| {m['mean_function_error']:.4f}", flush=True)
+        out.append(
+            {
+                "n_centers": policy.n_centres,
+                "mean_error_norm_ref": m["mean_error_norm_ref"],
+                "mean_function_error": m["mean_function_error"],
+                "compute_us_per_step": m["compute_us_per_step"],
+            }
+        )
+        print(
+            f"sweep N={policy.n_centres}: ||e|| {m['mean_error_norm_ref']:.4f}, "
+            f"||f~|| {m['mean_function_error']:.4f}",
+            flush=True,
+        )
     return out
 
 
@@ -220,16 +283,29 @@ def summarise(rows: list[dict]) -> dict:
     for key, metrics in summary.items():
         scen, ctrl = key.split("|")
         out.setdefault(scen, {})[ctrl] = {
-            k: {"mean": float(np.nanmean(v)) if np.any(np.isfinite(v)) else float("nan"),
-                "std": float(np.nanstd(v)) if np.any(np.isfinite(v)) else float("nan"), "n": len(v)}
+            k: {
+                "mean": float(np.nanmean(v)) if np.any(np.isfinite(v)) else float("nan"),
+                "std": float(np.nanstd(v)) if np.any(np.isfinite(v)) else float("nan"),
+                "n": len(v),
+            }
             for k, v in metrics.items()
         }
     return out
 
 
-TABLE_METRICS = ["mean_error_norm_ref", "rms_pitch_deg", "rms_yaw_deg", "overshoot_pitch_pct",
-                 "settling_yaw_s", "event_peak_pitch_dev_deg", "event_recovery_s", "rms_fin_deg",
-                 "saturated_fraction", "mean_function_error", "compute_us_per_step"]
+TABLE_METRICS = [
+    "mean_error_norm_ref",
+    "rms_pitch_deg",
+    "rms_yaw_deg",
+    "overshoot_pitch_pct",
+    "settling_yaw_s",
+    "event_peak_pitch_dev_deg",
+    "event_recovery_s",
+    "rms_fin_deg",
+    "saturated_fraction",
+    "mean_function_error",
+    "compute_us_per_step",
+]
 
 
 def _fmt(stat: dict) -> str:
@@ -241,17 +317,27 @@ def _fmt(stat: dict) -> str:
 
 
 def write_table(summary: dict, path: Path, training_note: str) -> None:
-    lines = ["# RKHS-MRAC vs PPO/SAC on AUVAttitude-v0", "",
-             "Mean ± std over seeds (std 0 where the scenario and controller are deterministic). "
-             "Lower is better for every column. Units and definitions: `auv_env.evaluation.METRIC_DOC`.",
-             "", training_note, ""]
+    lines = [
+        "# RKHS-MRAC vs PPO/SAC on AUVAttitude-v0",
+        "",
+        "Mean ± std over seeds (std 0 where the scenario and controller are deterministic). "
+        "Lower is better for every column. Units and definitions: `auv_env.evaluation.METRIC_DOC`.",
+        "",
+        training_note,
+        "",
+    ]
     for scen, ctrls in summary.items():
-        lines += [f"## {scen}: {SCENARIOS[scen][2]}", "",
-                  "| controller | " + " | ".join(TABLE_METRICS) + " |",
-                  "|---" * (len(TABLE_METRICS) + 1) + "|"]
+        lines += [
+            f"## {scen}: {SCENARIOS[scen][2]}",
+            "",
+            "| controller | " + " | ".join(TABLE_METRICS) + " |",
+            "|---" * (len(TABLE_METRICS) + 1) + "|",
+        ]
         best = {}
         for metric in TABLE_METRICS:
-            vals = {c: s[metric]["mean"] for c, s in ctrls.items() if np.isfinite(s[metric]["mean"])}
+            vals = {
+                c: s[metric]["mean"] for c, s in ctrls.items() if np.isfinite(s[metric]["mean"])
+            }
             if vals and metric not in ("compute_us_per_step",):
                 best[metric] = min(vals, key=vals.get)
         for ctrl, stats in ctrls.items():
@@ -270,11 +356,15 @@ def training_note(args: Args) -> str:
         meta = args.agents / algo / "metadata.json"
         if meta.exists():
             data = json.loads(meta.read_text())
-            notes.append(f"{algo.upper()}: {data.get('total_timesteps', '?')} env steps, "
-                         f"{data.get('wall_time_s', float('nan')) / 60:.0f} min of training on "
-                         f"{data.get('hardware', 'CPU')}, seed {data.get('seed', '?')}")
+            notes.append(
+                f"{algo.upper()}: {data.get('total_timesteps', '?')} env steps, "
+                f"{data.get('wall_time_s', float('nan')) / 60:.0f} min of training on "
+                f"{data.get('hardware', 'CPU')}, seed {data.get('seed', '?')}"
+            )
     mrac = "MRAC controllers: no training (they adapt online within each episode, from the design model)."
-    return "Training compute: " + ("; ".join(notes) if notes else "no RL agents found") + ". " + mrac
+    return (
+        "Training compute: " + ("; ".join(notes) if notes else "no RL agents found") + ". " + mrac
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -290,12 +380,28 @@ def main(argv: list[str] | None = None) -> int:
         writer.writeheader()
         writer.writerows(rows)
     wall = time.perf_counter() - t_start
-    (args.out / "summary.json").write_text(json.dumps(
-        {"summary": summary, "centers_sweep": sweep, "wall_time_s": wall, "quick": args.quick,
-         "metric_doc": METRIC_DOC, "scenarios": {k: v[2] for k, v in SCENARIOS.items()}}, indent=1))
+    (args.out / "summary.json").write_text(
+        json.dumps(
+            {
+                "summary": summary,
+                "centers_sweep": sweep,
+                "wall_time_s": wall,
+                "quick": args.quick,
+                "metric_doc": METRIC_DOC,
+                "scenarios": {k: v[2] for k, v in SCENARIOS.items()},
+            },
+            indent=1,
+        )
+    )
     write_table(summary, args.out / "table.md", training_note(args))
-    np.savez_compressed(args.out / "traces.npz", **{
-        f"{scen}|{ctrl}|{k}": v for (scen, ctrl), tr in traces.items() for k, v in tr.to_arrays().items()})
+    np.savez_compressed(
+        args.out / "traces.npz",
+        **{
+            f"{scen}|{ctrl}|{k}": v
+            for (scen, ctrl), tr in traces.items()
+            for k, v in tr.to_arrays().items()
+        },
+    )
     from figures import make_figures
 
     make_figures(traces, sweep, a_d, b_d, args.out)

@@ -32,35 +32,79 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--algo", choices=("ppo", "sac", "both"), default="both",
-                        help="which agent(s) to train or check")
-    parser.add_argument("--train", action="store_true",
-                        help="(re)train; without it only the shipped agents are evaluated")
-    parser.add_argument("--timesteps", type=int, default=None,
-                        help="override the yml's n_timesteps (env steps over all envs)")
+    parser.add_argument(
+        "--algo",
+        choices=("ppo", "sac", "both"),
+        default="both",
+        help="which agent(s) to train or check",
+    )
+    parser.add_argument(
+        "--train",
+        action="store_true",
+        help="(re)train; without it only the shipped agents are evaluated",
+    )
+    parser.add_argument(
+        "--timesteps",
+        type=int,
+        default=None,
+        help="override the yml's n_timesteps (env steps over all envs)",
+    )
     parser.add_argument("--seed", type=int, default=0, help="seed of the model and train envs")
     parser.add_argument("--n-envs", type=int, default=None, help="override the yml's n_envs")
-    parser.add_argument("--out", type=Path, default=ROOT / "agents",
-                        help="directory of the shipped agents (<out>/<algo>/model.zip ...)")
-    parser.add_argument("--hyperparams", type=Path, default=ROOT / "hyperparams",
-                        help="directory holding ppo.yml and sac.yml")
-    parser.add_argument("--run-dir", type=Path, default=ROOT / "runs",
-                        help="TensorBoard logs, evaluations and checkpoints (not shipped)")
-    parser.add_argument("--eval-freq", type=int, default=25_000,
-                        help="env steps (over all envs) between periodic evaluations")
-    parser.add_argument("--eval-episodes", type=int, default=4,
-                        help="episodes per periodic evaluation")
-    parser.add_argument("--checkpoint-freq", type=int, default=100_000,
-                        help="env steps (over all envs) between checkpoints")
-    parser.add_argument("--ship", choices=("best", "final"), default="best",
-                        help="which model to copy into --out after training")
-    parser.add_argument("--report-seeds", type=int, nargs="+",
-                        default=list(range(10_000, 10_005)),
-                        help="reset seeds of the final evaluation episodes (200 s each)")
-    parser.add_argument("--vec", choices=vec_choices(), default="dummy",
-                        help="training vector env: 'dummy' (make_vec_env + DummyVecEnv) or "
-                             "'batched' (auv_env.sb3_vec, one batched env); equally fast here, "
-                             "as the network updates dominate")
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=ROOT / "agents",
+        help="directory of the shipped agents (<out>/<algo>/model.zip ...)",
+    )
+    parser.add_argument(
+        "--hyperparams",
+        type=Path,
+        default=ROOT / "hyperparams",
+        help="directory holding ppo.yml and sac.yml",
+    )
+    parser.add_argument(
+        "--run-dir",
+        type=Path,
+        default=ROOT / "runs",
+        help="TensorBoard logs, evaluations and checkpoints (not shipped)",
+    )
+    parser.add_argument(
+        "--eval-freq",
+        type=int,
+        default=25_000,
+        help="env steps (over all envs) between periodic evaluations",
+    )
+    parser.add_argument(
+        "--eval-episodes", type=int, default=4, help="episodes per periodic evaluation"
+    )
+    parser.add_argument(
+        "--checkpoint-freq",
+        type=int,
+        default=100_000,
+        help="env steps (over all envs) between checkpoints",
+    )
+    parser.add_argument(
+        "--ship",
+        choices=("best", "final"),
+        default="best",
+        help="which model to copy into --out after training",
+    )
+    parser.add_argument(
+        "--report-seeds",
+        type=int,
+        nargs="+",
+        default=list(range(10_000, 10_005)),
+        help="reset seeds of the final evaluation episodes (200 s each)",
+    )
+    parser.add_argument(
+        "--vec",
+        choices=vec_choices(),
+        default="dummy",
+        help="training vector env: 'dummy' (make_vec_env + DummyVecEnv) or "
+        "'batched' (auv_env.sb3_vec, one batched env); equally fast here, "
+        "as the network updates dominate",
+    )
     parser.add_argument("--verbose", type=int, default=0, help="SB3 verbosity")
     return parser.parse_args(argv)
 
@@ -89,8 +133,9 @@ def make_train_env(args: argparse.Namespace, config, n_envs: int, seed: int, env
 
         venv = make_sb3_vec_env(n_envs, seed=seed, env_kwargs=env_kwargs, wrapper_class=wrapper)
     else:
-        venv = make_vec_env(env_id, n_envs=n_envs, seed=seed, env_kwargs=env_kwargs,
-                            wrapper_class=wrapper)
+        venv = make_vec_env(
+            env_id, n_envs=n_envs, seed=seed, env_kwargs=env_kwargs, wrapper_class=wrapper
+        )
     return VecNormalize(venv, **config.normalize) if config.normalize else venv
 
 
@@ -102,8 +147,13 @@ def make_eval_env(config, seed: int, env_id: str):
     venv = make_vec_env(env_id, n_envs=1, seed=seed, env_kwargs={"scenario": "random"})
     if not config.normalize:
         return venv
-    return VecNormalize(venv, training=False, norm_obs=config.normalize.get("norm_obs", True),
-                        norm_reward=False, gamma=config.normalize.get("gamma", 0.99))
+    return VecNormalize(
+        venv,
+        training=False,
+        norm_obs=config.normalize.get("norm_obs", True),
+        norm_reward=False,
+        gamma=config.normalize.get("gamma", 0.99),
+    )
 
 
 def make_callbacks(train_env, eval_env, run_dir: Path, n_envs: int, args: argparse.Namespace):
@@ -124,14 +174,19 @@ def make_callbacks(train_env, eval_env, run_dir: Path, n_envs: int, args: argpar
             return True
 
     evaluation = EvalCallback(
-        eval_env, callback_on_new_best=SaveVecNormalize(),
-        n_eval_episodes=args.eval_episodes, eval_freq=max(args.eval_freq // n_envs, 1),
-        best_model_save_path=str(run_dir / "best"), log_path=str(run_dir / "eval"),
+        eval_env,
+        callback_on_new_best=SaveVecNormalize(),
+        n_eval_episodes=args.eval_episodes,
+        eval_freq=max(args.eval_freq // n_envs, 1),
+        best_model_save_path=str(run_dir / "best"),
+        log_path=str(run_dir / "eval"),
         deterministic=True,
     )
     checkpoints = CheckpointCallback(
-        save_freq=max(args.checkpoint_freq // n_envs, 1), save_path=str(run_dir / "checkpoints"),
-        name_prefix="model", save_vecnormalize=True,
+        save_freq=max(args.checkpoint_freq // n_envs, 1),
+        save_path=str(run_dir / "checkpoints"),
+        name_prefix="model",
+        save_vecnormalize=True,
     )
     return CallbackList([evaluation, checkpoints]), evaluation
 
@@ -156,13 +211,18 @@ def train(algo: str, args: argparse.Namespace) -> dict[str, Any]:
     eval_env = make_eval_env(config, args.seed + 1_000, ENV_ID)
     callbacks, evaluation = make_callbacks(train_env, eval_env, run_dir, n_envs, args)
     algo_class = getattr(stable_baselines3, algo.upper())
-    model = algo_class(config.policy, train_env, seed=args.seed, device="cpu",
-                       tensorboard_log=str(run_dir / "tb"), verbose=args.verbose,
-                       **config.algo_kwargs)
+    model = algo_class(
+        config.policy,
+        train_env,
+        seed=args.seed,
+        device="cpu",
+        tensorboard_log=str(run_dir / "tb"),
+        verbose=args.verbose,
+        **config.algo_kwargs,
+    )
     print(f"[{algo}] training {timesteps} steps with {n_envs} envs ({args.vec}); logs in {run_dir}")
     start = time.perf_counter()
-    model.learn(total_timesteps=timesteps, callback=callbacks, progress_bar=True,
-                tb_log_name=algo)
+    model.learn(total_timesteps=timesteps, callback=callbacks, progress_bar=True, tb_log_name=algo)
     wall_time = time.perf_counter() - start
     (run_dir / "final").mkdir(parents=True, exist_ok=True)
     model.save(run_dir / "final" / "model.zip")
@@ -173,14 +233,24 @@ def train(algo: str, args: argparse.Namespace) -> dict[str, Any]:
     train_env.close()
     eval_env.close()
     return {
-        "algo": algo, "env_id": ENV_ID, "scenario": "random", "seed": args.seed,
-        "n_envs": n_envs, "timesteps": int(model.num_timesteps),
-        "wall_time_s": round(wall_time, 1), "vec_env": args.vec,
-        "shipped_model": shipped, "hyperparameters": entry,
-        "eval_history": history, "hardware": hardware_note(), "versions": versions(),
-        "command": (f"python scripts/train_rl.py --train --algo {algo} --seed {args.seed}"
-                    + (f" --timesteps {args.timesteps}" if args.timesteps else "")
-                    + (f" --n-envs {args.n_envs}" if args.n_envs else "")),
+        "algo": algo,
+        "env_id": ENV_ID,
+        "scenario": "random",
+        "seed": args.seed,
+        "n_envs": n_envs,
+        "timesteps": int(model.num_timesteps),
+        "wall_time_s": round(wall_time, 1),
+        "vec_env": args.vec,
+        "shipped_model": shipped,
+        "hyperparameters": entry,
+        "eval_history": history,
+        "hardware": hardware_note(),
+        "versions": versions(),
+        "command": (
+            f"python scripts/train_rl.py --train --algo {algo} --seed {args.seed}"
+            + (f" --timesteps {args.timesteps}" if args.timesteps else "")
+            + (f" --n-envs {args.n_envs}" if args.n_envs else "")
+        ),
     }
 
 
@@ -220,9 +290,14 @@ def evaluation_history(path: Path) -> list[dict[str, float]]:
     if not path.is_file():
         return []
     data = np.load(path)
-    return [{"timesteps": int(t), "mean_reward": round(float(np.mean(r)), 2),
-             "std_reward": round(float(np.std(r)), 2)}
-            for t, r in zip(data["timesteps"], data["results"], strict=True)]
+    return [
+        {
+            "timesteps": int(t),
+            "mean_reward": round(float(np.mean(r)), 2),
+            "std_reward": round(float(np.std(r)), 2),
+        }
+        for t, r in zip(data["timesteps"], data["results"], strict=True)
+    ]
 
 
 # ---------------------------------------------------------------------- reporting
@@ -238,8 +313,10 @@ def baselines(seeds: list[int]) -> dict[str, dict[str, float]]:
     """Zero-action and random-action metrics on the same seeds."""
     from auv_env.rl import RandomPolicy, ZeroPolicy, evaluate_tracking
 
-    return {"zero_action": evaluate_tracking(ZeroPolicy(), seeds).summary(),
-            "random_action": evaluate_tracking(RandomPolicy(seed=0), seeds).summary()}
+    return {
+        "zero_action": evaluate_tracking(ZeroPolicy(), seeds).summary(),
+        "random_action": evaluate_tracking(RandomPolicy(seed=0), seeds).summary(),
+    }
 
 
 def hardware_note() -> dict[str, Any]:
@@ -247,9 +324,14 @@ def hardware_note() -> dict[str, Any]:
 
     import torch
 
-    return {"machine": platform.machine(), "processor": platform.processor() or "unknown",
-            "logical_cpus": os.cpu_count(), "torch_threads": torch.get_num_threads(),
-            "device": "cpu", "note": "CPU shared with other jobs during training"}
+    return {
+        "machine": platform.machine(),
+        "processor": platform.processor() or "unknown",
+        "logical_cpus": os.cpu_count(),
+        "torch_threads": torch.get_num_threads(),
+        "device": "cpu",
+        "note": "CPU shared with other jobs during training",
+    }
 
 
 def versions() -> dict[str, str]:
@@ -260,18 +342,27 @@ def versions() -> dict[str, str]:
 
     import auv_env
 
-    return {"auv_env": auv_env.__version__, "stable_baselines3": stable_baselines3.__version__,
-            "torch": torch.__version__, "gymnasium": gymnasium.__version__,
-            "numpy": numpy.__version__, "python": platform.python_version()}
+    return {
+        "auv_env": auv_env.__version__,
+        "stable_baselines3": stable_baselines3.__version__,
+        "torch": torch.__version__,
+        "gymnasium": gymnasium.__version__,
+        "numpy": numpy.__version__,
+        "python": platform.python_version(),
+    }
 
 
 def print_table(rows: dict[str, dict[str, float]]) -> None:
-    print(f"{'policy':<16}{'mean return':>14}{'std':>9}{'|pitch err| deg':>17}"
-          f"{'|yaw err| deg':>15}{'terminated':>12}")
+    print(
+        f"{'policy':<16}{'mean return':>14}{'std':>9}{'|pitch err| deg':>17}"
+        f"{'|yaw err| deg':>15}{'terminated':>12}"
+    )
     for name, m in rows.items():
-        print(f"{name:<16}{m['mean_reward']:>14.1f}{m['std_reward']:>9.1f}"
-              f"{m['mean_abs_pitch_error_deg']:>17.2f}{m['mean_abs_yaw_error_deg']:>15.2f}"
-              f"{m['terminated_episodes']:>8d}/{m['episodes']}")
+        print(
+            f"{name:<16}{m['mean_reward']:>14.1f}{m['std_reward']:>9.1f}"
+            f"{m['mean_abs_pitch_error_deg']:>17.2f}{m['mean_abs_yaw_error_deg']:>15.2f}"
+            f"{m['terminated_episodes']:>8d}/{m['episodes']}"
+        )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -288,21 +379,30 @@ def main(argv: list[str] | None = None) -> int:
     for algo in algos:
         record = train(algo, args) if args.train else None
         if not (args.out / algo / "model.zip").is_file():
-            print(f"[{algo}] no shipped agent in {args.out / algo}; run with --train",
-                  file=sys.stderr)
+            print(
+                f"[{algo}] no shipped agent in {args.out / algo}; run with --train", file=sys.stderr
+            )
             return 1
         rows[algo] = report(algo, args)
         if record is not None:
-            record.update(final_eval={"seeds": seeds, "duration_s": 200.0, algo: rows[algo],
-                                      **{k: rows[k] for k in ("zero_action", "random_action")}})
+            record.update(
+                final_eval={
+                    "seeds": seeds,
+                    "duration_s": 200.0,
+                    algo: rows[algo],
+                    **{k: rows[k] for k in ("zero_action", "random_action")},
+                }
+            )
             with open(args.out / algo / METADATA_FILE, "w", encoding="utf-8") as stream:
                 json.dump(record, stream, indent=2)
         else:
             meta = load_metadata(args.out / algo)
             recorded = meta["final_eval"][algo]["mean_reward"]
-            print(f"[{algo}] shipped: {meta['timesteps']} steps, seed {meta['seed']}, "
-                  f"{meta['wall_time_s']:.0f} s wall; recorded mean return {recorded:.1f}, "
-                  f"now {rows[algo]['mean_reward']:.1f}")
+            print(
+                f"[{algo}] shipped: {meta['timesteps']} steps, seed {meta['seed']}, "
+                f"{meta['wall_time_s']:.0f} s wall; recorded mean return {recorded:.1f}, "
+                f"now {rows[algo]['mean_reward']:.1f}"
+            )
     print(f"random scenario, seeds {seeds}, 200 s episodes:")
     print_table(rows)
     return 0

@@ -19,24 +19,36 @@ def test_quick_comparison_writes_every_output(tmp_path):
     out = tmp_path / "results"
     proc = subprocess.run(
         [sys.executable, str(ROOT / "scripts" / "compare.py"), "--quick", "--out", str(out)],
-        capture_output=True, text=True, timeout=600, cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=600,
+        cwd=ROOT,
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
     summary = json.loads((out / "summary.json").read_text())
     scenarios = summary["summary"]
     assert set(scenarios) == set(summary["scenarios"])
     for scen, controllers in scenarios.items():
-        assert {"rkhs-mrac (paper)", "classic-mrac", "fixed-gain", "ppo", "sac"} <= set(controllers), scen
+        assert {"rkhs-mrac (paper)", "classic-mrac", "fixed-gain", "ppo", "sac"} <= set(
+            controllers
+        ), scen
         for name, metrics in controllers.items():
             assert metrics["steps"]["mean"] > 0, (scen, name)
     # the function error is reported exactly for the controllers that estimate f
     exp1 = scenarios["paper-exp1"]
     assert exp1["rkhs-mrac (paper)"]["mean_function_error"]["mean"] > 0
-    assert exp1["ppo"]["mean_function_error"]["mean"] != exp1["ppo"]["mean_function_error"]["mean"]  # NaN
+    assert (
+        exp1["ppo"]["mean_function_error"]["mean"] != exp1["ppo"]["mean_function_error"]["mean"]
+    )  # NaN
     table = (out / "table.md").read_text()
     assert "Training compute" in table and "| ppo |" in table
-    for fig in ("fig_pitch_paper-exp1.png", "fig_yaw_paper-exp2.png", "fig_errors_paper-exp2.png",
-                "fig_event_paper-exp2.png", "fig_centers.png"):
+    for fig in (
+        "fig_pitch_paper-exp1.png",
+        "fig_yaw_paper-exp2.png",
+        "fig_errors_paper-exp2.png",
+        "fig_event_paper-exp2.png",
+        "fig_centers.png",
+    ):
         assert (out / fig).stat().st_size > 10_000, fig
     assert len(summary["centers_sweep"]) >= 2
     assert "wall time" in proc.stdout

@@ -26,11 +26,11 @@ DEG = np.pi / 180
 @pytest.mark.parametrize(
     "name, beta, pitch_deg, elevator_deg, u",
     [
-        ("vt690_rev12", +0.01, -1.97, +6.9, 1.482),   # auv_dynamics.md sec 4 trim table [DER]
+        ("vt690_rev12", +0.01, -1.97, +6.9, 1.482),  # auv_dynamics.md sec 4 trim table [DER]
         ("vt690_rev12", -0.01, +1.98, -7.0, 1.475),
         ("vt690_avl", +0.01, -2.29, +3.75, None),
         ("vt690_avl", -0.01, +2.29, -3.75, None),
-        ("remus100_prestero", +0.01, -1.19, +4.14, None),   # delta_s = -4.14 deg nose-up sense
+        ("remus100_prestero", +0.01, -1.19, +4.14, None),  # delta_s = -4.14 deg nose-up sense
     ],
 )
 def test_trim_matches_reference(name, beta, pitch_deg, elevator_deg, u):
@@ -42,13 +42,15 @@ def test_trim_matches_reference(name, beta, pitch_deg, elevator_deg, u):
     if u is not None:
         assert point.u == pytest.approx(u, abs=1e-3)
     # it is a steady state of the simulator's own equations, at constant depth
-    d = euler_state_derivative(point.euler_state, point.virtual_fins, vehicle_params(name), beta, 1.5)
+    d = euler_state_derivative(
+        point.euler_state, point.virtual_fins, vehicle_params(name), beta, 1.5
+    )
     assert np.max(np.abs(d[[2, 6, 7, 8, 9, 10, 11]])) < 1e-8
 
 
 def test_prestero_trim_rolls_from_propeller_torque():
     point = trim("remus100_prestero", 1.5, 0.01)
-    assert point.roll / DEG == pytest.approx(-5.0, abs=0.1)   # sec 4 table: phi ~ -5 deg
+    assert point.roll / DEG == pytest.approx(-5.0, abs=0.1)  # sec 4 table: phi ~ -5 deg
 
 
 def test_trim_rejects_bad_arguments():
@@ -68,26 +70,43 @@ def _block_eigs(a: np.ndarray, names: list[str]) -> np.ndarray:
 @pytest.mark.parametrize(
     "name, heave_pitch, sway_yaw, roll, tol",
     [
-        ("vt690_rev12", [-1.680, -0.0074 - 0.2074j, -0.0074 + 0.2074j], [-1.879, -0.283],
-         [-0.330 - 1.959j, -0.330 + 1.959j], 2e-3),
-        ("vt690_avl", [-1.554, -0.087 - 0.204j, -0.087 + 0.204j], [-1.602, -0.378],
-         [-0.536 - 1.975j, -0.536 + 1.975j], 2e-3),
+        (
+            "vt690_rev12",
+            [-1.680, -0.0074 - 0.2074j, -0.0074 + 0.2074j],
+            [-1.879, -0.283],
+            [-0.330 - 1.959j, -0.330 + 1.959j],
+            2e-3,
+        ),
+        (
+            "vt690_avl",
+            [-1.554, -0.087 - 0.204j, -0.087 + 0.204j],
+            [-1.602, -0.378],
+            [-0.536 - 1.975j, -0.536 + 1.975j],
+            2e-3,
+        ),
         # given to 2-3 digits only (and open-loop unstable): compared to 1e-2
-        ("remus100_prestero", [-2.117, 0.419 - 0.206j, 0.419 + 0.206j], [-2.253, 0.962],
-         [-4.92j, 4.92j], 1e-2),
+        (
+            "remus100_prestero",
+            [-2.117, 0.419 - 0.206j, 0.419 + 0.206j],
+            [-2.253, 0.962],
+            [-4.92j, 4.92j],
+            1e-2,
+        ),
     ],
 )
 def test_linearised_modes_match_reference(name, heave_pitch, sway_yaw, roll, tol):
     a, _, _ = linearize(name, speed=1.5)
-    np.testing.assert_allclose(_block_eigs(a, ["w", "q", "theta"]), np.sort_complex(heave_pitch), atol=tol)
+    np.testing.assert_allclose(
+        _block_eigs(a, ["w", "q", "theta"]), np.sort_complex(heave_pitch), atol=tol
+    )
     np.testing.assert_allclose(_block_eigs(a, ["v", "r"]), np.sort_complex(sway_yaw), atol=tol)
     np.testing.assert_allclose(_block_eigs(a, ["p", "phi"]), np.sort_complex(roll), atol=tol)
 
 
 def test_control_effectiveness_matches_reference_and_design_model():
     _, b, _ = linearize("vt690_rev12", speed=1.5)
-    assert b[10, 1] == pytest.approx(0.52, abs=0.01)     # q_dot / delta_e, sec 6 table
-    assert b[11, 2] == pytest.approx(-0.54, abs=0.01)    # r_dot / delta_r
+    assert b[10, 1] == pytest.approx(0.52, abs=0.01)  # q_dot / delta_e, sec 6 table
+    assert b[11, 2] == pytest.approx(-0.54, abs=0.01)  # r_dot / delta_r
     _, b_design = design_model("vt690_rev12", speed=1.5)
     # the design B is the fin moment over the diagonal rotational inertia: close to, but not
     # equal to, the full linearisation (which includes the heave/sway coupling through M)
@@ -118,8 +137,14 @@ def test_fin_sign_convention(name, axis, rate_index, sign):
 
 
 # --------------------------------------------------------------------- simulation checks
-def _simulate(params: VehicleParams, seconds: float, dt: float, fins_deg=(0, 0, 0), beta=0.0,
-              euler=(0.0, 0.0, 0.0)) -> np.ndarray:
+def _simulate(
+    params: VehicleParams,
+    seconds: float,
+    dt: float,
+    fins_deg=(0, 0, 0),
+    beta=0.0,
+    euler=(0.0, 0.0, 0.0),
+) -> np.ndarray:
     state = make_state(position=(0, 0, 100), euler=euler, velocity=(1.5, 0, 0, 0, 0, 0))
     physical, _ = mix_and_clip(np.deg2rad(fins_deg), params.fin_limit_rad)
     n = int(round(seconds / dt))
@@ -141,8 +166,10 @@ def test_rk4_converges_at_fourth_order():
     params = vehicle_params("vt690_rev12")
     kwargs = dict(seconds=4.0, fins_deg=(3.0, 10.0, -8.0), beta=0.01, euler=(0.2, 0.1, 0.3))
     ref = _simulate(params, dt=0.00125, **kwargs)
-    errors = [np.max(np.abs(_simulate(params, dt=dt, **kwargs)[3:13] - ref[3:13]))
-              for dt in (0.04, 0.02, 0.01)]
+    errors = [
+        np.max(np.abs(_simulate(params, dt=dt, **kwargs)[3:13] - ref[3:13]))
+        for dt in (0.04, 0.02, 0.01)
+    ]
     ratios = errors[0] / errors[1], errors[1] / errors[2]
     # fourth order: halving the step divides the error by 2^4 = 16
     assert all(10.0 < r < 22.0 for r in ratios), (errors, ratios)
@@ -166,8 +193,11 @@ def test_euler_accelerations_match_finite_differences():
         h = 1e-6
         # advance the Euler angles and body rates along the given derivatives
         rates0 = np.array(euler_rates(phi, theta, p, q, r))
-        rates1 = np.array(euler_rates(phi + h * rates0[0], theta + h * rates0[1],
-                                      p + h * pd, q + h * qd, r + h * rd))
+        rates1 = np.array(
+            euler_rates(
+                phi + h * rates0[0], theta + h * rates0[1], p + h * pd, q + h * qd, r + h * rd
+            )
+        )
         numeric = (rates1 - rates0) / h
         analytic = euler_accelerations(phi, theta, p, q, r, pd, qd, rd)
         np.testing.assert_allclose(analytic, numeric, rtol=1e-4, atol=1e-4)
@@ -198,7 +228,7 @@ def test_mass_matrix_inverse_and_asymmetry():
     m = params.mass_matrix()
     minv = pack_params(params)[-36:].reshape(6, 6)
     np.testing.assert_allclose(m @ minv, np.eye(6), atol=1e-12)
-    assert m[0, 1] != m[1, 0]      # [690-M] X-row cross added masses (auv_dynamics.md sec 7.10)
+    assert m[0, 1] != m[1, 0]  # [690-M] X-row cross added masses (auv_dynamics.md sec 7.10)
 
 
 # ----------------------------------------------------------------------------- fins

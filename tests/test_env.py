@@ -24,7 +24,7 @@ def make(**kwargs):
 def test_gymnasium_env_checker(vehicle, scenario):
     env = make(vehicle=vehicle, scenario=scenario)
     with warnings.catch_warnings():
-        warnings.simplefilter("error")       # the checker's warnings count as failures here
+        warnings.simplefilter("error")  # the checker's warnings count as failures here
         gym_check_env(env.unwrapped, skip_render_check=True)
     env.close()
 
@@ -47,7 +47,7 @@ def test_render_modes_pass_checker_and_return_images():
         env.step(env.action_space.sample())
     frame = env.render()
     assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
-    assert frame.std() > 0      # not a blank picture
+    assert frame.std() > 0  # not a blank picture
     env.close()
 
 
@@ -92,15 +92,19 @@ def test_observations_do_not_share_memory():
     assert not np.shares_memory(info1["f_true"], info2["f_true"])
     assert not np.shares_memory(info1["command"], info2["command"])
     before = obs1.copy()
-    obs2[:] = 99.0          # a user mutating an observation changes nothing inside the env
+    obs2[:] = 99.0  # a user mutating an observation changes nothing inside the env
     env.step(np.zeros(3, dtype=np.float32))
     np.testing.assert_array_equal(obs1, before)
 
 
 @pytest.mark.parametrize(
     "action, match",
-    [(np.zeros(2), "shape"), (np.zeros((1, 3)), "shape"), (np.array([0.0, np.nan, 0.0]), "finite"),
-     (np.array([np.inf, 0.0, 0.0]), "finite")],
+    [
+        (np.zeros(2), "shape"),
+        (np.zeros((1, 3)), "shape"),
+        (np.array([0.0, np.nan, 0.0]), "finite"),
+        (np.array([np.inf, 0.0, 0.0]), "finite"),
+    ],
 )
 def test_bad_actions_raise(action, match):
     env = make()
@@ -172,7 +176,7 @@ def test_paper_scenarios_run_to_full_length_with_the_buoyancy_switch():
             events.append((steps, info["buoyancy_fraction"]))
         assert env.observation_space.contains(obs)
     assert truncated and not terminated
-    assert steps == 13000                      # 1300 s at 10 Hz
+    assert steps == 13000  # 1300 s at 10 Hz
     assert events == [(6500, pytest.approx(-0.01))]
     # with zero fins and +-1 % buoyancy the vehicle leaves its start depth: no surface is modelled
     assert abs(info["depth_m"] - 100.0) > 5.0
@@ -181,14 +185,23 @@ def test_paper_scenarios_run_to_full_length_with_the_buoyancy_switch():
 def test_scripted_commands_and_events_via_options():
     env = make(scenario="random")
     commands = [[0.0, 0.0, 0.1, 0.2], [3.0, 0.0, -0.1, -0.2]]
-    obs, info = env.reset(seed=0, options={"commands": commands, "buoyancy": [[0, 0.0], [2.0, 0.02]],
-                                           "duration_s": 5.0, "initial_heading": 0.5})
+    obs, info = env.reset(
+        seed=0,
+        options={
+            "commands": commands,
+            "buoyancy": [[0, 0.0], [2.0, 0.02]],
+            "duration_s": 5.0,
+            "initial_heading": 0.5,
+        },
+    )
     assert obs[2] == pytest.approx(0.5, abs=1e-6)
     seen = []
     done = False
     while not done:
         obs, _, term, trunc, info = env.step(np.zeros(3, dtype=np.float32))
-        seen.append((round(info["time_s"], 1), obs[10], info["buoyancy_fraction"], info["command_changed"]))
+        seen.append(
+            (round(info["time_s"], 1), obs[10], info["buoyancy_fraction"], info["command_changed"])
+        )
         done = term or trunc
     assert trunc and len(seen) == 50
     assert seen[19][2] == pytest.approx(0.02) and seen[18][2] == pytest.approx(0.0)
@@ -209,7 +222,9 @@ def test_leaving_the_envelope_terminates_with_a_flag():
     env = make(scenario="paper-exp1")
     env.reset(seed=0)
     for _ in range(2000):
-        obs, reward, terminated, truncated, info = env.step(np.array([0.0, 1.0, 0.0], dtype=np.float32))
+        obs, reward, terminated, truncated, info = env.step(
+            np.array([0.0, 1.0, 0.0], dtype=np.float32)
+        )
         if terminated:
             break
     assert terminated and info["attitude_envelope_exceeded"] and not info["numerical_failure"]
@@ -219,23 +234,28 @@ def test_leaving_the_envelope_terminates_with_a_flag():
 def test_numerical_blow_up_ends_the_episode_with_a_flag_and_finite_observation():
     env = make(scenario="paper-exp1")
     obs0, _ = env.reset(seed=0)
-    env.unwrapped._state[10] = 1e12       # absurd roll rate: the integration diverges
+    env.unwrapped._state[10] = 1e12  # absurd roll rate: the integration diverges
     obs, reward, terminated, truncated, info = env.step(np.zeros(3, dtype=np.float32))
     assert terminated and info["numerical_failure"]
     assert np.all(np.isfinite(obs)) and np.isfinite(reward)
-    np.testing.assert_array_equal(obs, obs0)   # the last valid observation
+    np.testing.assert_array_equal(obs, obs0)  # the last valid observation
 
 
 def test_reward_terms_and_info_contents():
     env = make(scenario="paper-exp1")
     _, info = env.reset(seed=0)
     obs, reward, _, _, info = env.step(np.array([0.0, 0.5, -0.5], dtype=np.float32))
-    assert reward == pytest.approx(info["reward_tracking"] - info["reward_effort"] - info["reward_smoothness"])
+    assert reward == pytest.approx(
+        info["reward_tracking"] - info["reward_effort"] - info["reward_smoothness"]
+    )
     w = env.unwrapped.reward_weights
     e = info["tracking_error"]
-    expected = sum(wi * np.exp(-abs(ei) / w.sigma_rad) for wi, ei in zip((w.roll, w.pitch, w.yaw), e))
+    expected = sum(
+        wi * np.exp(-abs(ei) / w.sigma_rad)
+        for wi, ei in zip((w.roll, w.pitch, w.yaw), e, strict=True)
+    )
     assert info["reward_tracking"] == pytest.approx(expected)
-    np.testing.assert_allclose(obs[12:15], e, atol=1e-6)    # obs errors = attitude - command
+    np.testing.assert_allclose(obs[12:15], e, atol=1e-6)  # obs errors = attitude - command
     assert info["error_norm"] == pytest.approx(np.linalg.norm(e))
     np.testing.assert_allclose(info["applied_virtual_rad"], [0.0, 0.5 * 20 * DEG, -0.5 * 20 * DEG])
     np.testing.assert_allclose(obs[15:18], [0.0, 0.5, -0.5], atol=1e-6)
@@ -251,8 +271,15 @@ def test_f_true_is_the_matched_uncertainty_of_the_design_model():
     obs1, _, _, _, info1 = env.step(action)
     obs2, _, _, _, info2 = env.step(action)
     rate_dot = (obs2[3:6].astype(float) - obs1[3:6].astype(float)) / 0.001
-    predicted = b[3:6] @ (0.5 * (info1["applied_virtual_rad"] + info1["f_true"]
-                                 + info2["applied_virtual_rad"] + info2["f_true"]))
+    predicted = b[3:6] @ (
+        0.5
+        * (
+            info1["applied_virtual_rad"]
+            + info1["f_true"]
+            + info2["applied_virtual_rad"]
+            + info2["f_true"]
+        )
+    )
     # float32 observations limit the finite difference to ~1e-7 / 1e-3 = 1e-4 rad/s^2
     np.testing.assert_allclose(rate_dot, predicted, atol=5e-4)
 
@@ -262,7 +289,7 @@ def test_fin_lag_delays_the_fins():
     env.reset(seed=0)
     _, _, _, _, info = env.step(np.array([0.0, 1.0, 0.0], dtype=np.float32))
     applied = info["applied_virtual_rad"][1]
-    assert 0.05 < applied < 20 * DEG * 0.5     # first-order lag: 1 - exp(-0.1 / 0.5) of the way
+    assert 0.05 < applied < 20 * DEG * 0.5  # first-order lag: 1 - exp(-0.1 / 0.5) of the way
 
 
 def test_sensor_noise_changes_only_measured_entries():

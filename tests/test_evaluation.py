@@ -19,10 +19,19 @@ def _trace(pitch: np.ndarray, pitch_cmd: np.ndarray, dt: float = 0.1, buoyancy=N
     cmd = np.zeros((n, 3))
     cmd[:, 1] = pitch_cmd
     return Trace(
-        time_s=np.arange(n) * dt, attitude=att, rates=np.zeros((n, 3)), command=cmd,
-        fins_rad=np.zeros((n, 4)), applied_rad=np.zeros((n, 3)), saturated=np.zeros(n, bool),
-        buoyancy=np.zeros(n) if buoyancy is None else buoyancy, f_true=np.zeros((n, 3)),
-        f_hat=None, reward=np.zeros(n), compute_s=np.full(n - 1, 1e-6), terminated=False,
+        time_s=np.arange(n) * dt,
+        attitude=att,
+        rates=np.zeros((n, 3)),
+        command=cmd,
+        fins_rad=np.zeros((n, 4)),
+        applied_rad=np.zeros((n, 3)),
+        saturated=np.zeros(n, bool),
+        buoyancy=np.zeros(n) if buoyancy is None else buoyancy,
+        f_true=np.zeros((n, 3)),
+        f_hat=None,
+        reward=np.zeros(n),
+        compute_s=np.full(n - 1, 1e-6),
+        terminated=False,
     )
 
 
@@ -41,11 +50,13 @@ def test_overshoot_and_settling_of_a_known_step_response():
     resp = 1 - np.exp(-z * w * tau) * (np.cos(wd * tau) + z / np.sqrt(1 - z**2) * np.sin(wd * tau))
     pitch = 5 * DEG * np.where(t >= 10, resp, 0.0)
     m = episode_metrics(_trace(pitch, cmd, dt), *_identity_reference())
-    assert m["overshoot_pitch_pct"] == pytest.approx(100 * np.exp(-np.pi * z / np.sqrt(1 - z**2)), abs=0.2)
+    assert m["overshoot_pitch_pct"] == pytest.approx(
+        100 * np.exp(-np.pi * z / np.sqrt(1 - z**2)), abs=0.2
+    )
     # 5 % settling of this response: last exit from the 5 % band (computed on the same grid)
     outside = np.flatnonzero(np.abs(resp[t >= 10] - 1) > 0.05)
     assert m["settling_pitch_s"] == pytest.approx((outside[-1] + 1) * dt)
-    assert 5.0 < m["settling_pitch_s"] < 7.0      # about 3 / (z w) = 6 s
+    assert 5.0 < m["settling_pitch_s"] < 7.0  # about 3 / (z w) = 6 s
 
 
 def test_rms_and_error_norms():

@@ -51,7 +51,9 @@ def test_parse_zoo_expression_literals_and_dict_calls():
     value = parse_zoo_expression("dict(log_std_init=-1.0, net_arch=dict(pi=[64, 64], vf=[32]))")
     assert value == {"log_std_init": -1.0, "net_arch": {"pi": [64, 64], "vf": [32]}}
     assert parse_zoo_expression("{'norm_obs': True, 'norm_reward': False}") == {
-        "norm_obs": True, "norm_reward": False}
+        "norm_obs": True,
+        "norm_reward": False,
+    }
     assert parse_zoo_expression("(1, 'step')") == (1, "step")
 
 
@@ -60,18 +62,34 @@ def test_parse_zoo_expression_resolves_activations_only():
     assert parse_zoo_expression("th.nn.ReLU") is torch.nn.ReLU
 
 
-@pytest.mark.parametrize("text", [
-    "__import__('os').system('true')", "dict(**x)", "nn.Module", "os.system", "[1, 2][0]",
-    "lambda: 1", "dict(a=open('f'))", "not an expression (",
-])
+@pytest.mark.parametrize(
+    "text",
+    [
+        "__import__('os').system('true')",
+        "dict(**x)",
+        "nn.Module",
+        "os.system",
+        "[1, 2][0]",
+        "lambda: 1",
+        "dict(a=open('f'))",
+        "not an expression (",
+    ],
+)
 def test_parse_zoo_expression_rejects_code(text):
     with pytest.raises(ValueError, match="hyperparameter string"):
         parse_zoo_expression(text)
 
 
 def test_linear_schedule_is_the_zoo_one():
-    config = zoo_to_sb3({"n_envs": 1, "n_timesteps": 10, "policy": "MlpPolicy",
-                         "learning_rate": "lin_3e-4", "clip_range": "lin_0.2"})
+    config = zoo_to_sb3(
+        {
+            "n_envs": 1,
+            "n_timesteps": 10,
+            "policy": "MlpPolicy",
+            "learning_rate": "lin_3e-4",
+            "clip_range": "lin_0.2",
+        }
+    )
     assert isinstance(config.algo_kwargs["learning_rate"], LinearSchedule)
     for progress in (1.0, 0.5, 0.0):
         assert config.algo_kwargs["learning_rate"](progress) == pytest.approx(3e-4 * progress)
@@ -81,7 +99,10 @@ def test_linear_schedule_is_the_zoo_one():
 def test_zoo_to_sb3_normalize_forms_and_errors():
     base = {"n_envs": 2, "n_timesteps": "1e3", "policy": "MlpPolicy", "gamma": 0.98}
     assert zoo_to_sb3({**base, "normalize": True}).normalize == {
-        "norm_obs": True, "norm_reward": True, "gamma": 0.98}
+        "norm_obs": True,
+        "norm_reward": True,
+        "gamma": 0.98,
+    }
     assert zoo_to_sb3({**base, "normalize": False}).normalize == {}
     assert zoo_to_sb3(base).n_timesteps == 1000
     with pytest.raises(ValueError, match="missing 'policy'"):
@@ -100,11 +121,15 @@ def test_yml_parses_and_builds_the_model(algo):
     assert config.policy == "MlpPolicy"
     assert config.normalize["norm_obs"] and config.normalize["norm_reward"]
     assert config.normalize["gamma"] == entry["gamma"]
-    venv = VecNormalize(make_vec_env(ENV_ID, n_envs=config.n_envs, seed=0,
-                                     wrapper_class=make_env_wrapper(config.env_wrapper)),
-                        **config.normalize)
-    model = getattr(sb3, algo.upper())(config.policy, venv, device="cpu", seed=0,
-                                       **config.algo_kwargs)
+    venv = VecNormalize(
+        make_vec_env(
+            ENV_ID, n_envs=config.n_envs, seed=0, wrapper_class=make_env_wrapper(config.env_wrapper)
+        ),
+        **config.normalize,
+    )
+    model = getattr(sb3, algo.upper())(
+        config.policy, venv, device="cpu", seed=0, **config.algo_kwargs
+    )
     assert model.gamma == pytest.approx(entry["gamma"])
     net_arch = config.algo_kwargs["policy_kwargs"]["net_arch"]
     hidden = net_arch["pi"] if isinstance(net_arch, dict) else net_arch
@@ -120,8 +145,12 @@ def test_yml_without_the_env_id_is_an_error(algo):
 
 
 # ---------------------------------------------------------------------- shaping wrapper
-SHAPING = {"coarse_weight": 0.7, "coarse_sigma_rad": 0.4, "extra_smoothness": 2.0,
-           "extra_effort": 3.0}
+SHAPING = {
+    "coarse_weight": 0.7,
+    "coarse_sigma_rad": 0.4,
+    "extra_smoothness": 2.0,
+    "extra_effort": 3.0,
+}
 
 
 def test_shaping_adds_exactly_its_terms_and_monitor_sees_the_env_reward():
@@ -132,7 +161,7 @@ def test_shaping_adds_exactly_its_terms_and_monitor_sees_the_env_reward():
     shaped = make_vec_env(ENV_ID, n_envs=1, seed=3, wrapper_class=wrapper)
     shaped.reset()
     plain.reset(seed=3)
-    w = np.array([0.2, 0.4, 0.4])          # the env's default axis weights (RewardWeights)
+    w = np.array([0.2, 0.4, 0.4])  # the env's default axis weights (RewardWeights)
     rng = np.random.default_rng(0)
     for _ in range(30):
         action = rng.uniform(-1, 1, size=3).astype(np.float32)
@@ -151,15 +180,25 @@ def test_shaping_batch_reward_equals_the_per_env_shaping():
     rng = np.random.default_rng(1)
     errors, smooth = rng.normal(size=(6, 3)), rng.uniform(0, 0.4, size=6)
     effort, rewards = rng.uniform(0, 0.05, size=6), rng.uniform(-0.1, 1, size=6)
-    batch = env.batch_reward(rewards, {"tracking_error": errors, "reward_smoothness": smooth,
-                                       "reward_effort": effort})
-    single = [r + float(env.shaping(e, s, a))
-              for r, e, s, a in zip(rewards, errors, smooth, effort, strict=True)]
+    batch = env.batch_reward(
+        rewards, {"tracking_error": errors, "reward_smoothness": smooth, "reward_effort": effort}
+    )
+    single = [
+        r + float(env.shaping(e, s, a))
+        for r, e, s, a in zip(rewards, errors, smooth, effort, strict=True)
+    ]
     np.testing.assert_allclose(batch, single, rtol=1e-12)
 
 
-@pytest.mark.parametrize("kwargs", [{"coarse_weight": -1.0}, {"coarse_sigma_rad": 0.0},
-                                    {"extra_smoothness": float("nan")}, {"extra_effort": -2.0}])
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"coarse_weight": -1.0},
+        {"coarse_sigma_rad": 0.0},
+        {"extra_smoothness": float("nan")},
+        {"extra_effort": -2.0},
+    ],
+)
 def test_shaping_rejects_bad_arguments(kwargs):
     with pytest.raises(ValueError, match=next(iter(kwargs))):
         TrackingRewardShaping(gym.make(ENV_ID), **kwargs)
@@ -184,8 +223,11 @@ def test_batched_training_env_accepts_the_shaping():
 @pytest.mark.parametrize("algo", ALGOS)
 def test_tiny_training_runs(algo):
     venv = VecNormalize(make_vec_env(ENV_ID, n_envs=2, seed=0))
-    kwargs = {"n_steps": 64, "batch_size": 64} if algo == "ppo" else {
-        "learning_starts": 64, "batch_size": 32, "buffer_size": 1_000}
+    kwargs = (
+        {"n_steps": 64, "batch_size": 64}
+        if algo == "ppo"
+        else {"learning_starts": 64, "batch_size": 32, "buffer_size": 1_000}
+    )
     model = getattr(sb3, algo.upper())("MlpPolicy", venv, device="cpu", seed=0, **kwargs)
     model.learn(256)
     assert model.num_timesteps >= 256
@@ -199,8 +241,15 @@ def test_shipped_agent_files_and_metadata(algo):
     directory = _shipped(algo)
     meta = load_metadata(directory)
     assert meta["algo"] == algo and meta["env_id"] == ENV_ID
-    for key in ("seed", "timesteps", "wall_time_s", "hardware", "hyperparameters", "versions",
-                "final_eval"):
+    for key in (
+        "seed",
+        "timesteps",
+        "wall_time_s",
+        "hardware",
+        "hyperparameters",
+        "versions",
+        "final_eval",
+    ):
         assert key in meta, key
     assert meta["timesteps"] > 0 and meta["wall_time_s"] > 0
     total = sum(p.stat().st_size for p in directory.iterdir())
@@ -245,9 +294,8 @@ def test_rl_policy_on_raw_obs_matches_sb3_on_normalised_obs(algo):
 @pytest.mark.parametrize("algo", ALGOS)
 def test_rl_policy_plugs_into_evaluate_policy_on_raw_obs(algo):
     policy = RLPolicy.load(algo, _shipped(algo))
-    env = gym.make(ENV_ID, max_episode_steps=50)      # a shortened episode (5 s)
-    returns, lengths = evaluate_policy(policy, env, n_eval_episodes=1,
-                                       return_episode_rewards=True)
+    env = gym.make(ENV_ID, max_episode_steps=50)  # a shortened episode (5 s)
+    returns, lengths = evaluate_policy(policy, env, n_eval_episodes=1, return_episode_rewards=True)
     assert lengths == [50]
     assert np.isfinite(returns[0]) and -0.15 * 50 <= returns[0] <= 50
     metrics = evaluate_tracking(policy, [7, 8], duration_s=5.0)
@@ -271,11 +319,13 @@ def test_evaluate_tracking_zero_policy_errors_follow_the_trace():
 
     import auv_env.rl as rl
 
-    metrics = rl.TrackingMetrics(*zip(*[rl._episode(gym.make(ENV_ID), Scripted(), 5, options,
-                                                    True)], strict=True))
+    metrics = rl.TrackingMetrics(
+        *zip(*[rl._episode(gym.make(ENV_ID), Scripted(), 5, options, True)], strict=True)
+    )
     assert metrics.returns[0] == pytest.approx(total)
-    np.testing.assert_allclose([metrics.pitch_error_deg[0], metrics.yaw_error_deg[0]],
-                               np.rad2deg(np.mean(errors, axis=0)))
+    np.testing.assert_allclose(
+        [metrics.pitch_error_deg[0], metrics.yaw_error_deg[0]], np.rad2deg(np.mean(errors, axis=0))
+    )
     with pytest.raises(ValueError, match="seeds"):
         evaluate_tracking(ZeroPolicy(), [])
 
@@ -290,21 +340,45 @@ def _script():
 
 def test_script_trains_ships_and_reports(tmp_path):
     script = _script()
-    code = script.main(["--train", "--algo", "ppo", "--timesteps", "512", "--n-envs", "2",
-                        "--eval-freq", "512", "--eval-episodes", "1", "--checkpoint-freq", "512",
-                        "--out", str(tmp_path / "agents"), "--run-dir", str(tmp_path / "runs"),
-                        "--report-seeds", "1", "--vec", "dummy"])
+    code = script.main(
+        [
+            "--train",
+            "--algo",
+            "ppo",
+            "--timesteps",
+            "512",
+            "--n-envs",
+            "2",
+            "--eval-freq",
+            "512",
+            "--eval-episodes",
+            "1",
+            "--checkpoint-freq",
+            "512",
+            "--out",
+            str(tmp_path / "agents"),
+            "--run-dir",
+            str(tmp_path / "runs"),
+            "--report-seeds",
+            "1",
+            "--vec",
+            "dummy",
+        ]
+    )
     assert code == 0
     shipped = tmp_path / "agents" / "ppo"
-    assert {p.name for p in shipped.iterdir()} == {"model.zip", "vecnormalize.pkl",
-                                                   "metadata.json"}
+    assert {p.name for p in shipped.iterdir()} == {"model.zip", "vecnormalize.pkl", "metadata.json"}
     meta = json.loads((shipped / "metadata.json").read_text())
     assert meta["timesteps"] >= 512 and meta["n_envs"] == 2 and meta["seed"] == 0
     assert meta["shipped_model"]["which"] == "best"
     assert (tmp_path / "runs" / "ppo_s0" / "checkpoints").is_dir()
     assert any((tmp_path / "runs" / "ppo_s0" / "tb").iterdir())
     # without --train it only reports what is shipped
-    assert script.main(["--algo", "ppo", "--out", str(tmp_path / "agents"),
-                        "--report-seeds", "1"]) == 0
-    assert script.main(["--algo", "sac", "--out", str(tmp_path / "agents"),
-                        "--report-seeds", "1"]) == 1
+    assert (
+        script.main(["--algo", "ppo", "--out", str(tmp_path / "agents"), "--report-seeds", "1"])
+        == 0
+    )
+    assert (
+        script.main(["--algo", "sac", "--out", str(tmp_path / "agents"), "--report-seeds", "1"])
+        == 1
+    )

@@ -34,7 +34,7 @@ CASES = {
     "random-scripted": ({}, SCRIPTED, None),
     "paper-exp2": ({"scenario": "paper-exp2"}, {"duration_s": 2.5}, 30),
     "noise-perturbed": ({"sensor_noise": 1.0, "hydro_perturbation": 0.2}, {"duration_s": 1.5}, 40),
-    "envelope": ({"max_attitude_deg": 5.0}, None, None),     # random actions terminate episodes
+    "envelope": ({"max_attitude_deg": 5.0}, None, None),  # random actions terminate episodes
 }
 
 
@@ -48,8 +48,9 @@ def sync_reference(
 ) -> SyncVectorEnv:
     """Gymnasium's SyncVectorEnv over single envs made as a user would (gym.make)."""
     extra = {} if max_steps is None else {"max_episode_steps": max_steps}
-    return SyncVectorEnv([lambda: gym.make("AUVAttitude-v0", **kwargs, **extra)] * n,
-                         autoreset_mode=mode)
+    return SyncVectorEnv(
+        [lambda: gym.make("AUVAttitude-v0", **kwargs, **extra)] * n, autoreset_mode=mode
+    )
 
 
 def assert_same(batched, reference, what: str) -> None:
@@ -62,8 +63,9 @@ def test_make_vec_returns_the_native_class_with_declared_autoreset():
     assert isinstance(envs.unwrapped, AUVAttitudeVectorEnv)
     assert envs.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
     assert envs.spec.id == "AUVAttitude-v0"
-    same_step = gym.make_vec("AUVAttitude-v0", num_envs=2, scenario="paper-exp1",
-                             autoreset_mode=AutoresetMode.SAME_STEP)
+    same_step = gym.make_vec(
+        "AUVAttitude-v0", num_envs=2, scenario="paper-exp1", autoreset_mode=AutoresetMode.SAME_STEP
+    )
     assert same_step.metadata["autoreset_mode"] == AutoresetMode.SAME_STEP
     assert same_step.unwrapped.scenario_name == "paper-exp1"
 
@@ -77,7 +79,7 @@ def test_spaces_dtypes_and_batch_shapes():
     assert envs.action_space.shape == (N_ENVS, 3)
     assert envs.observation_space.dtype == envs.action_space.dtype == np.float32
     with warnings.catch_warnings():
-        warnings.simplefilter("error")           # Gymnasium's space checks warn on problems
+        warnings.simplefilter("error")  # Gymnasium's space checks warn on problems
         check_space_limit(envs.single_observation_space, "observation")
         check_space_limit(envs.single_action_space, "action")
     obs, info = envs.reset(seed=SEED)
@@ -100,11 +102,15 @@ def test_matches_sync_vector_env_step_by_step(case, mode):
     """obs, rewards, flags and the whole info dict (incl. final_obs / final_info) are identical
     to Gymnasium's SyncVectorEnv over gym.make envs, across episode ends and autoresets."""
     kwargs, options, max_steps = CASES[case]
-    batched = AUVAttitudeVectorEnv(N_ENVS, autoreset_mode=mode, max_episode_steps=max_steps,
-                                   **kwargs)
+    batched = AUVAttitudeVectorEnv(
+        N_ENVS, autoreset_mode=mode, max_episode_steps=max_steps, **kwargs
+    )
     reference = sync_reference(N_ENVS, kwargs, max_steps, mode)
-    assert_same(batched.reset(seed=SEED, options=options),
-                reference.reset(seed=SEED, options=options), "reset")
+    assert_same(
+        batched.reset(seed=SEED, options=options),
+        reference.reset(seed=SEED, options=options),
+        "reset",
+    )
     rng = np.random.default_rng(0)
     n_done = n_switches = 0
     for t in range(150):
@@ -197,7 +203,7 @@ def test_next_step_autoreset_ignores_the_action_and_returns_the_reset_obs():
             _, _, terminated, truncated, info = env.step(zeros)
             assert not terminated.any() and truncated.all() == (t == 2)
     first = envs[0].step(zeros)
-    second = envs[1].step(np.ones((2, 3)))            # a different action, ignored
+    second = envs[1].step(np.ones((2, 3)))  # a different action, ignored
     assert_same(first, second, "autoreset step")
     obs, rewards, terminated, truncated, info = first
     assert np.array_equal(rewards, [0.0, 0.0]) and not terminated.any() and not truncated.any()
@@ -223,7 +229,7 @@ def test_same_step_autoreset_reports_final_obs_and_final_info():
     final = {k: v for k, v in info["final_info"].items()}
     assert_same(final, end_info, "final_info")
     assert np.array_equal(info["time_s"], [0.0, 0.0]), "the returned obs is the reset one"
-    reset_obs = next_step.step(actions)[0]          # next-step mode returns it one step later
+    reset_obs = next_step.step(actions)[0]  # next-step mode returns it one step later
     assert np.array_equal(obs, reset_obs)
 
 
@@ -255,10 +261,10 @@ def test_gymnasium_vector_wrappers_accept_it():
         total += rewards
     assert isinstance(infos, list) and len(infos) == 2 and truncated.all()
     assert infos[0]["time_s"] == pytest.approx(0.4, abs=1e-12)
-    for i in range(2):     # the episode statistics are in the info of the step that ended it
+    for i in range(2):  # the episode statistics are in the info of the step that ended it
         assert infos[i]["episode"]["l"] == 4
         assert infos[i]["episode"]["r"] == pytest.approx(total[i], rel=1e-6)
-    _, rewards, _, _, infos = envs.step(zeros)        # the next-step autoreset
+    _, rewards, _, _, infos = envs.step(zeros)  # the next-step autoreset
     assert np.array_equal(rewards, [0.0, 0.0]) and "episode" not in infos[0]
 
 
@@ -292,13 +298,18 @@ def test_bad_inputs_raise_value_errors_naming_the_argument():
         envs.reset(options={"reset_mask": np.array([1, 0])})
     with pytest.raises(ValueError, match="unknown key"):
         envs.reset(seed=SEED + 50, options={"not_an_option": 1})
-    assert np.array_equal(envs.step(np.zeros((2, 3)))[4]["time_s"], [0.1, 0.1]), \
+    assert np.array_equal(envs.step(np.zeros((2, 3)))[4]["time_s"], [0.1, 0.1]), (
         "a rejected reset must leave the envs untouched"
+    )
     with pytest.raises(ValueError, match="seed"):
         envs.reset(seed=[1, 2, 3])
-    bad = (({"num_envs": 0}, "num_envs"), ({"autoreset_mode": "bogus"}, "autoreset_mode"),
-           ({"render_mode": "human"}, "render_mode"), ({"speed": -1.0}, "speed"),
-           ({"max_episode_steps": 0}, "max_episode_steps"))
+    bad = (
+        ({"num_envs": 0}, "num_envs"),
+        ({"autoreset_mode": "bogus"}, "autoreset_mode"),
+        ({"render_mode": "human"}, "render_mode"),
+        ({"speed": -1.0}, "speed"),
+        ({"max_episode_steps": 0}, "max_episode_steps"),
+    )
     for kwargs, name in bad:
         with pytest.raises(ValueError, match=name):
             AUVAttitudeVectorEnv(**kwargs)
@@ -359,8 +370,9 @@ def test_sb3_adapter_matches_dummy_vec_env(options):
             assert ("terminal_observation" in infos[i]) == dones[i]
             if dones[i]:
                 ends += 1
-                assert np.array_equal(infos[i]["terminal_observation"],
-                                      ref_infos[i]["terminal_observation"])
+                assert np.array_equal(
+                    infos[i]["terminal_observation"], ref_infos[i]["terminal_observation"]
+                )
                 assert_same(ours.reset_infos[i], reference.reset_infos[i], "autoreset info")
     assert ends >= 4
 
@@ -397,8 +409,9 @@ def test_sb3_reward_shaping_matches_make_vec_env_wrapper_class():
 
     kwargs = {"max_episode_steps": 12}
     ours = make_sb3_vec_env(2, seed=SEED, env_kwargs=kwargs, wrapper_class=ErrorPenalty)
-    reference = make_vec_env("AUVAttitude-v0", n_envs=2, seed=SEED, env_kwargs=kwargs,
-                             wrapper_class=ErrorPenalty)
+    reference = make_vec_env(
+        "AUVAttitude-v0", n_envs=2, seed=SEED, env_kwargs=kwargs, wrapper_class=ErrorPenalty
+    )
     assert np.array_equal(ours.reset(), reference.reset())
     rng = np.random.default_rng(5)
     for _ in range(12):

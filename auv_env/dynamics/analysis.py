@@ -42,8 +42,15 @@ def euler_state_derivative(
     state[7:13] = x12[6:12]
     state[13:17] = mix(np.asarray(virtual_fins, dtype=float))
     ds = np.empty(STATE_DIM)
-    state_derivative(state, pack_params(params), buoyancy_fraction, params.thrust(speed),
-                     state[13:17].copy(), 0.0, ds)
+    state_derivative(
+        state,
+        pack_params(params),
+        buoyancy_fraction,
+        params.thrust(speed),
+        state[13:17].copy(),
+        0.0,
+        ds,
+    )
     out = np.empty(12)
     out[0:3] = ds[0:3]
     out[3:6] = euler_rates(x12[3], x12[4], x12[9], x12[10], x12[11])
@@ -98,23 +105,33 @@ def trim(
     if not speed > 0:
         raise ValueError(f"trim: speed must be positive (m/s), got {speed!r}")
     if not abs(buoyancy_fraction) < 0.5:
-        raise ValueError(f"trim: buoyancy_fraction must be in (-0.5, 0.5), got {buoyancy_fraction!r}")
+        raise ValueError(
+            f"trim: buoyancy_fraction must be in (-0.5, 0.5), got {buoyancy_fraction!r}"
+        )
 
     def residual(z: np.ndarray) -> np.ndarray:
         u, v, w, phi, theta, elevator, rudder = z
         x12 = np.array([0, 0, 0, phi, theta, 0, u, v, w, 0, 0, 0], dtype=float)
-        d = euler_state_derivative(x12, np.array([0.0, elevator, rudder]), params,
-                                   buoyancy_fraction, speed)
+        d = euler_state_derivative(
+            x12, np.array([0.0, elevator, rudder]), params, buoyancy_fraction, speed
+        )
         return np.array([d[6], d[7], d[8], d[9], d[10], d[11], d[2]])
 
-    sol = root(residual, np.array([speed, 0, 0, 0, 0, 0, 0], dtype=float), method="hybr",
-               options={"xtol": 1e-12})
+    sol = root(
+        residual,
+        np.array([speed, 0, 0, 0, 0, 0, 0], dtype=float),
+        method="hybr",
+        options={"xtol": 1e-12},
+    )
     if not sol.success or np.max(np.abs(residual(sol.x))) > 1e-8:
-        raise RuntimeError(f"trim: no steady state found for {params.name} at {speed} m/s, "
-                           f"buoyancy {buoyancy_fraction}: {sol.message}")
+        raise RuntimeError(
+            f"trim: no steady state found for {params.name} at {speed} m/s, "
+            f"buoyancy {buoyancy_fraction}: {sol.message}"
+        )
     u, v, w, phi, theta, elevator, rudder = (float(val) for val in sol.x)
-    return Trim(speed, buoyancy_fraction, u, v, w, phi, theta, elevator, rudder,
-                params.thrust(speed))
+    return Trim(
+        speed, buoyancy_fraction, u, v, w, phi, theta, elevator, rudder, params.thrust(speed)
+    )
 
 
 def linearize(
@@ -133,13 +150,17 @@ def linearize(
     for j in range(12):
         dx = np.zeros(12)
         dx[j] = step
-        a[:, j] = (euler_state_derivative(x0 + dx, f0, params, buoyancy_fraction, speed)
-                   - euler_state_derivative(x0 - dx, f0, params, buoyancy_fraction, speed)) / (2 * step)
+        a[:, j] = (
+            euler_state_derivative(x0 + dx, f0, params, buoyancy_fraction, speed)
+            - euler_state_derivative(x0 - dx, f0, params, buoyancy_fraction, speed)
+        ) / (2 * step)
     for j in range(3):
         df = np.zeros(3)
         df[j] = step
-        b[:, j] = (euler_state_derivative(x0, f0 + df, params, buoyancy_fraction, speed)
-                   - euler_state_derivative(x0, f0 - df, params, buoyancy_fraction, speed)) / (2 * step)
+        b[:, j] = (
+            euler_state_derivative(x0, f0 + df, params, buoyancy_fraction, speed)
+            - euler_state_derivative(x0, f0 - df, params, buoyancy_fraction, speed)
+        ) / (2 * step)
     return a, b, point
 
 
@@ -163,8 +184,10 @@ def design_model(
         raise ValueError(f"design_model: speed must be positive (m/s), got {speed!r}")
     gains = params.fin_moment_coefficients() * speed * abs(speed) / params.rotational_inertia()
     if np.any(gains == 0):
-        raise ValueError(f"design_model: vehicle {params.name!r} has a zero fin moment coefficient "
-                         f"{params.fin_moment_coefficients()}; B would be singular")
+        raise ValueError(
+            f"design_model: vehicle {params.name!r} has a zero fin moment coefficient "
+            f"{params.fin_moment_coefficients()}; B would be singular"
+        )
     a = np.zeros((6, 6))
     a[0:3, 3:6] = np.eye(3)
     b = np.zeros((6, 3))

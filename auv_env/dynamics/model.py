@@ -46,31 +46,145 @@ STATE_DIM = 17
 # ---------------------------------------------------------------------------- parameter vector
 # Layout of the float64 parameter vector consumed by the compiled code.
 _PARAM_NAMES = (
-    "mass", "Ixx", "Iyy", "Izz", "z_g", "g",
-    "X_udot", "Y_vdot", "Y_rdot", "Z_wdot", "Z_qdot", "K_pdot", "M_wdot", "M_qdot",
-    "N_vdot", "N_rdot", "X_vdot", "X_wdot", "X_qdot", "X_rdot",
-    "X_wq", "X_qq2", "X_vr", "X_rr2", "Y_wp", "Y_pq", "Z_vp", "Z_rp", "M_vp", "M_rp",
-    "N_wp", "N_pq",
-    "X_uu", "X_vv", "X_uv", "X_ww", "X_uw", "X_qq", "X_uq", "X_rr", "X_ur",
-    "Y_vv", "Y_uv", "Y_rr", "Y_ur", "Z_ww", "Z_uw", "Z_qq", "Z_uq", "K_pp", "K_up",
-    "M_ww", "M_uw", "M_qq", "M_uq", "N_vv", "N_uv", "N_rr", "N_ur",
-    "Y_uudr", "N_uudr", "Z_uude", "M_uude", "K_uudroll", "X_uudd", "rudder_sideslip_gain",
+    "mass",
+    "Ixx",
+    "Iyy",
+    "Izz",
+    "z_g",
+    "g",
+    "X_udot",
+    "Y_vdot",
+    "Y_rdot",
+    "Z_wdot",
+    "Z_qdot",
+    "K_pdot",
+    "M_wdot",
+    "M_qdot",
+    "N_vdot",
+    "N_rdot",
+    "X_vdot",
+    "X_wdot",
+    "X_qdot",
+    "X_rdot",
+    "X_wq",
+    "X_qq2",
+    "X_vr",
+    "X_rr2",
+    "Y_wp",
+    "Y_pq",
+    "Z_vp",
+    "Z_rp",
+    "M_vp",
+    "M_rp",
+    "N_wp",
+    "N_pq",
+    "X_uu",
+    "X_vv",
+    "X_uv",
+    "X_ww",
+    "X_uw",
+    "X_qq",
+    "X_uq",
+    "X_rr",
+    "X_ur",
+    "Y_vv",
+    "Y_uv",
+    "Y_rr",
+    "Y_ur",
+    "Z_ww",
+    "Z_uw",
+    "Z_qq",
+    "Z_uq",
+    "K_pp",
+    "K_up",
+    "M_ww",
+    "M_uw",
+    "M_qq",
+    "M_uq",
+    "N_vv",
+    "N_uv",
+    "N_rr",
+    "N_ur",
+    "Y_uudr",
+    "N_uudr",
+    "Z_uude",
+    "M_uude",
+    "K_uudroll",
+    "X_uudd",
+    "rudder_sideslip_gain",
     "prop_torque_per_thrust",
 )
 (
-    I_MASS, I_IXX, I_IYY, I_IZZ, I_ZG, I_G,
-    I_XUD, I_YVD, I_YRD, I_ZWD, I_ZQD, I_KPD, I_MWD, I_MQD,
-    I_NVD, I_NRD, I_XVD, I_XWD, I_XQD, I_XRD,
-    I_XWQ, I_XQQ2, I_XVR, I_XRR2, I_YWP, I_YPQ, I_ZVP, I_ZRP, I_MVP, I_MRP,
-    I_NWP, I_NPQ,
-    I_XUU, I_XVV, I_XUV, I_XWW, I_XUW, I_XQQ, I_XUQ, I_XRR, I_XUR,
-    I_YVV, I_YUV, I_YRR, I_YUR, I_ZWW, I_ZUW, I_ZQQ, I_ZUQ, I_KPP, I_KUP,
-    I_MWW, I_MUW, I_MQQ, I_MUQ, I_NVV, I_NUV, I_NRR, I_NUR,
-    I_YUUDR, I_NUUDR, I_ZUUDE, I_MUUDE, I_KUUDROLL, I_XUUDD, I_SIDESLIP,
+    I_MASS,
+    I_IXX,
+    I_IYY,
+    I_IZZ,
+    I_ZG,
+    I_G,
+    I_XUD,
+    I_YVD,
+    I_YRD,
+    I_ZWD,
+    I_ZQD,
+    I_KPD,
+    I_MWD,
+    I_MQD,
+    I_NVD,
+    I_NRD,
+    I_XVD,
+    I_XWD,
+    I_XQD,
+    I_XRD,
+    I_XWQ,
+    I_XQQ2,
+    I_XVR,
+    I_XRR2,
+    I_YWP,
+    I_YPQ,
+    I_ZVP,
+    I_ZRP,
+    I_MVP,
+    I_MRP,
+    I_NWP,
+    I_NPQ,
+    I_XUU,
+    I_XVV,
+    I_XUV,
+    I_XWW,
+    I_XUW,
+    I_XQQ,
+    I_XUQ,
+    I_XRR,
+    I_XUR,
+    I_YVV,
+    I_YUV,
+    I_YRR,
+    I_YUR,
+    I_ZWW,
+    I_ZUW,
+    I_ZQQ,
+    I_ZUQ,
+    I_KPP,
+    I_KUP,
+    I_MWW,
+    I_MUW,
+    I_MQQ,
+    I_MUQ,
+    I_NVV,
+    I_NUV,
+    I_NRR,
+    I_NUR,
+    I_YUUDR,
+    I_NUUDR,
+    I_ZUUDE,
+    I_MUUDE,
+    I_KUUDROLL,
+    I_XUUDD,
+    I_SIDESLIP,
     I_PROPTQ,
 ) = range(len(_PARAM_NAMES))
-I_CORIOLIS = len(_PARAM_NAMES)          # 1.0: reduced C_A, 0.0: none
-I_MINV = I_CORIOLIS + 1                 # 36 entries, row-major inverse mass matrix
+I_CORIOLIS = len(_PARAM_NAMES)  # 1.0: reduced C_A, 0.0: none
+I_MINV = I_CORIOLIS + 1  # 36 entries, row-major inverse mass matrix
 PARAM_DIM = I_MINV + 36
 
 
@@ -128,8 +242,8 @@ def euler_accelerations(
     sphi, cphi = math.sin(phi), math.cos(phi)
     ttheta, ctheta = math.tan(theta), math.cos(theta)
     phid, thetad, _ = euler_rates(phi, theta, p, q, r)
-    a = q * sphi + r * cphi          # appears in rows 1 and 3
-    b = q * cphi - r * sphi          # d a / d phi
+    a = q * sphi + r * cphi  # appears in rows 1 and 3
+    b = q * cphi - r * sphi  # d a / d phi
     adot = qdot * sphi + rdot * cphi
     sec2 = 1.0 / (ctheta * ctheta)
     phidd = pdot + adot * ttheta + b * phid * ttheta + a * sec2 * thetad
@@ -158,7 +272,7 @@ def _generalised_forces(s, pv, buoyancy_fraction, thrust):
     ixx, iyy, izz = pv[I_IXX], pv[I_IYY], pv[I_IZZ]
 
     # rigid-body Coriolis and centripetal terms, C_RB(nu) nu, origin at the CB, r_G = (0, 0, z_g)
-    c1, c2, c3 = q * w - r * v, r * u - p * w, p * v - q * u          # nu2 x nu1
+    c1, c2, c3 = q * w - r * v, r * u - p * w, p * v - q * u  # nu2 x nu1
     crb0 = m * (c1 + zg * p * r)
     crb1 = m * (c2 + zg * q * r)
     crb2 = m * (c3 - zg * (p * p + q * q))
@@ -188,30 +302,65 @@ def _generalised_forces(s, pv, buoyancy_fraction, thrust):
     gy = 2.0 * (q2 * q3 + q1 * q0)
     gz = 1.0 - 2.0 * (q1 * q1 + q2 * q2)
     weight = m * pv[I_G]
-    net_up = buoyancy_fraction * weight                       # B - W, B = (1 + beta) W
-    g0, g1, g2 = net_up * gx, net_up * gy, net_up * gz        # g(eta) force part (LHS)
-    g3, g4 = zg * weight * gy, -zg * weight * gx              # g(eta) moment part (LHS)
+    net_up = buoyancy_fraction * weight  # B - W, B = (1 + beta) W
+    g0, g1, g2 = net_up * gx, net_up * gy, net_up * gz  # g(eta) force part (LHS)
+    g3, g4 = zg * weight * gy, -zg * weight * gx  # g(eta) moment part (LHS)
 
     # damping and lift (T&R eq. 5.7 form), generalised forces
     au, av, aw, ap, aq, ar = abs(u), abs(v), abs(w), abs(p), abs(q), abs(r)
-    dx = (pv[I_XUU] * u * au + pv[I_XVV] * v * av + pv[I_XUV] * u * v + pv[I_XWW] * w * aw
-          + pv[I_XUW] * u * w + pv[I_XQQ] * q * aq + pv[I_XUQ] * u * q + pv[I_XRR] * r * ar
-          + pv[I_XUR] * u * r
-          + pv[I_XWQ] * w * q + pv[I_XQQ2] * q * q + pv[I_XVR] * v * r + pv[I_XRR2] * r * r)
-    dy = (pv[I_YVV] * v * av + pv[I_YUV] * u * v + pv[I_YRR] * r * ar + pv[I_YUR] * u * r
-          + pv[I_YWP] * w * p + pv[I_YPQ] * p * q)
-    dz = (pv[I_ZWW] * w * aw + pv[I_ZUW] * u * w + pv[I_ZQQ] * q * aq + pv[I_ZUQ] * u * q
-          + pv[I_ZVP] * v * p + pv[I_ZRP] * r * p)
+    dx = (
+        pv[I_XUU] * u * au
+        + pv[I_XVV] * v * av
+        + pv[I_XUV] * u * v
+        + pv[I_XWW] * w * aw
+        + pv[I_XUW] * u * w
+        + pv[I_XQQ] * q * aq
+        + pv[I_XUQ] * u * q
+        + pv[I_XRR] * r * ar
+        + pv[I_XUR] * u * r
+        + pv[I_XWQ] * w * q
+        + pv[I_XQQ2] * q * q
+        + pv[I_XVR] * v * r
+        + pv[I_XRR2] * r * r
+    )
+    dy = (
+        pv[I_YVV] * v * av
+        + pv[I_YUV] * u * v
+        + pv[I_YRR] * r * ar
+        + pv[I_YUR] * u * r
+        + pv[I_YWP] * w * p
+        + pv[I_YPQ] * p * q
+    )
+    dz = (
+        pv[I_ZWW] * w * aw
+        + pv[I_ZUW] * u * w
+        + pv[I_ZQQ] * q * aq
+        + pv[I_ZUQ] * u * q
+        + pv[I_ZVP] * v * p
+        + pv[I_ZRP] * r * p
+    )
     dk = pv[I_KPP] * p * ap + pv[I_KUP] * u * p
-    dm = (pv[I_MWW] * w * aw + pv[I_MUW] * u * w + pv[I_MQQ] * q * aq + pv[I_MUQ] * u * q
-          + pv[I_MVP] * v * p + pv[I_MRP] * r * p)
-    dn = (pv[I_NVV] * v * av + pv[I_NUV] * u * v + pv[I_NRR] * r * ar + pv[I_NUR] * u * r
-          + pv[I_NWP] * w * p + pv[I_NPQ] * p * q)
+    dm = (
+        pv[I_MWW] * w * aw
+        + pv[I_MUW] * u * w
+        + pv[I_MQQ] * q * aq
+        + pv[I_MUQ] * u * q
+        + pv[I_MVP] * v * p
+        + pv[I_MRP] * r * p
+    )
+    dn = (
+        pv[I_NVV] * v * av
+        + pv[I_NUV] * u * v
+        + pv[I_NRR] * r * ar
+        + pv[I_NUR] * u * r
+        + pv[I_NWP] * w * p
+        + pv[I_NPQ] * p * q
+    )
 
     # fins: force = coeff * u|u| * delta, virtual commands reconstructed from the four fins
     top, bottom, port, stbd = s[13], s[14], s[15], s[16]
     d_roll, d_elev, d_rud = virtual_from_physical(top, bottom, port, stbd)
-    d_rud_eff = d_rud - pv[I_SIDESLIP] * math.atan2(-v, u)    # [690-M] L384 side-slip correction
+    d_rud_eff = d_rud - pv[I_SIDESLIP] * math.atan2(-v, u)  # [690-M] L384 side-slip correction
     uu = u * au
     fin_sq = top * top + bottom * bottom + port * port + stbd * stbd
     tx = thrust + 0.5 * pv[I_XUUDD] * uu * fin_sq
@@ -221,8 +370,14 @@ def _generalised_forces(s, pv, buoyancy_fraction, thrust):
     tm = pv[I_MUUDE] * uu * d_elev
     tn = pv[I_NUUDR] * uu * d_rud_eff
 
-    return (tx + dx - crb0 - ca0 - g0, ty + dy - crb1 - ca1 - g1, tz + dz - crb2 - ca2 - g2,
-            tk + dk - crb3 - ca3 - g3, tm + dm - crb4 - ca4 - g4, tn + dn - crb5 - ca5)
+    return (
+        tx + dx - crb0 - ca0 - g0,
+        ty + dy - crb1 - ca1 - g1,
+        tz + dz - crb2 - ca2 - g2,
+        tk + dk - crb3 - ca3 - g3,
+        tm + dm - crb4 - ca4 - g4,
+        tn + dn - crb5 - ca5,
+    )
 
 
 @njit(cache=True)
@@ -241,9 +396,21 @@ def state_derivative(s, pv, buoyancy_fraction, thrust, fin_cmd, fin_time_constan
     q0, q1, q2, q3 = s[3], s[4], s[5], s[6]
     u, v, w, p, q, r = s[7], s[8], s[9], s[10], s[11], s[12]
     # position: R(q) [u, v, w]
-    ds[0] = (1 - 2 * (q2 * q2 + q3 * q3)) * u + 2 * (q1 * q2 - q3 * q0) * v + 2 * (q1 * q3 + q2 * q0) * w
-    ds[1] = 2 * (q1 * q2 + q3 * q0) * u + (1 - 2 * (q1 * q1 + q3 * q3)) * v + 2 * (q2 * q3 - q1 * q0) * w
-    ds[2] = 2 * (q1 * q3 - q2 * q0) * u + 2 * (q2 * q3 + q1 * q0) * v + (1 - 2 * (q1 * q1 + q2 * q2)) * w
+    ds[0] = (
+        (1 - 2 * (q2 * q2 + q3 * q3)) * u
+        + 2 * (q1 * q2 - q3 * q0) * v
+        + 2 * (q1 * q3 + q2 * q0) * w
+    )
+    ds[1] = (
+        2 * (q1 * q2 + q3 * q0) * u
+        + (1 - 2 * (q1 * q1 + q3 * q3)) * v
+        + 2 * (q2 * q3 - q1 * q0) * w
+    )
+    ds[2] = (
+        2 * (q1 * q3 - q2 * q0) * u
+        + 2 * (q2 * q3 + q1 * q0) * v
+        + (1 - 2 * (q1 * q1 + q2 * q2)) * w
+    )
     # attitude: q_dot = 1/2 q (x) [0, omega]
     ds[3] = 0.5 * (-q1 * p - q2 * q - q3 * r)
     ds[4] = 0.5 * (q0 * p - q3 * q + q2 * r)
@@ -253,8 +420,14 @@ def state_derivative(s, pv, buoyancy_fraction, thrust, fin_cmd, fin_time_constan
     f0, f1, f2, f3, f4, f5 = _generalised_forces(s, pv, buoyancy_fraction, thrust)
     for i in range(6):
         row = I_MINV + 6 * i
-        ds[7 + i] = (pv[row] * f0 + pv[row + 1] * f1 + pv[row + 2] * f2 + pv[row + 3] * f3
-                     + pv[row + 4] * f4 + pv[row + 5] * f5)
+        ds[7 + i] = (
+            pv[row] * f0
+            + pv[row + 1] * f1
+            + pv[row + 2] * f2
+            + pv[row + 3] * f3
+            + pv[row + 4] * f4
+            + pv[row + 5] * f5
+        )
     for k in range(4):
         if fin_time_constant > 0.0:
             ds[13 + k] = (fin_cmd[k] - s[13 + k]) / fin_time_constant
@@ -300,11 +473,21 @@ def rk4_advance(s, pv, beta, thrust, fin_cmd, fin_time_constant, dt, n_substeps)
 
 
 @njit(cache=True, parallel=True)
-def rk4_advance_batch(states, pvs, betas, thrusts, fin_cmds, fin_time_constants, dt, n_substeps, ok):
+def rk4_advance_batch(
+    states, pvs, betas, thrusts, fin_cmds, fin_time_constants, dt, n_substeps, ok
+):
     """:func:`rk4_advance` for a batch: row i of every array is vehicle i; ``ok[i]`` is set."""
     for i in prange(states.shape[0]):
-        ok[i] = rk4_advance(states[i], pvs[i], betas[i], thrusts[i], fin_cmds[i],
-                            fin_time_constants[i], dt, n_substeps)
+        ok[i] = rk4_advance(
+            states[i],
+            pvs[i],
+            betas[i],
+            thrusts[i],
+            fin_cmds[i],
+            fin_time_constants[i],
+            dt,
+            n_substeps,
+        )
 
 
 def make_state(

@@ -132,7 +132,9 @@ class VehicleParams:
         for name in ("mass", "Ixx", "Iyy", "Izz", "g", "fin_limit_deg"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
-                raise ValueError(f"VehicleParams.{name} must be a positive finite number, got {value!r}")
+                raise ValueError(
+                    f"VehicleParams.{name} must be a positive finite number, got {value!r}"
+                )
         if self.added_mass_coriolis not in _CORIOLIS_MODES:
             raise ValueError(
                 f"VehicleParams.added_mass_coriolis must be one of {_CORIOLIS_MODES}, "
@@ -235,14 +237,27 @@ class VehicleParams:
             data.setdefault("name", name)
         unknown = sorted(set(data) - valid)
         if unknown:
-            raise ValueError(f"VehicleParams: unknown key(s) {unknown}; valid keys: {sorted(valid)}")
+            raise ValueError(
+                f"VehicleParams: unknown key(s) {unknown}; valid keys: {sorted(valid)}"
+            )
         return cls(**data)
 
 
 def hydrodynamic_coefficient_names() -> tuple[str, ...]:
     """Names of the float fields that are hydrodynamic (added mass, damping, fin) coefficients."""
-    rigid = {"mass", "Ixx", "Iyy", "Izz", "z_g", "g", "rho", "length", "diameter",
-             "fin_limit_deg", "prop_torque_per_thrust"}
+    rigid = {
+        "mass",
+        "Ixx",
+        "Iyy",
+        "Izz",
+        "z_g",
+        "g",
+        "rho",
+        "length",
+        "diameter",
+        "fin_limit_deg",
+        "prop_torque_per_thrust",
+    }
     return tuple(
         f.name
         for f in dataclasses.fields(VehicleParams)

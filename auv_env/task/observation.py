@@ -7,22 +7,39 @@ import math
 import numpy as np
 from numba import njit
 
-from auv_env.dynamics.model import euler_accelerations, euler_from_quaternion, euler_rates, state_derivative
+from auv_env.dynamics.model import (
+    euler_accelerations,
+    euler_from_quaternion,
+    euler_rates,
+    state_derivative,
+)
 
 __all__ = ["OBS_NAMES", "OBS_DIM", "observation_bounds", "measure", "NOISE_STD"]
 
 OBS_NAMES: tuple[str, ...] = (
-    "roll", "pitch", "yaw",
-    "roll_rate", "pitch_rate", "yaw_rate",
-    "u", "v", "w",
-    "roll_cmd", "pitch_cmd", "yaw_cmd",
-    "roll_error", "pitch_error", "yaw_error",
-    "roll_fin_prev", "elevator_prev", "rudder_prev",
+    "roll",
+    "pitch",
+    "yaw",
+    "roll_rate",
+    "pitch_rate",
+    "yaw_rate",
+    "u",
+    "v",
+    "w",
+    "roll_cmd",
+    "pitch_cmd",
+    "yaw_cmd",
+    "roll_error",
+    "pitch_error",
+    "yaw_error",
+    "roll_fin_prev",
+    "elevator_prev",
+    "rudder_prev",
 )
 OBS_DIM = len(OBS_NAMES)
 
-RATE_LIMIT = 5.0        # rad/s, bound of the Euler-angle rates (beyond: numerical failure)
-SPEED_LIMIT = 5.0       # m/s, bound of each body velocity component
+RATE_LIMIT = 5.0  # rad/s, bound of the Euler-angle rates (beyond: numerical failure)
+SPEED_LIMIT = 5.0  # m/s, bound of each body velocity component
 
 #: 1-sigma sensor noise per unit of ``sensor_noise`` for (angles, Euler rates, body velocities):
 #: 0.2 deg, 0.2 deg/s, 0.01 m/s, a typical AHRS / DVL grade.
@@ -32,12 +49,26 @@ NOISE_STD = np.array([np.deg2rad(0.2)] * 3 + [np.deg2rad(0.2)] * 3 + [0.01] * 3)
 def observation_bounds() -> tuple[np.ndarray, np.ndarray]:
     """(low, high) of the observation space, float32."""
     high = np.array(
-        [np.pi, np.pi / 2, np.pi,
-         RATE_LIMIT, RATE_LIMIT, RATE_LIMIT,
-         SPEED_LIMIT, SPEED_LIMIT, SPEED_LIMIT,
-         np.pi, np.pi / 2, np.pi,
-         2 * np.pi, np.pi, np.pi,
-         1.0, 1.0, 1.0],
+        [
+            np.pi,
+            np.pi / 2,
+            np.pi,
+            RATE_LIMIT,
+            RATE_LIMIT,
+            RATE_LIMIT,
+            SPEED_LIMIT,
+            SPEED_LIMIT,
+            SPEED_LIMIT,
+            np.pi,
+            np.pi / 2,
+            np.pi,
+            2 * np.pi,
+            np.pi,
+            np.pi,
+            1.0,
+            1.0,
+            1.0,
+        ],
         dtype=np.float32,
     )
     return -high, high

@@ -26,7 +26,9 @@ class RewardWeights:
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
             if not (math.isfinite(value) and value >= 0):
-                raise ValueError(f"reward_weights[{f.name!r}] must be a finite number >= 0, got {value!r}")
+                raise ValueError(
+                    f"reward_weights[{f.name!r}] must be a finite number >= 0, got {value!r}"
+                )
         if self.sigma_rad <= 0:
             raise ValueError(f"reward_weights['sigma_rad'] must be > 0, got {self.sigma_rad!r}")
 
@@ -51,9 +53,11 @@ def tracking_reward(
     :param previous_action: the previous step's applied normalised commands (3,)
     """
     s = weights.sigma_rad
-    tracking = (weights.roll * math.exp(-abs(error[0]) / s)
-                + weights.pitch * math.exp(-abs(error[1]) / s)
-                + weights.yaw * math.exp(-abs(error[2]) / s))
+    tracking = (
+        weights.roll * math.exp(-abs(error[0]) / s)
+        + weights.pitch * math.exp(-abs(error[1]) / s)
+        + weights.yaw * math.exp(-abs(error[2]) / s)
+    )
     effort = weights.effort * float(np.mean(np.square(action)))
     smooth = weights.smoothness * float(np.mean(np.square(action - previous_action)))
     return tracking, effort, smooth

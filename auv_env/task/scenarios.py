@@ -26,7 +26,7 @@ PAPER_PITCH_HALF_PERIOD_S, PAPER_YAW_HALF_PERIOD_S = 50.0, 75.0
 PAPER_BUOYANCY_BEFORE, PAPER_BUOYANCY_AFTER, PAPER_SWITCH_S = 0.01, -0.01, 650.0
 
 RANDOM_DURATION_S = 200.0
-RANDOM_PITCH_LIMIT_DEG = 20.0        # paper sec IV-B: pitch commands restricted to +-20 deg
+RANDOM_PITCH_LIMIT_DEG = 20.0  # paper sec IV-B: pitch commands restricted to +-20 deg
 RANDOM_YAW_STEP_DEG = 60.0
 RANDOM_DWELL_S = (10.0, 40.0)
 RANDOM_BUOYANCY_LIMIT = 0.01
@@ -39,19 +39,23 @@ class Scenario:
 
     name: str
     duration_s: float
-    commands: PiecewiseConstant          # columns: roll, pitch, yaw (rad)
-    buoyancy: PiecewiseConstant          # column: buoyancy fraction
+    commands: PiecewiseConstant  # columns: roll, pitch, yaw (rad)
+    buoyancy: PiecewiseConstant  # column: buoyancy fraction
     initial_heading: float = 0.0
-    initial_attitude_offset: tuple[float, float] = (0.0, 0.0)   # roll, pitch added to the trim
+    initial_attitude_offset: tuple[float, float] = (0.0, 0.0)  # roll, pitch added to the trim
 
 
-def _alternating(duration: float, half_period: float, amplitude: float) -> tuple[np.ndarray, np.ndarray]:
+def _alternating(
+    duration: float, half_period: float, amplitude: float
+) -> tuple[np.ndarray, np.ndarray]:
     times = np.arange(0.0, duration, half_period)
     signs = np.where(np.arange(times.size) % 2 == 0, 1.0, -1.0)
     return times, amplitude * signs
 
 
-def _merge_commands(duration: float, columns: list[tuple[np.ndarray, np.ndarray]]) -> PiecewiseConstant:
+def _merge_commands(
+    duration: float, columns: list[tuple[np.ndarray, np.ndarray]]
+) -> PiecewiseConstant:
     """Combine per-axis piecewise-constant signals into one (roll, pitch, yaw) schedule."""
     times = np.unique(np.concatenate([c[0] for c in columns] + [np.array([0.0])]))
     times = times[times < duration]
@@ -72,8 +76,10 @@ def paper_scenario(name: str) -> Scenario:
     if name == "paper-exp1":
         buoyancy = PiecewiseConstant(np.array([0.0]), np.array([[PAPER_BUOYANCY_BEFORE]]))
     else:
-        buoyancy = PiecewiseConstant(np.array([0.0, PAPER_SWITCH_S]),
-                                     np.array([[PAPER_BUOYANCY_BEFORE], [PAPER_BUOYANCY_AFTER]]))
+        buoyancy = PiecewiseConstant(
+            np.array([0.0, PAPER_SWITCH_S]),
+            np.array([[PAPER_BUOYANCY_BEFORE], [PAPER_BUOYANCY_AFTER]]),
+        )
     return Scenario(name, duration, commands, buoyancy)
 
 
@@ -95,15 +101,20 @@ def random_scenario(rng: np.random.Generator, duration: float = RANDOM_DURATION_
     yaw_step = np.deg2rad(RANDOM_YAW_STEP_DEG)
     pitch = _random_steps(rng, duration, lambda prev: rng.uniform(-pitch_limit, pitch_limit))
     yaw = _random_steps(
-        rng, duration,
-        lambda prev: float(wrap_angle((heading if prev is None else prev) + rng.uniform(-yaw_step, yaw_step))),
+        rng,
+        duration,
+        lambda prev: float(
+            wrap_angle((heading if prev is None else prev) + rng.uniform(-yaw_step, yaw_step))
+        ),
     )
     roll = (np.array([0.0]), np.array([0.0]))
     commands = _merge_commands(duration, [roll, pitch, yaw])
     n_events = rng.poisson(RANDOM_EVENT_RATE_PER_S * duration)
     event_times = np.sort(rng.uniform(0.1 * duration, 0.9 * duration, size=n_events))
     event_times = np.unique(np.round(event_times, 1))
-    fractions = rng.uniform(-RANDOM_BUOYANCY_LIMIT, RANDOM_BUOYANCY_LIMIT, size=event_times.size + 1)
+    fractions = rng.uniform(
+        -RANDOM_BUOYANCY_LIMIT, RANDOM_BUOYANCY_LIMIT, size=event_times.size + 1
+    )
     buoyancy = PiecewiseConstant(np.concatenate([[0.0], event_times]), fractions.reshape(-1, 1))
     offset = tuple(float(x) for x in rng.uniform(-np.deg2rad(2.0), np.deg2rad(2.0), size=2))
     return Scenario("random", duration, commands, buoyancy, heading, offset)
@@ -129,7 +140,9 @@ def make_scenario(name: str, rng: np.random.Generator, options: dict | None = No
     base = paper_scenario(name) if name.startswith("paper") else random_scenario(rng)
     duration = float(options.get("duration_s", base.duration_s))
     if not (np.isfinite(duration) and duration > 0):
-        raise ValueError(f"options['duration_s'] must be a positive number of seconds, got {duration!r}")
+        raise ValueError(
+            f"options['duration_s'] must be a positive number of seconds, got {duration!r}"
+        )
     commands = base.commands
     if "commands" in options:
         commands = PiecewiseConstant.from_rows(options["commands"], 3, "commands")

@@ -33,7 +33,9 @@ class PiecewiseConstant:
         if times.size == 0 or times[0] != 0.0:
             raise ValueError(f"schedule times must start at 0 s, got {times[:3]!r}")
         if np.any(np.diff(times) <= 0) or not np.all(np.isfinite(times)):
-            raise ValueError(f"schedule times must be finite and strictly increasing, got {times!r}")
+            raise ValueError(
+                f"schedule times must be finite and strictly increasing, got {times!r}"
+            )
         if values.shape[0] != times.size or not np.all(np.isfinite(values)):
             raise ValueError(
                 f"schedule values must be finite with one row per time ({times.size}), "
