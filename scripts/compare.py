@@ -271,6 +271,52 @@ def centers_sweep(args: Args, a_d, b_d) -> list[dict]:
     return out
 
 
+def ultimate_bound_check(args: Args) -> dict:
+    """The dead-zone bound (16) with C from Corollary 1 and from the sampled true f, along the
+    paper-exp1 trajectory of the paper-setting RKHS-MRAC, next to the tracking error reached."""
+    import dataclasses
+
+    import controllers
+
+    env = gym.make("AUVAttitude-v0", scenario="paper-exp1")
+    policy = controllers.RKHSMRAC.from_env(env, n_centers=1458)
+    options = {"duration_s": 300.0} if args.quick else {}
+    obs, info = env.reset(seed=0, options=options)
+    state, start, done = None, np.array([True]), False
+    z, f, e = [], [], []
+    while not done:
+        action, state = policy.predict(obs[None, :], state=state, episode_start=start)
+        start = np.array([False])
+        obs, _, terminated, truncated, info = env.step(action[0])
+        done = terminated or truncated
+        z.append(policy.kernel_input(obs))
+        f.append(info["f_true"].copy())
+        e.append(np.linalg.norm(policy.tracking_error(state, obs)))
+    z, f, e = np.array(z), np.array(f), np.array(e)
+    bound = policy.ultimate_bound(z[::5], f_samples=f[::5])
+    # Corollary 1 over the class B_R with R the RKHS-norm bound the controller's projection uses
+    apriori = policy.ultimate_bound(z[::5])
+    out = dataclasses.asdict(bound)
+    out.update(
+        {
+            "rkhs_norm_R_used_for_apriori": apriori.rkhs_norm_bound,
+            "c_apriori": apriori.c_apriori,
+            "dead_zone_apriori": apriori.dead_zone_apriori,
+            "ultimate_bound_apriori": apriori.ultimate_bound_apriori,
+            "max_error_second_half": float(np.max(e[e.size // 2 :])),
+            "mean_error": float(np.mean(e)),
+        }
+    )
+    print(
+        f"ultimate bound: dead zone used {bound.dead_zone:.4g}; (16) needs >= "
+        f"{bound.dead_zone_empirical:.4g} (empirical C = {bound.c_empirical:.4g}) or >= "
+        f"{apriori.dead_zone_apriori:.4g} (Corollary 1, R = {apriori.rkhs_norm_bound:.3g}); "
+        f"max ||e|| over the second half {out['max_error_second_half']:.4g}",
+        flush=True,
+    )
+    return out
+
+
 # ----------------------------------------------------------------------------- outputs
 def summarise(rows: list[dict]) -> dict:
     summary: dict = {}
@@ -316,7 +362,13 @@ def _fmt(stat: dict) -> str:
     return f"{mean:.{digits}f} ± {std:.{digits}f}" if stat["n"] > 1 else f"{mean:.{digits}f}"
 
 
-def write_table(summary: dict, path: Path, training_note: str) -> None:
+def write_table(
+    summary: dict,
+    path: Path,
+    training_note: str,
+    sweep: list[dict] | None = None,
+    bound: dict | None = None,
+) -> None:
     lines = [
         "# RKHS-MRAC vs PPO/SAC on AUVAttitude-v0",
         "",
@@ -347,6 +399,41 @@ def write_table(summary: dict, path: Path, training_note: str) -> None:
                 cells.append(f"**{cell}**" if best.get(metric) == ctrl else cell)
             lines.append(f"| {ctrl} | " + " | ".join(cells) + " |")
         lines.append("")
+    if sweep:
+        lines += [
+            "## Error against the number of kernel centres (paper-exp1, Fig. 1)",
+            "",
+            "| N | mean ‖e‖ | mean ‖f̂ − f‖ | µs per predict |",
+            "|---|---|---|---|",
+        ]
+        lines += [
+            f"| {r['n_centers']} | {r['mean_error_norm_ref']:.5f} | "
+            f"{r['mean_function_error']:.5f} | {r['compute_us_per_step']:.0f} |"
+            for r in sweep
+        ]
+        lines.append("")
+    if bound:
+        lines += [
+            "## Dead zone and ultimate bound (16), Corollary 1 (paper-exp1, RKHS-MRAC paper)",
+            "",
+            f"- ||PB|| = {bound['pb_norm']:.4g}, lambda_min(Q) = {bound['lambda_min_q']:.4g}, "
+            f"level-set factor sqrt(lambda_max(P)/lambda_min(P)) = {bound['level_set_factor']:.4g}",
+            f"- sup over {bound['n_samples']} trajectory samples of the power function: "
+            f"P_s = {bound['sup_power_function']:.4g}, operator-valued "
+            f"{bound['sup_operator_power_function']:.4g} (<= sqrt(k(0) lambda_max(Bk)) = "
+            f"{np.sqrt(0.1 * 1.5):.4g})",
+            f"- empirical C = max ||f - f_N*|| = {bound['c_empirical']:.4g} "
+            f"({bound['comparison']} comparison element, ||f_N*||_H = "
+            f"{bound['comparison_rkhs_norm']:.4g}) -> dead zone (16) >= "
+            f"{bound['dead_zone_empirical']:.4g}",
+            f"- a priori C (Corollary 1, R = {bound['rkhs_norm_R_used_for_apriori']:.4g}) = "
+            f"{bound['c_apriori']:.4g} -> dead zone (16) >= {bound['dead_zone_apriori']:.4g}",
+            f"- dead zone used: {bound['dead_zone']:.4g}; tracking error reached: max ||e|| over "
+            f"the second half {bound['max_error_second_half']:.4g}, mean {bound['mean_error']:.4g}",
+            f"- ultimate bound on ||e|| implied by the empirical C (dead zone x level-set factor): "
+            f"{bound['ultimate_bound_empirical']:.4g}",
+            "",
+        ]
     path.write_text("\n".join(lines))
 
 
@@ -356,15 +443,19 @@ def training_note(args: Args) -> str:
         meta = args.agents / algo / "metadata.json"
         if meta.exists():
             data = json.loads(meta.read_text())
+            hw = data.get("hardware", {})
+            cpus = hw.get("logical_cpus", "?") if isinstance(hw, dict) else hw
             notes.append(
-                f"{algo.upper()}: {data.get('total_timesteps', '?')} env steps, "
-                f"{data.get('wall_time_s', float('nan')) / 60:.0f} min of training on "
-                f"{data.get('hardware', 'CPU')}, seed {data.get('seed', '?')}"
+                f"{algo.upper()}: {data.get('timesteps', '?'):,} env steps, "
+                f"{data.get('wall_time_s', float('nan')) / 60:.0f} min on {cpus} shared CPU cores "
+                f"(1 torch thread), seed {data.get('seed', '?')}"
             )
-    mrac = "MRAC controllers: no training (they adapt online within each episode, from the design model)."
-    return (
-        "Training compute: " + ("; ".join(notes) if notes else "no RL agents found") + ". " + mrac
+    mrac = (
+        "MRAC controllers: no training; they adapt online within each episode from the design "
+        "model (A, B) of eq. (27)."
     )
+    found = "; ".join(notes) if notes else "no RL agents found"
+    return "Training compute: " + found + ". " + mrac
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -374,6 +465,7 @@ def main(argv: list[str] | None = None) -> int:
     rows, traces = run_all(args)
     a_d, b_d = reference_matrices()
     sweep = centers_sweep(args, a_d, b_d) if args.sweep else []
+    bound = ultimate_bound_check(args)
     summary = summarise(rows)
     with open(args.out / "metrics.csv", "w", newline="") as handle:
         writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
@@ -385,6 +477,7 @@ def main(argv: list[str] | None = None) -> int:
             {
                 "summary": summary,
                 "centers_sweep": sweep,
+                "ultimate_bound": bound,
                 "wall_time_s": wall,
                 "quick": args.quick,
                 "metric_doc": METRIC_DOC,
@@ -393,7 +486,7 @@ def main(argv: list[str] | None = None) -> int:
             indent=1,
         )
     )
-    write_table(summary, args.out / "table.md", training_note(args))
+    write_table(summary, args.out / "table.md", training_note(args), sweep, bound)
     np.savez_compressed(
         args.out / "traces.npz",
         **{
