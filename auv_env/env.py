@@ -363,14 +363,16 @@ class AUVAttitudeEnv(gym.Env):
 
     # ------------------------------------------------------------------ internals
     def _validate_action(self, action) -> np.ndarray:
+        """A float64 copy of a valid action; clipping to [-1, 1] happens in the compiled step."""
         arr = np.array(action, dtype=np.float64)
         if arr.shape != (3,):
             raise ValueError(
                 f"action must have shape (3,) (roll, elevator, rudder), got shape {arr.shape}"
             )
-        if not math.isfinite(arr[0] + arr[1] + arr[2]):
+        x, y, z = arr.tolist()
+        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
             raise ValueError(f"action must be finite, got {arr.tolist()}")
-        return np.clip(arr, -1.0, 1.0, out=arr)
+        return arr
 
     def _initial_state(self, params: VehicleParams, scenario: Scenario, beta: float) -> np.ndarray:
         point = trim(params, self.speed, beta)

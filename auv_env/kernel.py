@@ -67,8 +67,11 @@ def _wrap(angle):
 
 @njit(cache=True)
 def _mix_clip(action, limit, fins):
-    """Fins (top, bottom, port, starboard) of the normalised action, each clipped to +-limit."""
-    roll, elev, rud = action[0] * limit, action[1] * limit, action[2] * limit
+    """Fins (top, bottom, port, starboard) of the normalised action (first clipped to [-1, 1]),
+    each clipped to +-limit."""
+    roll = min(1.0, max(-1.0, action[0])) * limit
+    elev = min(1.0, max(-1.0, action[1])) * limit
+    rud = min(1.0, max(-1.0, action[2])) * limit
     fins[0], fins[1] = roll - rud, roll + rud
     fins[2], fins[3] = roll + elev, roll - elev
     for k in range(4):

@@ -127,14 +127,32 @@ def single_env_table(settings: Settings) -> list[str]:
     ]
 
 
+def _batched_rate(n: int, threads: int, settings: Settings) -> float:
+    import numba
+
+    previous = numba.get_num_threads()
+    numba.set_num_threads(threads)
+    try:
+        return vector_env_steps_per_s(lambda: gym.make_vec(ENV_ID, num_envs=n), settings)
+    finally:
+        numba.set_num_threads(previous)
+
+
 def vector_env_table(settings: Settings) -> list[str]:
+    """Batched env with one numba thread (like-for-like with the single-threaded sync env) and
+    with all of numba's threads (the vehicles are independent, so the batch spreads over cores)."""
+    import numba
+
+    cores = numba.config.NUMBA_NUM_THREADS
     lines = [
-        f"| num_envs | batched {ENV_ID} (env-steps/s) | SyncVectorEnv of {ENV_ID} | "
-        "batched / sync | CartPole-v1 vector env | CartPole / batched |",
-        "|---:|---:|---:|---:|---:|---:|",
+        f"| num_envs | batched, 1 thread (env-steps/s) | batched, {cores} threads | "
+        f"SyncVectorEnv of {ENV_ID} | batched / sync (1 thread) | batched / sync ({cores} threads) "
+        "| CartPole-v1 vector env |",
+        "|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for n in settings.sizes:
-        batched = vector_env_steps_per_s(lambda n=n: gym.make_vec(ENV_ID, num_envs=n), settings)
+        one = _batched_rate(n, 1, settings)
+        many = _batched_rate(n, cores, settings)
         sync = vector_env_steps_per_s(
             lambda n=n: gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="sync"), settings
         )
@@ -145,8 +163,8 @@ def vector_env_table(settings: Settings) -> list[str]:
             settings,
         )
         lines.append(
-            f"| {n} | {batched:,.0f} | {sync:,.0f} | {batched / sync:.1f}x | "
-            f"{cartpole:,.0f} | {cartpole / batched:.1f}x |"
+            f"| {n} | {one:,.0f} | {many:,.0f} | {sync:,.0f} | {one / sync:.1f}x | "
+            f"{many / sync:.1f}x | {cartpole:,.0f} |"
         )
     return lines
 
@@ -227,7 +245,8 @@ def header() -> list[str]:
     return [
         f"python {platform.python_version()}, numpy {np.__version__}, numba "
         f"{numba.__version__}, gymnasium {gym.__version__}, {platform.machine()}, "
-        f"{os.cpu_count()} logical CPUs; single process, single thread"
+        f"{os.cpu_count()} logical CPUs; one process; torch and BLAS 1 thread; numba threads "
+        "as stated per column"
     ]
 
 
