@@ -29,11 +29,15 @@ def euler_state_derivative(
     params: VehicleParams,
     buoyancy_fraction: float = 0.0,
     speed: float = 1.5,
+    packed: np.ndarray | None = None,
 ) -> np.ndarray:
     """Time derivative of the Euler-angle state [x, y, z, phi, theta, psi, u, v, w, p, q, r].
 
     Same equations as the simulator (the quaternion model), expressed in Euler coordinates for
     trim and linearisation. Fins are taken as given (no clipping) so that derivatives are smooth.
+
+    :param packed: ``pack_params(params)``, when the caller has it (saves the repacking in
+        iterative solvers)
     """
     x12 = np.asarray(x12, dtype=float)
     state = np.zeros(STATE_DIM)
@@ -44,7 +48,7 @@ def euler_state_derivative(
     ds = np.empty(STATE_DIM)
     state_derivative(
         state,
-        pack_params(params),
+        pack_params(params) if packed is None else packed,
         buoyancy_fraction,
         params.thrust(speed),
         state[13:17].copy(),
@@ -109,11 +113,13 @@ def trim(
             f"trim: buoyancy_fraction must be in (-0.5, 0.5), got {buoyancy_fraction!r}"
         )
 
+    packed = pack_params(params)
+
     def residual(z: np.ndarray) -> np.ndarray:
         u, v, w, phi, theta, elevator, rudder = z
         x12 = np.array([0, 0, 0, phi, theta, 0, u, v, w, 0, 0, 0], dtype=float)
         d = euler_state_derivative(
-            x12, np.array([0.0, elevator, rudder]), params, buoyancy_fraction, speed
+            x12, np.array([0.0, elevator, rudder]), params, buoyancy_fraction, speed, packed
         )
         return np.array([d[6], d[7], d[8], d[9], d[10], d[11], d[2]])
 
