@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 
+from auv_env.task.observation import OBS_NAMES as auv_env_obs_names
 from controllers import (
     RKHSMRAC,
     ClassicMRAC,
@@ -31,26 +32,7 @@ from controllers.reference_model import (
     second_order_reference_model,
 )
 
-OBS_NAMES = (
-    "roll",
-    "pitch",
-    "yaw",
-    "roll_rate",
-    "pitch_rate",
-    "yaw_rate",
-    "u",
-    "v",
-    "w",
-    "roll_cmd",
-    "pitch_cmd",
-    "yaw_cmd",
-    "roll_error",
-    "pitch_error",
-    "yaw_error",
-    "roll_fin_prev",
-    "elevator_prev",
-    "rudder_prev",
-)
+OBS_NAMES = auv_env_obs_names  # the env's own layout
 FIN_LIMIT = math.radians(20.0)
 B_DIAG = (-1.04, 0.527, -0.539)  # 1/s^2 per rad, the VT 690 design B (contract)
 
