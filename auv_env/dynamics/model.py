@@ -43,11 +43,6 @@ __all__ = [
 ]
 
 STATE_DIM = 17
-# Value-safe fast-math for the hot path (FMA contraction, reassociation, reciprocals, signed
-# zeros): about 25 % faster. NaN and inf keep their meaning ("nnan"/"ninf" are not set), so
-# divergence is still detected. The single and batched envs call the same compiled functions,
-# so their results stay bitwise identical.
-_FAST = {"contract", "arcp", "nsz", "reassoc"}
 # ---------------------------------------------------------------------------- parameter vector
 # Layout of the float64 parameter vector consumed by the compiled code.
 _PARAM_NAMES = (
@@ -267,7 +262,7 @@ def virtual_from_physical(top: float, bottom: float, port: float, starboard: flo
 
 
 # ---------------------------------------------------------------------------- kinetics
-@njit(cache=True, fastmath=_FAST)
+@njit(cache=True)
 def _generalised_forces(s, pv, buoyancy_fraction, thrust):
     """Right-hand side tau - C(nu) nu - g(eta) of the 6 body equations, as a 6-tuple (the hot
     path allocates nothing)."""
@@ -385,7 +380,7 @@ def _generalised_forces(s, pv, buoyancy_fraction, thrust):
     )
 
 
-@njit(cache=True, fastmath=_FAST)
+@njit(cache=True)
 def state_derivative(s, pv, buoyancy_fraction, thrust, fin_cmd, fin_time_constant, ds):
     """Write d(state)/dt into ``ds``; pure apart from that output argument.
 
@@ -440,7 +435,7 @@ def state_derivative(s, pv, buoyancy_fraction, thrust, fin_cmd, fin_time_constan
             ds[13 + k] = 0.0
 
 
-@njit(cache=True, fastmath=_FAST)
+@njit(cache=True)
 def _rk4_substep(s, pv, beta, thrust, fin_cmd, tau, h, k1, k2, k3, k4, tmp):
     n = s.shape[0]
     state_derivative(s, pv, beta, thrust, fin_cmd, tau, k1)
