@@ -49,7 +49,10 @@ def parse_args(argv: list[str] | None = None) -> Args:
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     p.add_argument(
-        "--out", type=Path, default=Args.out, help="output directory (default: results/)"
+        "--out",
+        type=Path,
+        default=None,
+        help="output directory (default: results/, or results/quick/ with --quick)",
     )
     p.add_argument("--quick", action="store_true", help="short version of everything (smoke test)")
     p.add_argument("--seeds", type=int, default=3, help="seeds per controller and scenario")
@@ -74,8 +77,9 @@ def parse_args(argv: list[str] | None = None) -> Args:
     for name in ns.scenarios:
         if name not in SCENARIOS:
             p.error(f"--scenarios: unknown {name!r}; choose from {list(SCENARIOS)}")
+    out = ns.out if ns.out is not None else (Args.out / "quick" if ns.quick else Args.out)
     return Args(
-        out=ns.out,
+        out=out,
         quick=ns.quick,
         seeds=ns.seeds,
         controllers=ns.controllers,
