@@ -19,7 +19,6 @@ from auv_env.task.observation import OBS_DIM, measure
 __all__ = [
     "INFO_DIM",
     "INFO_SLICES",
-    "STEP_OK",
     "control_step",
     "control_step_batch",
     "pack_reward",
@@ -43,7 +42,6 @@ INFO_SLICES = {
     "envelope_ok": 22,
 }
 INFO_DIM = 23
-STEP_OK = 0
 
 
 def pack_reward(weights) -> np.ndarray:

@@ -23,7 +23,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from auv_env.dynamics.params import VehicleParams
 
@@ -33,7 +33,6 @@ __all__ = [
     "pack_params",
     "state_derivative",
     "rk4_advance",
-    "rk4_advance_batch",
     "euler_from_quaternion",
     "quaternion_from_euler",
     "euler_rates",
@@ -470,24 +469,6 @@ def rk4_advance(s, pv, beta, thrust, fin_cmd, fin_time_constant, dt, n_substeps)
         if not math.isfinite(s[i]):
             return False
     return True
-
-
-@njit(cache=True, parallel=True)
-def rk4_advance_batch(
-    states, pvs, betas, thrusts, fin_cmds, fin_time_constants, dt, n_substeps, ok
-):
-    """:func:`rk4_advance` for a batch: row i of every array is vehicle i; ``ok[i]`` is set."""
-    for i in prange(states.shape[0]):
-        ok[i] = rk4_advance(
-            states[i],
-            pvs[i],
-            betas[i],
-            thrusts[i],
-            fin_cmds[i],
-            fin_time_constants[i],
-            dt,
-            n_substeps,
-        )
 
 
 def make_state(

@@ -1,4 +1,5 @@
-"""Tracking reward with effort and smoothness terms (documented in the env docstring)."""
+"""Weights of the tracking reward (documented in the env docstring); the reward itself is
+computed in the compiled step, :func:`auv_env.kernel.control_step`."""
 
 from __future__ import annotations
 
@@ -6,9 +7,7 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
-import numpy as np
-
-__all__ = ["RewardWeights", "tracking_reward"]
+__all__ = ["RewardWeights"]
 
 
 @dataclass(frozen=True)
@@ -41,23 +40,3 @@ class RewardWeights:
         if unknown:
             raise ValueError(f"reward_weights: unknown key(s) {unknown}; valid keys: {valid}")
         return cls(**{k: float(v) for k, v in values.items()})
-
-
-def tracking_reward(
-    error: np.ndarray, action: np.ndarray, previous_action: np.ndarray, weights: RewardWeights
-) -> tuple[float, float, float]:
-    """(tracking, effort, smoothness) terms; the reward is tracking - effort - smoothness.
-
-    :param error: (roll, pitch, yaw) attitude minus command, rad
-    :param action: applied normalised fin commands (3,)
-    :param previous_action: the previous step's applied normalised commands (3,)
-    """
-    s = weights.sigma_rad
-    tracking = (
-        weights.roll * math.exp(-abs(error[0]) / s)
-        + weights.pitch * math.exp(-abs(error[1]) / s)
-        + weights.yaw * math.exp(-abs(error[2]) / s)
-    )
-    effort = weights.effort * float(np.mean(np.square(action)))
-    smooth = weights.smoothness * float(np.mean(np.square(action - previous_action)))
-    return tracking, effort, smooth
