@@ -91,6 +91,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from controllers import _compiled
 from controllers.centers import KernelBasis, grid_centers, grid_counts, p_greedy
 from controllers.kernels import (
     PAPER_OUTPUT_MATRIX,
@@ -156,6 +157,15 @@ FILE_FORMAT = "controllers.mrac/1"
 _MIX = np.array([[1.0, 0.0, -1.0], [1.0, 0.0, 1.0], [1.0, 1.0, 0.0], [1.0, -1.0, 0.0]])
 _UNMIX = np.array([[0.25, 0.25, 0.25, 0.25], [0.0, 0.0, 0.5, -0.5], [-0.5, 0.5, 0.0, 0.0]])
 _TWO_PI = 2.0 * math.pi
+_new_object = object.__new__
+_FLOAT32 = np.dtype(np.float32)  # float32 observations convert exactly (compiled path)
+_FLOAT64 = np.dtype(np.float64)
+_SIGNALS_SHAPE = (1, 10)
+_COUNTERS_SHAPE = (1, 2)
+_GAINS_SHAPE = (1, 9, 3)
+_OUTSIDE_DEAD_ZONE = _compiled.OUTSIDE_DEAD_ZONE
+_GAINS_UPDATED = _compiled.GAINS_UPDATED
+_COEFFICIENTS_UPDATED = _compiled.COEFFICIENTS_UPDATED
 
 
 def applied_virtual_fins(virtual_rad: ArrayLike, fin_limit_rad: float) -> Array:
@@ -172,16 +182,6 @@ def applied_virtual_fins(virtual_rad: ArrayLike, fin_limit_rad: float) -> Array:
         raise ValueError(f"fin_limit_rad must be positive, got {fin_limit_rad!r}")
     physical = np.clip(np.asarray(virtual_rad, dtype=float) @ _MIX.T, -fin_limit_rad, fin_limit_rad)
     return physical @ _UNMIX.T
-
-
-def _clip_unit(value: float) -> float:
-    """Clip a float to [-1, 1]."""
-    return -1.0 if value < -1.0 else (1.0 if value > 1.0 else value)
-
-
-def _wrap(angle: float) -> float:
-    """Wrap a float to [-pi, pi)."""
-    return (angle + math.pi) % _TWO_PI - math.pi
 
 
 def _tuple_of(value: Any, length: int, name: str, positive: bool = True) -> tuple[float, ...]:
@@ -688,7 +688,6 @@ class MRACPolicy:
         self._layout = _layout(design.obs_names)
         self._kernel_gather = np.array([0, 1, 2, 3, 4, 5, 9, 10, 11], dtype=np.intp)
         self._dead_zone = settings.dead_zone
-        self._inv_lim = 1.0 / design.fin_limit_rad
         self._hedge = settings.saturation == "hedge"
         self._freeze = settings.saturation == "freeze"
         self._norm_bound = settings.rkhs_norm_bound
@@ -698,6 +697,7 @@ class MRACPolicy:
         self._build_reference(settings, design)
         self._build_gains(settings)
         self._build_kernel(settings, centres)
+        self._build_compiled()
 
     # ------------------------------------------------------------------ construction
     def _build_reference(self, s: MRACSettings, d: EnvDesign) -> None:
@@ -760,6 +760,33 @@ class MRACPolicy:
         self._bk = self.kernel.output_matrix
         self._bk_rows = tuple(tuple(row) for row in self._bk.tolist())
         self._coef_rate = s.gamma_f * self.design.control_dt
+
+    def _build_compiled(self) -> None:
+        """Constants of the compiled single-env step (controllers._compiled)."""
+        n = self.n_centres
+        self._n = n
+        self._obs_shape = (self._layout.n_obs,)
+        self._coef_shape = (1, 3, n)
+        # empty stand-ins for unused arguments and outputs (nothing is ever written to them)
+        self._no_kvec = np.zeros(0)
+        self._no_gains = np.zeros((0, 9, 3))
+        self._no_coef = np.zeros((0, 3, n))
+        self._consts = _compiled.pack_constants(
+            dead_zone=self._dead_zone,
+            fin_limit=self.design.fin_limit_rad,
+            hedge=self._hedge,
+            freeze=self._freeze,
+            coef_rate=self._coef_rate,
+            norm_bound=self._norm_bound,
+            proj_eps=self._proj_eps,
+            has_kernel=self._kinv is not None,
+            pbt=self._pbt,
+            bk=self._bk if self._kinv is not None else None,
+            ref_matrix=self._ref_matrix,
+            gain_rate=self._gain_rate,
+            gain_lo=self._gain_lo,
+            gain_hi=self._gain_hi,
+        )
 
     # ------------------------------------------------------------------ properties
     @property
@@ -888,6 +915,20 @@ class MRACPolicy:
         :param deterministic: ignored.
         :return: ``(action, new_state)``; action float32 (3,) or (n, 3) in [-1, 1].
         """
+        if (
+            episode_start is None
+            and type(state) is MRACState
+            and type(observation) is np.ndarray
+            and (observation.dtype is _FLOAT32 or observation.dtype is _FLOAT64)
+            and observation.shape == self._obs_shape
+            and self._compiled_shapes(state)
+        ):  # fast path: one env, one observation, no reset; validated by kernel_input
+            z = np.empty(9)
+            outside = _compiled.kernel_input(
+                observation, self._layout.gather, state.signals, self._consts, z, True
+            )
+            if outside:  # all entries finite and far from overflow: nothing to reject
+                return self._step_compiled(observation, state, z, outside)
         obs = self._check_obs(observation)
         st = self._reset_where(obs, state, episode_start)
         if obs.shape[0] == 1:
@@ -895,67 +936,89 @@ class MRACPolicy:
             return (action if np.ndim(observation) == 1 else action[None]), new
         return self._step_batch(obs, st)
 
+    def _compiled_shapes(self, st: MRACState) -> bool:
+        """Whether a state has the shapes of a batch of one for this policy."""
+        return (
+            st.gains.shape == _GAINS_SHAPE
+            and st.coefficients_t.shape == self._coef_shape
+            and st.signals.shape == _SIGNALS_SHAPE
+            and st.counters.shape == _COUNTERS_SHAPE
+        )
+
     def _step_one(self, obs: Array, st: MRACState) -> tuple[np.ndarray, MRACState]:
-        """Fast path for a batch of one (the mathematics of :meth:`_step_batch`)."""
-        v = obs.take(self._layout.gather)  # [x(6), r(3), u, v, w] (a new array)
-        raw = v.tolist()
-        sig = st.signals[0]
-        origin, yaw, cmd, norm_sq = sig[6:].tolist()
-        yaw += _wrap(raw[2] - origin - yaw)  # unwrap: accumulate wrapped differences
-        cmd += _wrap(raw[8] - origin - cmd)
-        v[2] = yaw - cmd  # heading in the command frame (module docstring)
-        v[8] = 0.0
-        xs = v[:9]  # regressor [x; r] of (8), (10), (11)
-        xr = sig[:6]
-        e = v[:6] - xr  # (9)
-        e[2] += cmd
-        gains = st.gains[0]
-        u_cmd = np.dot(xs, gains)  # (8): Kx^T x + Kr^T r
-        if self._kinv is not None:
-            kvec = self._vector(self._centres_scaled, v.take(self._kernel_gather))
-            coef = st.coefficients_t[0]  # A^T, (3, N)
-            ka = np.dot(coef, kvec)  # A^T k(z)
-            u_cmd -= np.dot(self._bk, ka)  # (8): - f_hat(z), f_hat = Bk A^T k(z)
-        action, hedge, saturated = self._saturate_one(u_cmd.tolist())
-        signals = np.empty((1, 10))
-        ref_in = np.array(xr.tolist() + [raw[6], raw[7], cmd] + hedge)
-        np.dot(self._ref_matrix, ref_in, out=signals[0, :6])  # exact ZOH step of (7) + hedge
-        adapt = math.sqrt(np.dot(e, e)) >= self._dead_zone and not (saturated and self._freeze)
-        new_gains, new_coef = st.gains, st.coefficients_t
-        if adapt:
-            w = np.dot(self._pbt, e)  # w = B^T P e
-            if self._gain_rate is not None:  # (10), (11): one Euler step at the control rate
-                g = gains - np.multiply.outer(self._gain_rate * xs, w)
-                if self._gain_lo is not None:  # box around the ideal gains (projection)
-                    np.minimum(np.maximum(g, self._gain_lo, out=g), self._gain_hi, out=g)
-                new_gains = _readonly(g)[None]
-            if self._coef_rate > 0.0:  # (12) in the Kronecker-reduced form of (28)
-                card = np.dot(self._kinv, kvec)  # u(z) = Ks^{-1} k(z)
-                c, norm_sq = self._coefficient_step(coef, card, kvec, ka, w, norm_sq)
-                new_coef = c[None]
-        signals[0, 6:] = (origin, yaw, cmd, norm_sq)
-        counters = st.counters + self._count_step[int(adapt)]
-        return action, MRACState(new_gains, new_coef, _readonly(signals), _readonly(counters))
+        """Step for a batch of one (the mathematics of :meth:`_step_batch`, compiled).
 
-    def _saturate_one(self, u_cmd: list[float]) -> tuple[np.ndarray, list[float], bool]:
-        """Env action pipeline on floats: clip, mix, clip the fins, reconstruct (hedge, rad).
-
-        :param u_cmd: commanded (roll, elevator, rudder), rad.
-        :return: (normalised float32 action, applied - commanded virtual fins, saturated?).
+        :param obs: (n_obs,) validated observation.
+        :param st: state of one env.
         """
-        lim = self.design.fin_limit_rad
-        roll, elev, rud = (_clip_unit(u * self._inv_lim) for u in u_cmd)
-        top, bottom = _clip_unit(roll - rud), _clip_unit(roll + rud)
-        port, stbd = _clip_unit(roll + elev), _clip_unit(roll - elev)
-        hedge = [
-            0.25 * lim * (top + bottom + port + stbd) - u_cmd[0],
-            0.5 * lim * (port - stbd) - u_cmd[1],
-            0.5 * lim * (bottom - top) - u_cmd[2],
-        ]
-        tol = 1e-12 * lim
-        saturated = not (-tol < hedge[0] < tol and -tol < hedge[1] < tol and -tol < hedge[2] < tol)
-        action = np.array((roll, elev, rud), dtype=np.float32)
-        return action, (hedge if self._hedge else [0.0, 0.0, 0.0]), saturated
+        if not self._compiled_shapes(st):
+            st.validate(self.n_centres)
+        z = np.empty(9)
+        outside = _compiled.kernel_input(
+            obs, self._layout.gather, st.signals, self._consts, z, False
+        )
+        return self._step_compiled(obs, st, z, outside)
+
+    def _step_compiled(
+        self, obs: Array, st: MRACState, z: Array, outside: int
+    ) -> tuple[np.ndarray, MRACState]:
+        """k(z) and u(z) = Ks^{-1} k(z) with numpy, then the rest of the step compiled.
+
+        :param obs: (n_obs,) validated observation.
+        :param st: state of one env (shapes checked).
+        :param z: kernel input.
+        :param outside: dead-zone code of ``_compiled.kernel_input``.
+        """
+        if self._kinv is not None:
+            kvec = self._vector(self._centres_scaled, z)
+            if outside == _OUTSIDE_DEAD_ZONE and self._coef_rate > 0.0:
+                card = np.dot(self._kinv, kvec)  # u(z); unused if "freeze" stops the step
+            else:
+                card = self._no_kvec
+        else:
+            kvec = card = self._no_kvec
+        action = np.empty(3, np.float32)
+        signals = np.empty(_SIGNALS_SHAPE)
+        counters = np.empty(_COUNTERS_SHAPE, np.int64)
+        if outside == _OUTSIDE_DEAD_ZONE:  # outputs of the parameter step
+            gains = np.empty(_GAINS_SHAPE)
+            coef = np.empty(self._coef_shape) if self._coef_rate > 0.0 else self._no_coef
+        else:
+            gains, coef = self._no_gains, self._no_coef
+        code = _compiled.step_one(
+            obs,
+            self._layout.gather,
+            st.signals,
+            st.counters,
+            st.gains,
+            st.coefficients_t,
+            kvec,
+            card,
+            outside,
+            self._consts,
+            action,
+            signals,
+            counters,
+            gains,
+            coef,
+        )
+        signals.setflags(write=False)
+        counters.setflags(write=False)
+        if code & _GAINS_UPDATED:
+            gains.setflags(write=False)
+        else:
+            gains = st.gains
+        if code & _COEFFICIENTS_UPDATED:
+            coef.setflags(write=False)
+        else:
+            coef = st.coefficients_t
+        new = _new_object(MRACState)  # what the dataclass __init__ does, without its overhead
+        fields_ = new.__dict__
+        fields_["gains"] = gains
+        fields_["coefficients_t"] = coef
+        fields_["signals"] = signals
+        fields_["counters"] = counters
+        return action, new
 
     def _coefficient_step(
         self, coef: Array, card: Array, kvec: Array, ka: Array, w: Array, norm_sq: float

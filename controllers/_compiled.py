@@ -1,0 +1,358 @@
+"""Compiled (numba) single-env control step of :class:`controllers.mrac.MRACPolicy`.
+
+:func:`kernel_input` and :func:`step_one` do, for a batch of one, what ``MRACPolicy._step_batch``
+does with numpy: the heading unwrapping, the control law (8), the env's saturation pipeline and
+the hedge, the exact reference-model step, the dead zone, the Kx, Kr step (10), (11) with the
+box, and the coefficient step (28) with the RKHS-norm projection and the hard backstop (the
+arithmetic of ``MRACPolicy._coefficient_step``, in the same order). The kernel vector k(z) is
+computed outside (numpy) between the two calls.
+
+The small constant matrices of a policy are packed into one float vector
+(:func:`pack_constants`, offsets ``_O_*``) so that a call passes few arguments. No fastmath:
+the results agree with the numpy path to rounding.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+__all__ = ["kernel_input", "pack_constants", "step_one"]
+
+_TWO_PI = 2.0 * math.pi
+#: |observation| entries up to this bound cannot make the validation sum overflow.
+_FAST_OBS_BOUND = 1e300
+
+# scalar parameters (indices into the constant vector)
+_P_DEAD_ZONE = 0
+_P_LIMIT = 1
+_P_INV_LIMIT = 2
+_P_HEDGE = 3
+_P_FREEZE = 4
+_P_ADAPT_GAINS = 5
+_P_GAIN_BOX = 6
+_P_COEF_RATE = 7
+_P_HAS_BOUND = 8
+_P_BOUND = 9
+_P_PROJ_EPS = 10
+_P_HAS_KERNEL = 11
+# matrices, row-major
+_O_PBT = 12  # (3, 6) B^T P
+_O_BK = _O_PBT + 18  # (3, 3) Bk
+_O_REF = _O_BK + 9  # (6, 12) [A_d, B_d_r, B_d_hedge]
+_O_RATE = _O_REF + 72  # (9,) gain rates M dt
+_O_LO = _O_RATE + 9  # (9, 3) gain box, lower
+_O_HI = _O_LO + 27  # (9, 3) gain box, upper
+_N_CONSTANTS = _O_HI + 27
+
+#: Codes returned by :func:`kernel_input`.
+INSIDE_DEAD_ZONE = 1
+OUTSIDE_DEAD_ZONE = 2
+#: Bits of the code returned by :func:`step_one`.
+ADAPTED = 1
+GAINS_UPDATED = 2
+COEFFICIENTS_UPDATED = 4
+
+
+def pack_constants(
+    dead_zone: float,
+    fin_limit: float,
+    hedge: bool,
+    freeze: bool,
+    coef_rate: float,
+    norm_bound: float | None,
+    proj_eps: float,
+    has_kernel: bool,
+    pbt: np.ndarray,
+    bk: np.ndarray | None,
+    ref_matrix: np.ndarray,
+    gain_rate: np.ndarray | None,
+    gain_lo: np.ndarray | None,
+    gain_hi: np.ndarray | None,
+) -> np.ndarray:
+    """The constant vector :func:`step_one` reads (read-only float64)."""
+    out = np.zeros(_N_CONSTANTS)
+    out[_P_DEAD_ZONE] = dead_zone
+    out[_P_LIMIT] = fin_limit
+    out[_P_INV_LIMIT] = 1.0 / fin_limit
+    out[_P_HEDGE] = float(hedge)
+    out[_P_FREEZE] = float(freeze)
+    out[_P_ADAPT_GAINS] = float(gain_rate is not None)
+    out[_P_GAIN_BOX] = float(gain_lo is not None)
+    out[_P_COEF_RATE] = coef_rate
+    out[_P_HAS_BOUND] = float(norm_bound is not None)
+    out[_P_BOUND] = 0.0 if norm_bound is None else norm_bound
+    out[_P_PROJ_EPS] = proj_eps
+    out[_P_HAS_KERNEL] = float(has_kernel)
+    out[_O_PBT:_O_BK] = np.asarray(pbt, dtype=float).reshape(-1)
+    if bk is not None:
+        out[_O_BK:_O_REF] = np.asarray(bk, dtype=float).reshape(-1)
+    out[_O_REF:_O_RATE] = np.asarray(ref_matrix, dtype=float).reshape(-1)
+    if gain_rate is not None:
+        out[_O_RATE:_O_LO] = np.asarray(gain_rate, dtype=float).reshape(-1)
+    if gain_lo is not None and gain_hi is not None:
+        out[_O_LO:_O_HI] = np.asarray(gain_lo, dtype=float).reshape(-1)
+        out[_O_HI:_N_CONSTANTS] = np.asarray(gain_hi, dtype=float).reshape(-1)
+    out.flags.writeable = False
+    return out
+
+
+@njit(cache=True)
+def _wrap(angle):
+    return (angle + math.pi) % _TWO_PI - math.pi
+
+
+@njit(cache=True)
+def _clip_unit(value):
+    return -1.0 if value < -1.0 else (1.0 if value > 1.0 else value)
+
+
+@njit(cache=True)
+def kernel_input(obs, gather, signals, consts, z, check):
+    """Kernel input z (9,) of one observation, and whether e is outside the dead zone.
+
+    With ``check``, only entries with ``|x| <= 1e300`` are accepted (so that the finiteness
+    test of the observation sum cannot fail); otherwise the caller validates with numpy.
+
+    :param obs: (n_obs,) observation.
+    :param gather: (12,) indices of [x(6), r(3), u, v, w].
+    :param signals: (1, 10) signals of the state.
+    :param consts: packed constants (:func:`pack_constants`).
+    :param z: (9,) output.
+    :param check: apply the fast checks (False: obs is already validated).
+    :return: 0 if the fast checks fail (z not written), else OUTSIDE_DEAD_ZONE or
+        INSIDE_DEAD_ZONE (``||e|| >= dead_zone`` or not).
+    """
+    if check:
+        for j in range(obs.shape[0]):
+            if not abs(obs[j]) <= _FAST_OBS_BOUND:
+                return 0
+    origin = signals[0, 6]
+    yaw = signals[0, 7]
+    cmd = signals[0, 8]
+    yaw += _wrap(obs[gather[2]] - origin - yaw)
+    cmd += _wrap(obs[gather[8]] - origin - cmd)
+    z[0] = obs[gather[0]]
+    z[1] = obs[gather[1]]
+    z[2] = yaw - cmd
+    z[3] = obs[gather[3]]
+    z[4] = obs[gather[4]]
+    z[5] = obs[gather[5]]
+    z[6] = obs[gather[9]]
+    z[7] = obs[gather[10]]
+    z[8] = obs[gather[11]]
+    ee = 0.0
+    for i in range(6):
+        ei = z[i] - signals[0, i]  # (9), e = x - x_r
+        if i == 2:
+            ei += cmd
+        ee += ei * ei
+    return OUTSIDE_DEAD_ZONE if math.sqrt(ee) >= consts[_P_DEAD_ZONE] else INSIDE_DEAD_ZONE
+
+
+@njit(cache=True)
+def step_one(
+    obs,
+    gather,
+    signals,
+    counters,
+    gains,
+    coef_t,
+    kvec,
+    card,
+    outside,
+    consts,
+    action,
+    new_signals,
+    new_counters,
+    new_gains,
+    new_coef,
+):
+    """One control step of one env (the mathematics of ``MRACPolicy._step_batch``).
+
+    :param obs: (n_obs,) observation (validated).
+    :param gather: (12,) indices of [x(6), r(3), u, v, w].
+    :param signals: (1, 10), counters (1, 2), gains (1, 9, 3), coef_t (1, 3, N): the state.
+    :param kvec: (N,) k(z) (unused without the kernel term).
+    :param card: (N,) u(z) = Ks^{-1} k(z) (used only if outside and the coefficients adapt).
+    :param outside: the code of :func:`kernel_input` (dead-zone test on ||e||).
+    :param consts: packed constants (:func:`pack_constants`).
+    :param action: (3,) float32, output.
+    :param new_signals: (1, 10), new_counters (1, 2) int64: outputs.
+    :param new_gains: (1, 9, 3), output, written iff the code has GAINS_UPDATED.
+    :param new_coef: (1, 3, N), output, written iff the code has COEFFICIENTS_UPDATED.
+    :return: code with the bits ADAPTED, GAINS_UPDATED and COEFFICIENTS_UPDATED.
+    """
+    # ---- measurement, heading frame (module docstring of controllers.mrac)
+    origin = signals[0, 6]
+    yaw = signals[0, 7]
+    cmd = signals[0, 8]
+    norm_sq = signals[0, 9]
+    yaw += _wrap(obs[gather[2]] - origin - yaw)
+    cmd += _wrap(obs[gather[8]] - origin - cmd)
+    xs = np.empty(9)  # regressor [x; r]
+    for i in range(9):
+        xs[i] = obs[gather[i]]
+    r0 = xs[6]
+    r1 = xs[7]
+    xs[2] = yaw - cmd
+    xs[8] = 0.0
+    e = np.empty(6)  # (9)
+    for i in range(6):
+        e[i] = xs[i] - signals[0, i]
+    e[2] += cmd
+    # ---- control law (8)
+    u_cmd = np.zeros(3)
+    for j in range(3):
+        acc = 0.0
+        for i in range(9):
+            acc += xs[i] * gains[0, i, j]
+        u_cmd[j] = acc
+    has_kernel = consts[_P_HAS_KERNEL] != 0.0
+    n = coef_t.shape[2]
+    coef = coef_t[0]
+    ka = np.zeros(3)
+    if has_kernel:
+        ka0 = 0.0
+        ka1 = 0.0
+        ka2 = 0.0
+        for i in range(n):  # A^T k(z)
+            k = kvec[i]
+            ka0 += coef[0, i] * k
+            ka1 += coef[1, i] * k
+            ka2 += coef[2, i] * k
+        ka[0] = ka0
+        ka[1] = ka1
+        ka[2] = ka2
+        for j in range(3):
+            fj = 0.0
+            for i in range(3):
+                fj += consts[_O_BK + 3 * j + i] * ka[i]
+            u_cmd[j] -= fj  # - f_hat(z), f_hat = Bk A^T k(z)
+    # ---- env action pipeline: clip, mix, clip the fins, reconstruct (hedge)
+    lim = consts[_P_LIMIT]
+    inv_lim = consts[_P_INV_LIMIT]
+    roll = _clip_unit(u_cmd[0] * inv_lim)
+    elev = _clip_unit(u_cmd[1] * inv_lim)
+    rud = _clip_unit(u_cmd[2] * inv_lim)
+    top = _clip_unit(roll - rud)
+    bottom = _clip_unit(roll + rud)
+    port = _clip_unit(roll + elev)
+    stbd = _clip_unit(roll - elev)
+    h0 = 0.25 * lim * (top + bottom + port + stbd) - u_cmd[0]
+    h1 = 0.5 * lim * (port - stbd) - u_cmd[1]
+    h2 = 0.5 * lim * (bottom - top) - u_cmd[2]
+    tol = 1e-12 * lim
+    saturated = not (-tol < h0 < tol and -tol < h1 < tol and -tol < h2 < tol)
+    if consts[_P_HEDGE] == 0.0:
+        h0 = 0.0
+        h1 = 0.0
+        h2 = 0.0
+    action[0] = roll
+    action[1] = elev
+    action[2] = rud
+    # ---- exact ZOH step of the reference model (7) with the hedge
+    ref_in = np.empty(12)
+    for i in range(6):
+        ref_in[i] = signals[0, i]
+    ref_in[6] = r0
+    ref_in[7] = r1
+    ref_in[8] = cmd
+    ref_in[9] = h0
+    ref_in[10] = h1
+    ref_in[11] = h2
+    for k in range(6):
+        acc = 0.0
+        for i in range(12):
+            acc += consts[_O_REF + 12 * k + i] * ref_in[i]
+        new_signals[0, k] = acc
+    # ---- dead zone and adaptation
+    adapt = outside == OUTSIDE_DEAD_ZONE and not (saturated and consts[_P_FREEZE] != 0.0)
+    code = 0
+    if adapt:
+        code |= ADAPTED
+        w = np.empty(3)  # B^T P e
+        for j in range(3):
+            acc = 0.0
+            for i in range(6):
+                acc += consts[_O_PBT + 6 * j + i] * e[i]
+            w[j] = acc
+        if consts[_P_ADAPT_GAINS] != 0.0:  # (10), (11): one Euler step, box projection
+            code |= GAINS_UPDATED
+            box = consts[_P_GAIN_BOX] != 0.0
+            for i in range(9):
+                step = consts[_O_RATE + i] * xs[i]
+                for j in range(3):
+                    g = gains[0, i, j] - step * w[j]
+                    if box:
+                        lo = consts[_O_LO + 3 * i + j]
+                        hi = consts[_O_HI + 3 * i + j]
+                        g = lo if g < lo else g
+                        g = hi if g > hi else g
+                    new_gains[0, i, j] = g
+        c = consts[_P_COEF_RATE]
+        if c > 0.0:  # (12) in the Kronecker-reduced form of (28)
+            code |= COEFFICIENTS_UPDATED
+            w0 = w[0]
+            w1 = w[1]
+            w2 = w[2]
+            b = consts[_O_BK : _O_BK + 9]
+            bkw0 = b[0] * w0 + b[1] * w1 + b[2] * w2
+            bkw1 = b[3] * w0 + b[4] * w1 + b[5] * w2
+            bkw2 = b[6] * w0 + b[7] * w1 + b[8] * w2
+            inner = c * (bkw0 * ka[0] + bkw1 * ka[1] + bkw2 * ka[2])  # c w^T f_hat(z)
+            kc0 = 0.0
+            kc1 = 0.0
+            kc2 = 0.0
+            kc3 = 0.0
+            m = n - n % 4
+            for i in range(0, m, 4):  # k^T u
+                kc0 += kvec[i] * card[i]
+                kc1 += kvec[i + 1] * card[i + 1]
+                kc2 += kvec[i + 2] * card[i + 2]
+                kc3 += kvec[i + 3] * card[i + 3]
+            for i in range(m, n):
+                kc0 += kvec[i] * card[i]
+            kc = (kc0 + kc1) + (kc2 + kc3)
+            step_sq = c * c * kc * (w0 * bkw0 + w1 * bkw1 + w2 * bkw2)
+            keep = 1.0
+            has_bound = consts[_P_HAS_BOUND] != 0.0
+            bound = consts[_P_BOUND]
+            eps = consts[_P_PROJ_EPS]
+            if has_bound and norm_sq > 0.0 and inner > 0.0:  # Lavretsky-Gibson
+                proj = ((1.0 + eps) * norm_sq - bound * bound) / (eps * bound * bound)
+                if proj > 0.0:
+                    keep = 1.0 - min(proj, 1.0) * inner / norm_sq
+            norm_sq = keep * keep * norm_sq + 2.0 * keep * inner + step_sq
+            rescale = has_bound and norm_sq > bound * bound  # hard backstop
+            scale = 1.0
+            if rescale:
+                scale = bound / math.sqrt(norm_sq)
+                norm_sq = bound * bound
+            norm_sq = max(norm_sq, 0.0)
+            out = new_coef[0]
+            for j in range(3):  # A^T += c w u^T
+                cw = c * w[j]
+                if keep == 1.0:
+                    if rescale:
+                        for i in range(n):
+                            out[j, i] = (cw * card[i] + coef[j, i]) * scale
+                    else:
+                        for i in range(n):
+                            out[j, i] = cw * card[i] + coef[j, i]
+                else:
+                    if rescale:
+                        for i in range(n):
+                            out[j, i] = (cw * card[i] + keep * coef[j, i]) * scale
+                    else:
+                        for i in range(n):
+                            out[j, i] = cw * card[i] + keep * coef[j, i]
+    new_signals[0, 6] = origin
+    new_signals[0, 7] = yaw
+    new_signals[0, 8] = cmd
+    new_signals[0, 9] = norm_sq
+    new_counters[0, 0] = counters[0, 0] + 1
+    new_counters[0, 1] = counters[0, 1] + (1 if adapt else 0)
+    return code
