@@ -1,9 +1,12 @@
 """The compiled control step shared by the single env and the batched vector env.
 
-One call advances one vehicle by one control period: fin mixing and clipping, RK4 substeps,
-measurement, envelope and divergence checks, observation and reward. The batched kernel loops
-over vehicles inside compiled code, so a batch pays no per-vehicle Python overhead, and both envs
-run the same equations (:mod:`auv_env.dynamics.model`).
+A step advances each vehicle by one control period: fin mixing and clipping, RK4 substeps,
+measurement, envelope and divergence checks, observation and reward. Vehicles are processed in
+lane blocks (:data:`auv_env.dynamics.model.LANES` at a time): the RK4 substeps and the right-hand
+side run vectorised across the vehicles of a block, the cheap per-vehicle rest runs one vehicle
+after the other. The single env is a block of one (:func:`control_step`); the batched env loops
+over blocks inside compiled code (:func:`control_step_batch`), so a batch pays no per-vehicle
+Python overhead and both envs run the same code and produce the same numbers, bit for bit.
 """
 
 from __future__ import annotations
@@ -13,8 +16,17 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from auv_env.dynamics.model import rk4_advance, virtual_from_physical
-from auv_env.task.observation import OBS_DIM, measure
+from auv_env.dynamics.model import (
+    LANES,
+    STATE_DIM,
+    new_block,
+    pack_lane,
+    rk4_block,
+    state_derivative_block,
+    unpack_lane,
+    virtual_from_physical,
+)
+from auv_env.task.observation import OBS_DIM, measure, measure_with_rates
 
 __all__ = [
     "INFO_DIM",
@@ -112,16 +124,22 @@ def diagnostics(state, meas, command, applied, limit, design_b, info):
 
 
 @njit(cache=True)
-def control_step(
+def _measurement_ok(meas, obs_high):
+    """Rates and velocities within the observation bounds, accelerations finite."""
+    for i in range(3, 9):
+        if not (abs(meas[i]) < obs_high[i] and math.isfinite(meas[i])):
+            return False
+    for i in range(9, 12):
+        if not math.isfinite(meas[i]):
+            return False
+    return True
+
+
+@njit(cache=True)
+def _finish_vehicle(
     state,
-    pv,
-    beta,
-    thrust,
-    action,
+    ok_num,
     limit,
-    fin_tau,
-    dt,
-    n_sub,
     max_att,
     command,
     noise,
@@ -134,29 +152,8 @@ def control_step(
     obs,
     info,
 ):
-    """Advance one vehicle by one control period and fill ``obs`` and ``info``.
-
-    ``prev_action`` (3,) is read for the smoothness term and then overwritten with the applied
-    normalised fins. On a numerical failure the state is restored to its value at the start of
-    the step, so that the returned observation is the last valid one; ``obs`` is then left as
-    it was. Returns True when the step was valid (finite, within bounds and envelope).
-    """
-    start = state.copy()
-    fins = np.empty(4)
-    _mix_clip(action, limit, fins)
-    ok_num = rk4_advance(state, pv, beta, thrust, fins, fin_tau, dt, n_sub)
-    if ok_num:
-        ok_num = measure(state, pv, beta, thrust, meas)
-    if ok_num:
-        for i in range(3, 9):
-            if not (abs(meas[i]) < obs_high[i] and math.isfinite(meas[i])):
-                ok_num = False
-        for i in range(9, 12):
-            if not math.isfinite(meas[i]):
-                ok_num = False
-    if not ok_num:
-        state[:] = start
-        measure(state, pv, beta, thrust, meas)
+    """Envelope check, diagnostics, reward and observation of one vehicle after its step;
+    ``meas`` is the measurement of ``state``."""
     ok_env = abs(meas[0]) <= max_att and abs(meas[1]) <= max_att
     applied = np.empty(3)
     applied[0], applied[1], applied[2] = virtual_from_physical(
@@ -188,6 +185,143 @@ def control_step(
     return ok_num and ok_env
 
 
+@njit(cache=True)
+def _control_block(
+    start,
+    n,
+    states,
+    pvs,
+    betas,
+    thrusts,
+    actions,
+    limits,
+    fin_taus,
+    dt,
+    n_sub,
+    max_att,
+    commands,
+    noises,
+    prev_actions,
+    rw,
+    design_bs,
+    obs_low,
+    obs_high,
+    meas,
+    obs,
+    info,
+    valid,
+):
+    """Vehicles ``start .. start + n - 1`` (n <= LANES) of the batch arrays as one lane block:
+    fin mixing per vehicle, the RK4 substeps and the measurement's right-hand side for the
+    whole block (:func:`auv_env.dynamics.model.rk4_block`), then checks, reward and observation
+    per vehicle. The single env is a batch of one, so both envs run this code."""
+    sb, pb, ab, dsb, work = new_block()
+    fins = np.empty(4)
+    for b in range(n):
+        i = start + b
+        _mix_clip(actions[i], limits[i], fins)
+        pack_lane(b, states[i], pvs[i], betas[i], thrusts[i], fins, fin_taus[i], sb, pb, ab)
+    rk4_block(sb, pb, ab, n, dt, n_sub, work)
+    # the accelerations of the new states for the measurement: the fins held in the state
+    # (with the fin lag on, only the fin rows of the derivative would differ; they are not used)
+    state_derivative_block(sb, pb, ab, dsb, n)
+    new_state = np.empty(STATE_DIM)
+    for b in range(n):
+        i = start + b
+        unpack_lane(b, sb, new_state)
+        ok_num = True
+        for k in range(STATE_DIM):
+            if not math.isfinite(new_state[k]):
+                ok_num = False
+        if ok_num:
+            ok_num = measure_with_rates(
+                new_state, dsb[10 * LANES + b], dsb[11 * LANES + b], dsb[12 * LANES + b], meas[i]
+            )
+        if ok_num:
+            ok_num = _measurement_ok(meas[i], obs_high)
+        if ok_num:
+            states[i, :] = new_state
+        else:  # states[i] keeps the start state, the last valid one
+            measure(states[i], pvs[i], betas[i], thrusts[i], meas[i])
+        valid[i] = _finish_vehicle(
+            states[i],
+            ok_num,
+            limits[i],
+            max_att,
+            commands[i],
+            noises[i],
+            prev_actions[i],
+            rw,
+            design_bs[i],
+            obs_low,
+            obs_high,
+            meas[i],
+            obs[i],
+            info[i],
+        )
+
+
+@njit(cache=True)
+def control_step(
+    state,
+    pv,
+    beta,
+    thrust,
+    action,
+    limit,
+    fin_tau,
+    dt,
+    n_sub,
+    max_att,
+    command,
+    noise,
+    prev_action,
+    rw,
+    design_b,
+    obs_low,
+    obs_high,
+    meas,
+    obs,
+    info,
+):
+    """Advance one vehicle by one control period and fill ``obs`` and ``info``.
+
+    ``prev_action`` (3,) is read for the smoothness term and then overwritten with the applied
+    normalised fins. On a numerical failure the state is restored to its value at the start of
+    the step, so that the returned observation is the last valid one; ``obs`` is then left as
+    it was. Returns True when the step was valid (finite, within bounds and envelope).
+
+    This is :func:`control_step_batch` for a batch of one (the same compiled block code).
+    """
+    valid = np.empty(1, dtype=np.bool_)
+    _control_block(
+        0,
+        1,
+        state[None, :],
+        pv[None, :],
+        np.full(1, beta),
+        np.full(1, thrust),
+        action[None, :],
+        np.full(1, limit),
+        np.full(1, fin_tau),
+        dt,
+        n_sub,
+        max_att,
+        command[None, :],
+        noise[None, :],
+        prev_action[None, :],
+        rw,
+        design_b[None, :],
+        obs_low,
+        obs_high,
+        meas[None, :],
+        obs[None, :],
+        info[None, :],
+        valid,
+    )
+    return valid[0]
+
+
 @njit(cache=True, parallel=True)
 def control_step_batch(
     states,
@@ -214,30 +348,37 @@ def control_step_batch(
 ):
     """:func:`control_step` for every row of the batch arrays; ``valid[i]`` receives the flag.
 
-    Vehicles are independent, so they are spread over numba's threads (``prange``); each vehicle
-    runs exactly the single env's :func:`control_step`, so results do not depend on the number
-    of threads (``numba.set_num_threads``).
+    The batch is cut into blocks of :data:`~auv_env.dynamics.model.LANES` vehicles, advanced
+    with SIMD across the vehicles of a block; blocks are spread over numba's threads
+    (``prange``). Every vehicle's arithmetic is the same whichever block, lane or thread it
+    lands in, so results do not depend on the batch size or on ``numba.set_num_threads``.
     """
-    for i in prange(states.shape[0]):
-        valid[i] = control_step(
-            states[i],
-            pvs[i],
-            betas[i],
-            thrusts[i],
-            actions[i],
-            limits[i],
-            fin_taus[i],
+    n_total = states.shape[0]
+    n_blocks = (n_total + LANES - 1) // LANES
+    for blk in prange(n_blocks):
+        start = blk * LANES
+        _control_block(
+            start,
+            min(LANES, n_total - start),
+            states,
+            pvs,
+            betas,
+            thrusts,
+            actions,
+            limits,
+            fin_taus,
             dt,
             n_sub,
             max_att,
-            commands[i],
-            noises[i],
-            prev_actions[i],
+            commands,
+            noises,
+            prev_actions,
             rw,
-            design_bs[i],
+            design_bs,
             obs_low,
             obs_high,
-            meas[i],
-            obs[i],
-            info[i],
+            meas,
+            obs,
+            info,
+            valid,
         )

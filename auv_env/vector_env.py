@@ -3,8 +3,10 @@
 ``gym.make_vec("AUVAttitude-v0", num_envs=n)`` returns :class:`AUVAttitudeVectorEnv`. It runs the
 same code as the single env: episodes are drawn by :meth:`AUVAttitudeEnv.new_episode`, schedules
 advance with :func:`auv_env.env.advance_schedule`, and every control step of all n vehicles is
-one call of the compiled :func:`auv_env.kernel.control_step_batch`, which calls the single env's
-:func:`auv_env.kernel.control_step` for each vehicle. The only per-vehicle Python work in a step
+one call of the compiled :func:`auv_env.kernel.control_step_batch`. That call cuts the batch into
+blocks of 16 vehicles, integrates each block with SIMD across its vehicles and spreads the blocks
+over numba's threads; the single env's :func:`auv_env.kernel.control_step` is the same code run
+on a block of one vehicle. The only per-vehicle Python work in a step
 is for vehicles whose episode starts (reset) or whose schedule switches, and the sensor-noise
 draw when ``sensor_noise`` > 0 (each vehicle has its own generator).
 """

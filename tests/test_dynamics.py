@@ -8,14 +8,21 @@ import pytest
 from auv_env import VEHICLE_PRESETS, VehicleParams, design_model, linearize, trim, vehicle_params
 from auv_env.dynamics.analysis import euler_state_derivative
 from auv_env.dynamics.model import (
+    I_CORIOLIS,
+    LANES,
     STATE_DIM,
     euler_accelerations,
     euler_from_quaternion,
     euler_rates,
     make_state,
+    new_block,
+    pack_lane,
     pack_params,
     rk4_advance,
+    rk4_block,
     state_derivative,
+    state_derivative_block,
+    unpack_lane,
 )
 from auv_env.fins import mix, mix_and_clip, unmix
 
@@ -276,3 +283,73 @@ def test_perturbation_is_seeded_and_bounded():
     assert 0.7 <= ratio <= 1.3
     with pytest.raises(ValueError, match="unknown coefficient"):
         p.scaled_hydrodynamics({"mass": 2.0})
+
+
+# ----------------------------------------------------------------------------- lane blocks
+def _mixed_fleet(n: int, seed: int = 3) -> list[tuple]:
+    """n vehicles that differ in everything a lane carries: preset (both Coriolis modes),
+    perturbed coefficients, state, buoyancy, thrust, fin command, fin lag (on and off)."""
+    rng = np.random.default_rng(seed)
+    fleet = []
+    for k in range(n):
+        params = vehicle_params(VEHICLE_PRESETS[k % len(VEHICLE_PRESETS)])
+        params = params.perturbed(rng, 0.3) if k % 2 else params
+        state = make_state(
+            position=rng.normal(0.0, 10.0, 3),
+            euler=rng.uniform(-0.6, 0.6, 3),
+            velocity=np.concatenate([[1.5], rng.normal(0.0, 0.1, 5)]),
+            fins=rng.uniform(-0.3, 0.3, 4),
+        )
+        fin_cmd = rng.uniform(-0.35, 0.35, 4)
+        tau = 0.0 if k % 3 == 0 else rng.uniform(0.02, 0.2)
+        thrust = params.thrust(1.5)
+        fleet.append((state, pack_params(params), rng.uniform(-0.02, 0.02), thrust, fin_cmd, tau))
+    return fleet
+
+
+def _packed(fleet: list[tuple]) -> tuple:
+    sb, pb, ab, dsb, work = new_block()
+    for lane, vehicle in enumerate(fleet):
+        pack_lane(lane, *vehicle, sb, pb, ab)
+    return sb, pb, ab, dsb, work
+
+
+@pytest.mark.parametrize("n", [1, 5, LANES])
+def test_block_lanes_are_bitwise_single_vehicles(n):
+    """The SIMD loop over lanes (and its scalar remainder) computes every lane exactly as a
+    block of one: the single env and the batched env cannot drift apart."""
+    fleet = _mixed_fleet(n)
+    if n >= 3:  # both added-mass Coriolis modes, i.e. both sides of the select in the loop
+        assert {v[1][I_CORIOLIS] for v in fleet} == {0.0, 1.0}
+    sb, pb, ab, dsb, work = _packed(fleet)
+    state_derivative_block(sb, pb, ab, dsb, n)
+    for lane, (state, pv, beta, thrust, fin_cmd, tau) in enumerate(fleet):
+        expected = np.empty(STATE_DIM)
+        state_derivative(state, pv, beta, thrust, fin_cmd, tau, expected)
+        got = np.empty(STATE_DIM)
+        unpack_lane(lane, dsb, got)
+        assert np.array_equal(got, expected), lane
+
+    rk4_block(sb, pb, ab, n, 0.01, 7, work)
+    for lane, (state, pv, beta, thrust, fin_cmd, tau) in enumerate(fleet):
+        expected = state.copy()
+        assert rk4_advance(expected, pv, beta, thrust, fin_cmd, tau, 0.01, 7)
+        got = np.empty(STATE_DIM)
+        unpack_lane(lane, sb, got)
+        assert np.array_equal(got, expected), lane
+        if tau == 0.0:  # instantaneous fins jump to the command and are then held
+            assert np.array_equal(got[13:17], fin_cmd)
+
+
+def test_block_lane_does_not_depend_on_its_neighbours():
+    """Lane 0 gives the same derivative whatever the other lanes hold, even non-finite values."""
+    fleet = _mixed_fleet(LANES)
+    sb, pb, ab, dsb, _ = _packed(fleet)
+    state_derivative_block(sb, pb, ab, dsb, LANES)
+    first = dsb[0::LANES].copy()
+    for lane in range(1, LANES):
+        sb[7 * LANES + lane] = np.nan
+        sb[11 * LANES + lane] = np.inf
+    state_derivative_block(sb, pb, ab, dsb, LANES)
+    assert np.array_equal(dsb[0::LANES], first)
+    assert np.isnan(dsb[7 * LANES + 1])

@@ -9,6 +9,7 @@ from __future__ import annotations
 import warnings
 
 import gymnasium as gym
+import numba
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_space_limit, data_equivalence
@@ -16,6 +17,7 @@ from gymnasium.vector import AutoresetMode, SyncVectorEnv
 from gymnasium.wrappers.vector import DictInfoToList, RecordEpisodeStatistics
 
 import auv_env  # noqa: F401  (registers AUVAttitude-v0)
+from auv_env.dynamics.model import LANES
 from auv_env.env import AUVAttitudeEnv
 from auv_env.vector_env import AUVAttitudeVectorEnv
 
@@ -123,6 +125,35 @@ def test_matches_sync_vector_env_step_by_step(case, mode):
     assert n_done >= 2, "the case must exercise episode ends"
     if options is SCRIPTED:
         assert n_switches >= 4 * N_ENVS, "the scripted case must exercise schedule switches"
+
+
+def test_batch_over_several_lane_blocks_matches_sync_and_any_thread_count():
+    """A batch of two full SIMD lane blocks plus a partial one, vehicles with perturbed
+    coefficients, lagging fins and noise: identical to SyncVectorEnv, with one numba thread or
+    all of them (the blocks are spread over threads)."""
+    n = 2 * LANES + 5
+    kwargs = {"hydro_perturbation": 0.3, "sensor_noise": 1.0, "fin_time_constant": 0.05}
+    options = {"duration_s": 3.0}
+    rng = np.random.default_rng(4)
+    actions = [random_actions(rng, n) for _ in range(40)]
+
+    def run(envs) -> list:
+        out = [envs.reset(seed=SEED, options=options)]
+        out += [envs.step(a) for a in actions]
+        return out
+
+    reference = run(sync_reference(n, kwargs, None, AutoresetMode.NEXT_STEP))
+    threads = numba.get_num_threads()
+    try:
+        for n_threads in sorted({1, threads}):
+            numba.set_num_threads(n_threads)
+            batched = run(AUVAttitudeVectorEnv(n, **kwargs))
+            for t, (got, ref) in enumerate(zip(batched, reference, strict=True)):
+                assert_same(got, ref, f"step {t} with {n_threads} numba threads")
+    finally:
+        numba.set_num_threads(threads)
+    # the lanes really differ (otherwise equal lanes could hide a mix-up between them)
+    assert len({tuple(row) for row in batched[-1][0]}) == n
 
 
 def test_sub_env_i_is_a_single_env_seeded_s_plus_i():

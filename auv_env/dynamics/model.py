@@ -3,6 +3,11 @@
 Everything here is a pure function of arrays (compiled with numba; set ``NUMBA_DISABLE_JIT=1``
 to run the same source as plain Python for debugging). It imports nothing from Gymnasium.
 
+The right-hand side is written once, for a block of up to :data:`LANES` vehicles
+(:func:`state_derivative_block`, :func:`rk4_block`), so that the compiler can vectorise it across
+vehicles; the one-vehicle functions :func:`state_derivative` and :func:`rk4_advance` run it on a
+block of one.
+
 State vector (float64, length :data:`STATE_DIM`)::
 
     0-2   x, y, z          NED position of the CB, m (z down)
@@ -33,6 +38,12 @@ __all__ = [
     "pack_params",
     "state_derivative",
     "rk4_advance",
+    "LANES",
+    "new_block",
+    "pack_lane",
+    "unpack_lane",
+    "state_derivative_block",
+    "rk4_block",
     "euler_from_quaternion",
     "quaternion_from_euler",
     "euler_rates",
@@ -260,128 +271,331 @@ def virtual_from_physical(top: float, bottom: float, port: float, starboard: flo
     return roll, elevator, rudder
 
 
-# ---------------------------------------------------------------------------- kinetics
+# ---------------------------------------------------------------------------- lane blocks
+# The right-hand side is evaluated for a block of up to LANES vehicles at once, stored as flat
+# float64 arrays indexed ``row * LANES + lane`` (structure of arrays). With the row stride a
+# compile-time constant and no call or branch in the loop over lanes, LLVM vectorises that loop
+# (SIMD across vehicles). The operations are the same IEEE operations in the same order for every
+# lane (no fast-math, no contraction), so a lane of a block is bitwise equal to a block of one:
+# the single env and the batched env run this code, and their trajectories agree exactly.
+LANES = 16
+# rows of the per-lane input block ``aux``
+A_BETA = 0  # buoyancy fraction beta
+A_THRUST = 1  # propeller thrust, N
+A_TAU = 2  # fin time constant, s
+A_FIN = 3  # 4 rows: commanded physical fins, rad
+A_SLIP = 7  # scratch: side-slip angle atan2(-v, u) of the state being differentiated
+AUX_ROWS = 8
+_RK4_ROWS = 5 * STATE_DIM  # k1, k2, k3, k4 and the stage state
+
+
 @njit(cache=True)
-def _generalised_forces(s, pv, buoyancy_fraction, thrust):
-    """Right-hand side tau - C(nu) nu - g(eta) of the 6 body equations, as a 6-tuple (the hot
-    path allocates nothing)."""
-    q0, q1, q2, q3 = s[3], s[4], s[5], s[6]
-    u, v, w, p, q, r = s[7], s[8], s[9], s[10], s[11], s[12]
-    m, zg = pv[I_MASS], pv[I_ZG]
-    ixx, iyy, izz = pv[I_IXX], pv[I_IYY], pv[I_IZZ]
-
-    # rigid-body Coriolis and centripetal terms, C_RB(nu) nu, origin at the CB, r_G = (0, 0, z_g)
-    c1, c2, c3 = q * w - r * v, r * u - p * w, p * v - q * u  # nu2 x nu1
-    crb0 = m * (c1 + zg * p * r)
-    crb1 = m * (c2 + zg * q * r)
-    crb2 = m * (c3 - zg * (p * p + q * q))
-    crb3 = (izz - iyy) * q * r - m * zg * c2
-    crb4 = (ixx - izz) * r * p + m * zg * c1
-    crb5 = (iyy - ixx) * p * q
-
-    # reduced added-mass Coriolis C_A(nu) nu: Fossen's form with every u-product removed,
-    # since the VPMM 'star' coefficients already contain them (T&R sec 5.3)
-    ca0 = ca1 = ca2 = ca3 = ca4 = ca5 = 0.0
-    if pv[I_CORIOLIS] > 0.5:
-        a1x = -(pv[I_XVD] * v + pv[I_XWD] * w + pv[I_XQD] * q + pv[I_XRD] * r)
-        a1y = -(pv[I_YVD] * v + pv[I_YRD] * r)
-        a1z = -(pv[I_ZWD] * w + pv[I_ZQD] * q)
-        a2x = -pv[I_KPD] * p
-        a2y = -(pv[I_MWD] * w + pv[I_MQD] * q)
-        a2z = -(pv[I_NVD] * v + pv[I_NRD] * r)
-        ca0 = q * a1z - r * a1y
-        ca1 = r * a1x - p * a1z
-        ca2 = p * a1y - q * a1x
-        ca3 = v * a1z - w * a1y + q * a2z - r * a2y
-        ca4 = w * a1x + r * a2x - p * a2z
-        ca5 = -v * a1x + p * a2y - q * a2x
-
-    # restoring: gravity direction in the body frame is the third row of R(q)
-    gx = 2.0 * (q1 * q3 - q2 * q0)
-    gy = 2.0 * (q2 * q3 + q1 * q0)
-    gz = 1.0 - 2.0 * (q1 * q1 + q2 * q2)
-    weight = m * pv[I_G]
-    net_up = buoyancy_fraction * weight  # B - W, B = (1 + beta) W
-    g0, g1, g2 = net_up * gx, net_up * gy, net_up * gz  # g(eta) force part (LHS)
-    g3, g4 = zg * weight * gy, -zg * weight * gx  # g(eta) moment part (LHS)
-
-    # damping and lift (T&R eq. 5.7 form), generalised forces
-    au, av, aw, ap, aq, ar = abs(u), abs(v), abs(w), abs(p), abs(q), abs(r)
-    dx = (
-        pv[I_XUU] * u * au
-        + pv[I_XVV] * v * av
-        + pv[I_XUV] * u * v
-        + pv[I_XWW] * w * aw
-        + pv[I_XUW] * u * w
-        + pv[I_XQQ] * q * aq
-        + pv[I_XUQ] * u * q
-        + pv[I_XRR] * r * ar
-        + pv[I_XUR] * u * r
-        + pv[I_XWQ] * w * q
-        + pv[I_XQQ2] * q * q
-        + pv[I_XVR] * v * r
-        + pv[I_XRR2] * r * r
-    )
-    dy = (
-        pv[I_YVV] * v * av
-        + pv[I_YUV] * u * v
-        + pv[I_YRR] * r * ar
-        + pv[I_YUR] * u * r
-        + pv[I_YWP] * w * p
-        + pv[I_YPQ] * p * q
-    )
-    dz = (
-        pv[I_ZWW] * w * aw
-        + pv[I_ZUW] * u * w
-        + pv[I_ZQQ] * q * aq
-        + pv[I_ZUQ] * u * q
-        + pv[I_ZVP] * v * p
-        + pv[I_ZRP] * r * p
-    )
-    dk = pv[I_KPP] * p * ap + pv[I_KUP] * u * p
-    dm = (
-        pv[I_MWW] * w * aw
-        + pv[I_MUW] * u * w
-        + pv[I_MQQ] * q * aq
-        + pv[I_MUQ] * u * q
-        + pv[I_MVP] * v * p
-        + pv[I_MRP] * r * p
-    )
-    dn = (
-        pv[I_NVV] * v * av
-        + pv[I_NUV] * u * v
-        + pv[I_NRR] * r * ar
-        + pv[I_NUR] * u * r
-        + pv[I_NWP] * w * p
-        + pv[I_NPQ] * p * q
-    )
-
-    # fins: force = coeff * u|u| * delta, virtual commands reconstructed from the four fins
-    top, bottom, port, stbd = s[13], s[14], s[15], s[16]
-    d_roll, d_elev, d_rud = virtual_from_physical(top, bottom, port, stbd)
-    d_rud_eff = d_rud - pv[I_SIDESLIP] * math.atan2(-v, u)  # [690-M] L384 side-slip correction
-    uu = u * au
-    fin_sq = top * top + bottom * bottom + port * port + stbd * stbd
-    tx = thrust + 0.5 * pv[I_XUUDD] * uu * fin_sq
-    ty = pv[I_YUUDR] * uu * d_rud_eff
-    tz = pv[I_ZUUDE] * uu * d_elev
-    tk = pv[I_KUUDROLL] * uu * d_roll + pv[I_PROPTQ] * thrust
-    tm = pv[I_MUUDE] * uu * d_elev
-    tn = pv[I_NUUDR] * uu * d_rud_eff
-
+def new_block() -> tuple:
+    """Uninitialised (state, params, aux, derivative, rk4 workspace) arrays for one block."""
     return (
-        tx + dx - crb0 - ca0 - g0,
-        ty + dy - crb1 - ca1 - g1,
-        tz + dz - crb2 - ca2 - g2,
-        tk + dk - crb3 - ca3 - g3,
-        tm + dm - crb4 - ca4 - g4,
-        tn + dn - crb5 - ca5,
+        np.empty(STATE_DIM * LANES),
+        np.empty(PARAM_DIM * LANES),
+        np.empty(AUX_ROWS * LANES),
+        np.empty(STATE_DIM * LANES),
+        np.empty(_RK4_ROWS * LANES),
     )
 
 
+@njit(cache=True)
+def pack_lane(lane, s, pv, beta, thrust, fin_cmd, fin_time_constant, sb, pb, ab):
+    """Copy one vehicle's state, parameters and inputs into lane ``lane`` of a block."""
+    for i in range(STATE_DIM):
+        sb[i * LANES + lane] = s[i]
+    for i in range(PARAM_DIM):
+        pb[i * LANES + lane] = pv[i]
+    ab[A_BETA * LANES + lane] = beta
+    ab[A_THRUST * LANES + lane] = thrust
+    ab[A_TAU * LANES + lane] = fin_time_constant
+    for k in range(4):
+        ab[(A_FIN + k) * LANES + lane] = fin_cmd[k]
+
+
+@njit(cache=True)
+def unpack_lane(lane, block, out):
+    """Copy lane ``lane`` of a (rows x LANES) block into ``out`` (rows,)."""
+    for i in range(out.shape[0]):
+        out[i] = block[i * LANES + lane]
+
+
+# ---------------------------------------------------------------------------- kinetics
+@njit(cache=True, error_model="numpy")
+def state_derivative_block(sb, pb, ab, dsb, n):
+    """Write d(state)/dt of lanes 0..n-1 of the block ``sb`` into ``dsb``.
+
+    Kinematics (``auv_dynamics.md`` sec 2.1) and kinetics (sec 2.2, T&R eqs. 5.1-5.10)::
+
+        (M_RB - M_A) nu_dot + C_RB(nu) nu + C_A,red(nu) nu + g(eta) = tau_damping + tau_fins + tau_thrust
+
+    solved with the inverse mass matrix of the parameter vector; first-order fin lag.
+    """
+    L = LANES
+    # the only library call, kept out of the vectorised loop (the lanes are independent)
+    for b in range(n):
+        ab[A_SLIP * L + b] = math.atan2(-sb[8 * L + b], sb[7 * L + b])
+    for b in range(n):
+        q0, q1, q2, q3 = sb[3 * L + b], sb[4 * L + b], sb[5 * L + b], sb[6 * L + b]
+        u, v, w = sb[7 * L + b], sb[8 * L + b], sb[9 * L + b]
+        p, q, r = sb[10 * L + b], sb[11 * L + b], sb[12 * L + b]
+        top, bottom, port, stbd = sb[13 * L + b], sb[14 * L + b], sb[15 * L + b], sb[16 * L + b]
+        m, zg = pb[I_MASS * L + b], pb[I_ZG * L + b]
+        ixx, iyy, izz = pb[I_IXX * L + b], pb[I_IYY * L + b], pb[I_IZZ * L + b]
+        beta, thrust, tau = ab[A_BETA * L + b], ab[A_THRUST * L + b], ab[A_TAU * L + b]
+
+        # position: R(q) [u, v, w]
+        dsb[0 * L + b] = (
+            (1 - 2 * (q2 * q2 + q3 * q3)) * u
+            + 2 * (q1 * q2 - q3 * q0) * v
+            + 2 * (q1 * q3 + q2 * q0) * w
+        )
+        dsb[1 * L + b] = (
+            2 * (q1 * q2 + q3 * q0) * u
+            + (1 - 2 * (q1 * q1 + q3 * q3)) * v
+            + 2 * (q2 * q3 - q1 * q0) * w
+        )
+        dsb[2 * L + b] = (
+            2 * (q1 * q3 - q2 * q0) * u
+            + 2 * (q2 * q3 + q1 * q0) * v
+            + (1 - 2 * (q1 * q1 + q2 * q2)) * w
+        )
+        # attitude: q_dot = 1/2 q (x) [0, omega]
+        dsb[3 * L + b] = 0.5 * (-q1 * p - q2 * q - q3 * r)
+        dsb[4 * L + b] = 0.5 * (q0 * p - q3 * q + q2 * r)
+        dsb[5 * L + b] = 0.5 * (q3 * p + q0 * q - q1 * r)
+        dsb[6 * L + b] = 0.5 * (-q2 * p + q1 * q + q0 * r)
+
+        # rigid-body Coriolis and centripetal terms, C_RB(nu) nu, origin at the CB, r_G = (0, 0, z_g)
+        c1, c2, c3 = q * w - r * v, r * u - p * w, p * v - q * u  # nu2 x nu1
+        crb0 = m * (c1 + zg * p * r)
+        crb1 = m * (c2 + zg * q * r)
+        crb2 = m * (c3 - zg * (p * p + q * q))
+        crb3 = (izz - iyy) * q * r - m * zg * c2
+        crb4 = (ixx - izz) * r * p + m * zg * c1
+        crb5 = (iyy - ixx) * p * q
+
+        # reduced added-mass Coriolis C_A(nu) nu: Fossen's form with every u-product removed,
+        # since the VPMM 'star' coefficients already contain them (T&R sec 5.3); computed for
+        # every lane and selected, so that the loop has no branch
+        a1x = -(
+            pb[I_XVD * L + b] * v
+            + pb[I_XWD * L + b] * w
+            + pb[I_XQD * L + b] * q
+            + pb[I_XRD * L + b] * r
+        )
+        a1y = -(pb[I_YVD * L + b] * v + pb[I_YRD * L + b] * r)
+        a1z = -(pb[I_ZWD * L + b] * w + pb[I_ZQD * L + b] * q)
+        a2x = -pb[I_KPD * L + b] * p
+        a2y = -(pb[I_MWD * L + b] * w + pb[I_MQD * L + b] * q)
+        a2z = -(pb[I_NVD * L + b] * v + pb[I_NRD * L + b] * r)
+        reduced = pb[I_CORIOLIS * L + b] > 0.5
+        ca0 = q * a1z - r * a1y if reduced else 0.0
+        ca1 = r * a1x - p * a1z if reduced else 0.0
+        ca2 = p * a1y - q * a1x if reduced else 0.0
+        ca3 = v * a1z - w * a1y + q * a2z - r * a2y if reduced else 0.0
+        ca4 = w * a1x + r * a2x - p * a2z if reduced else 0.0
+        ca5 = -v * a1x + p * a2y - q * a2x if reduced else 0.0
+
+        # restoring: gravity direction in the body frame is the third row of R(q)
+        gx = 2.0 * (q1 * q3 - q2 * q0)
+        gy = 2.0 * (q2 * q3 + q1 * q0)
+        gz = 1.0 - 2.0 * (q1 * q1 + q2 * q2)
+        weight = m * pb[I_G * L + b]
+        net_up = beta * weight  # B - W, B = (1 + beta) W
+        g0, g1, g2 = net_up * gx, net_up * gy, net_up * gz  # g(eta) force part (LHS)
+        g3, g4 = zg * weight * gy, -zg * weight * gx  # g(eta) moment part (LHS)
+
+        # damping and lift (T&R eq. 5.7 form), generalised forces
+        au, av, aw, ap, aq, ar = abs(u), abs(v), abs(w), abs(p), abs(q), abs(r)
+        dx = (
+            pb[I_XUU * L + b] * u * au
+            + pb[I_XVV * L + b] * v * av
+            + pb[I_XUV * L + b] * u * v
+            + pb[I_XWW * L + b] * w * aw
+            + pb[I_XUW * L + b] * u * w
+            + pb[I_XQQ * L + b] * q * aq
+            + pb[I_XUQ * L + b] * u * q
+            + pb[I_XRR * L + b] * r * ar
+            + pb[I_XUR * L + b] * u * r
+            + pb[I_XWQ * L + b] * w * q
+            + pb[I_XQQ2 * L + b] * q * q
+            + pb[I_XVR * L + b] * v * r
+            + pb[I_XRR2 * L + b] * r * r
+        )
+        dy = (
+            pb[I_YVV * L + b] * v * av
+            + pb[I_YUV * L + b] * u * v
+            + pb[I_YRR * L + b] * r * ar
+            + pb[I_YUR * L + b] * u * r
+            + pb[I_YWP * L + b] * w * p
+            + pb[I_YPQ * L + b] * p * q
+        )
+        dz = (
+            pb[I_ZWW * L + b] * w * aw
+            + pb[I_ZUW * L + b] * u * w
+            + pb[I_ZQQ * L + b] * q * aq
+            + pb[I_ZUQ * L + b] * u * q
+            + pb[I_ZVP * L + b] * v * p
+            + pb[I_ZRP * L + b] * r * p
+        )
+        dk = pb[I_KPP * L + b] * p * ap + pb[I_KUP * L + b] * u * p
+        dm = (
+            pb[I_MWW * L + b] * w * aw
+            + pb[I_MUW * L + b] * u * w
+            + pb[I_MQQ * L + b] * q * aq
+            + pb[I_MUQ * L + b] * u * q
+            + pb[I_MVP * L + b] * v * p
+            + pb[I_MRP * L + b] * r * p
+        )
+        dn = (
+            pb[I_NVV * L + b] * v * av
+            + pb[I_NUV * L + b] * u * v
+            + pb[I_NRR * L + b] * r * ar
+            + pb[I_NUR * L + b] * u * r
+            + pb[I_NWP * L + b] * w * p
+            + pb[I_NPQ * L + b] * p * q
+        )
+
+        # fins: force = coeff * u|u| * delta, virtual commands reconstructed from the four fins
+        # (virtual_from_physical, written out), [690-M] L384 side-slip correction of the rudder
+        d_rud = 0.5 * (bottom - top)
+        d_elev = 0.5 * (port - stbd)
+        d_roll = 0.25 * (top + bottom + port + stbd)
+        d_rud_eff = d_rud - pb[I_SIDESLIP * L + b] * ab[A_SLIP * L + b]
+        uu = u * au
+        fin_sq = top * top + bottom * bottom + port * port + stbd * stbd
+        tx = thrust + 0.5 * pb[I_XUUDD * L + b] * uu * fin_sq
+        ty = pb[I_YUUDR * L + b] * uu * d_rud_eff
+        tz = pb[I_ZUUDE * L + b] * uu * d_elev
+        tk = pb[I_KUUDROLL * L + b] * uu * d_roll + pb[I_PROPTQ * L + b] * thrust
+        tm = pb[I_MUUDE * L + b] * uu * d_elev
+        tn = pb[I_NUUDR * L + b] * uu * d_rud_eff
+
+        # kinetics: nu_dot = M^-1 (tau - C nu - g), the six rows written out (no inner loop, so
+        # that the lane loop stays innermost and vectorises)
+        f0 = tx + dx - crb0 - ca0 - g0
+        f1 = ty + dy - crb1 - ca1 - g1
+        f2 = tz + dz - crb2 - ca2 - g2
+        f3 = tk + dk - crb3 - ca3 - g3
+        f4 = tm + dm - crb4 - ca4 - g4
+        f5 = tn + dn - crb5 - ca5
+        dsb[7 * L + b] = (
+            pb[I_MINV * L + b] * f0
+            + pb[(I_MINV + 1) * L + b] * f1
+            + pb[(I_MINV + 2) * L + b] * f2
+            + pb[(I_MINV + 3) * L + b] * f3
+            + pb[(I_MINV + 4) * L + b] * f4
+            + pb[(I_MINV + 5) * L + b] * f5
+        )
+        dsb[8 * L + b] = (
+            pb[(I_MINV + 6) * L + b] * f0
+            + pb[(I_MINV + 7) * L + b] * f1
+            + pb[(I_MINV + 8) * L + b] * f2
+            + pb[(I_MINV + 9) * L + b] * f3
+            + pb[(I_MINV + 10) * L + b] * f4
+            + pb[(I_MINV + 11) * L + b] * f5
+        )
+        dsb[9 * L + b] = (
+            pb[(I_MINV + 12) * L + b] * f0
+            + pb[(I_MINV + 13) * L + b] * f1
+            + pb[(I_MINV + 14) * L + b] * f2
+            + pb[(I_MINV + 15) * L + b] * f3
+            + pb[(I_MINV + 16) * L + b] * f4
+            + pb[(I_MINV + 17) * L + b] * f5
+        )
+        dsb[10 * L + b] = (
+            pb[(I_MINV + 18) * L + b] * f0
+            + pb[(I_MINV + 19) * L + b] * f1
+            + pb[(I_MINV + 20) * L + b] * f2
+            + pb[(I_MINV + 21) * L + b] * f3
+            + pb[(I_MINV + 22) * L + b] * f4
+            + pb[(I_MINV + 23) * L + b] * f5
+        )
+        dsb[11 * L + b] = (
+            pb[(I_MINV + 24) * L + b] * f0
+            + pb[(I_MINV + 25) * L + b] * f1
+            + pb[(I_MINV + 26) * L + b] * f2
+            + pb[(I_MINV + 27) * L + b] * f3
+            + pb[(I_MINV + 28) * L + b] * f4
+            + pb[(I_MINV + 29) * L + b] * f5
+        )
+        dsb[12 * L + b] = (
+            pb[(I_MINV + 30) * L + b] * f0
+            + pb[(I_MINV + 31) * L + b] * f1
+            + pb[(I_MINV + 32) * L + b] * f2
+            + pb[(I_MINV + 33) * L + b] * f3
+            + pb[(I_MINV + 34) * L + b] * f4
+            + pb[(I_MINV + 35) * L + b] * f5
+        )
+
+        # first-order fin lag towards the command (tau = 0: the fins are held)
+        lagging = tau > 0.0
+        lag0 = (ab[A_FIN * L + b] - top) / tau
+        lag1 = (ab[(A_FIN + 1) * L + b] - bottom) / tau
+        lag2 = (ab[(A_FIN + 2) * L + b] - port) / tau
+        lag3 = (ab[(A_FIN + 3) * L + b] - stbd) / tau
+        dsb[13 * L + b] = lag0 if lagging else 0.0
+        dsb[14 * L + b] = lag1 if lagging else 0.0
+        dsb[15 * L + b] = lag2 if lagging else 0.0
+        dsb[16 * L + b] = lag3 if lagging else 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def rk4_block(sb, pb, ab, n, dt, n_substeps, work):
+    """Advance lanes 0..n-1 of ``sb`` in place by ``n_substeps`` classical RK4 steps of ``dt``,
+    fin commands held (zero-order hold); the quaternion is renormalised after every substep.
+    ``work`` is the block's RK4 workspace (see :func:`new_block`). Checks nothing: the caller
+    tests the lanes for finiteness."""
+    L = LANES
+    size = STATE_DIM * L
+    k1, k2, k3, k4 = (
+        work[0:size],
+        work[size : 2 * size],
+        work[2 * size : 3 * size],
+        work[3 * size : 4 * size],
+    )
+    stage = work[4 * size : 5 * size]
+    for k in range(4):  # instantaneous fins: the fin states jump to the command
+        for b in range(n):
+            if ab[A_TAU * L + b] <= 0.0:
+                sb[(13 + k) * L + b] = ab[(A_FIN + k) * L + b]
+    half = 0.5 * dt
+    sixth = dt / 6.0
+    for _ in range(n_substeps):
+        state_derivative_block(sb, pb, ab, k1, n)
+        for i in range(STATE_DIM):
+            for b in range(n):
+                stage[i * L + b] = sb[i * L + b] + half * k1[i * L + b]
+        state_derivative_block(stage, pb, ab, k2, n)
+        for i in range(STATE_DIM):
+            for b in range(n):
+                stage[i * L + b] = sb[i * L + b] + half * k2[i * L + b]
+        state_derivative_block(stage, pb, ab, k3, n)
+        for i in range(STATE_DIM):
+            for b in range(n):
+                stage[i * L + b] = sb[i * L + b] + dt * k3[i * L + b]
+        state_derivative_block(stage, pb, ab, k4, n)
+        for i in range(STATE_DIM):
+            for b in range(n):
+                j = i * L + b
+                sb[j] += sixth * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+        for b in range(n):
+            q0, q1, q2, q3 = sb[3 * L + b], sb[4 * L + b], sb[5 * L + b], sb[6 * L + b]
+            norm = math.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
+            sb[3 * L + b] = q0 / norm
+            sb[4 * L + b] = q1 / norm
+            sb[5 * L + b] = q2 / norm
+            sb[6 * L + b] = q3 / norm
+
+
+# ---------------------------------------------------------------------------- one vehicle
 @njit(cache=True)
 def state_derivative(s, pv, buoyancy_fraction, thrust, fin_cmd, fin_time_constant, ds):
-    """Write d(state)/dt into ``ds``; pure apart from that output argument.
+    """Write d(state)/dt of one vehicle into ``ds`` (a block of one lane); pure apart from that
+    output argument.
 
     :param s: state (STATE_DIM,)
     :param pv: parameter vector from :func:`pack_params`
@@ -392,80 +606,22 @@ def state_derivative(s, pv, buoyancy_fraction, thrust, fin_cmd, fin_time_constan
         the fin states are held)
     :param ds: output (STATE_DIM,)
     """
-    q0, q1, q2, q3 = s[3], s[4], s[5], s[6]
-    u, v, w, p, q, r = s[7], s[8], s[9], s[10], s[11], s[12]
-    # position: R(q) [u, v, w]
-    ds[0] = (
-        (1 - 2 * (q2 * q2 + q3 * q3)) * u
-        + 2 * (q1 * q2 - q3 * q0) * v
-        + 2 * (q1 * q3 + q2 * q0) * w
-    )
-    ds[1] = (
-        2 * (q1 * q2 + q3 * q0) * u
-        + (1 - 2 * (q1 * q1 + q3 * q3)) * v
-        + 2 * (q2 * q3 - q1 * q0) * w
-    )
-    ds[2] = (
-        2 * (q1 * q3 - q2 * q0) * u
-        + 2 * (q2 * q3 + q1 * q0) * v
-        + (1 - 2 * (q1 * q1 + q2 * q2)) * w
-    )
-    # attitude: q_dot = 1/2 q (x) [0, omega]
-    ds[3] = 0.5 * (-q1 * p - q2 * q - q3 * r)
-    ds[4] = 0.5 * (q0 * p - q3 * q + q2 * r)
-    ds[5] = 0.5 * (q3 * p + q0 * q - q1 * r)
-    ds[6] = 0.5 * (-q2 * p + q1 * q + q0 * r)
-    # kinetics: nu_dot = M^-1 (tau - C nu - g)
-    f0, f1, f2, f3, f4, f5 = _generalised_forces(s, pv, buoyancy_fraction, thrust)
-    for i in range(6):
-        row = I_MINV + 6 * i
-        ds[7 + i] = (
-            pv[row] * f0
-            + pv[row + 1] * f1
-            + pv[row + 2] * f2
-            + pv[row + 3] * f3
-            + pv[row + 4] * f4
-            + pv[row + 5] * f5
-        )
-    for k in range(4):
-        if fin_time_constant > 0.0:
-            ds[13 + k] = (fin_cmd[k] - s[13 + k]) / fin_time_constant
-        else:
-            ds[13 + k] = 0.0
-
-
-@njit(cache=True)
-def _rk4_substep(s, pv, beta, thrust, fin_cmd, tau, h, k1, k2, k3, k4, tmp):
-    n = s.shape[0]
-    state_derivative(s, pv, beta, thrust, fin_cmd, tau, k1)
-    for i in range(n):
-        tmp[i] = s[i] + 0.5 * h * k1[i]
-    state_derivative(tmp, pv, beta, thrust, fin_cmd, tau, k2)
-    for i in range(n):
-        tmp[i] = s[i] + 0.5 * h * k2[i]
-    state_derivative(tmp, pv, beta, thrust, fin_cmd, tau, k3)
-    for i in range(n):
-        tmp[i] = s[i] + h * k3[i]
-    state_derivative(tmp, pv, beta, thrust, fin_cmd, tau, k4)
-    for i in range(n):
-        s[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-    norm = math.sqrt(s[3] * s[3] + s[4] * s[4] + s[5] * s[5] + s[6] * s[6])
-    for i in range(3, 7):
-        s[i] /= norm
+    sb, pb, ab, dsb, _ = new_block()
+    pack_lane(0, s, pv, buoyancy_fraction, thrust, fin_cmd, fin_time_constant, sb, pb, ab)
+    state_derivative_block(sb, pb, ab, dsb, 1)
+    unpack_lane(0, dsb, ds)
 
 
 @njit(cache=True)
 def rk4_advance(s, pv, beta, thrust, fin_cmd, fin_time_constant, dt, n_substeps):
-    """Advance ``s`` in place by ``n_substeps`` classical RK4 steps of ``dt`` with the fin
-    command held (zero-order hold). Returns False if the state stopped being finite."""
-    n = s.shape[0]
-    k1, k2, k3, k4, tmp = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
-    if fin_time_constant <= 0.0:
-        for k in range(4):
-            s[13 + k] = fin_cmd[k]
-    for _ in range(n_substeps):
-        _rk4_substep(s, pv, beta, thrust, fin_cmd, fin_time_constant, dt, k1, k2, k3, k4, tmp)
-    for i in range(n):
+    """Advance one vehicle's ``s`` in place by ``n_substeps`` RK4 steps of ``dt`` with the fin
+    command held (:func:`rk4_block` on a block of one lane). Returns False if the state
+    stopped being finite."""
+    sb, pb, ab, _, work = new_block()
+    pack_lane(0, s, pv, beta, thrust, fin_cmd, fin_time_constant, sb, pb, ab)
+    rk4_block(sb, pb, ab, 1, dt, n_substeps, work)
+    unpack_lane(0, sb, s)
+    for i in range(s.shape[0]):
         if not math.isfinite(s[i]):
             return False
     return True

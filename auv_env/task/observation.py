@@ -14,7 +14,14 @@ from auv_env.dynamics.model import (
     state_derivative,
 )
 
-__all__ = ["OBS_NAMES", "OBS_DIM", "observation_bounds", "measure", "NOISE_STD"]
+__all__ = [
+    "OBS_NAMES",
+    "OBS_DIM",
+    "observation_bounds",
+    "measure",
+    "measure_with_rates",
+    "NOISE_STD",
+]
 
 OBS_NAMES: tuple[str, ...] = (
     "roll",
@@ -75,13 +82,9 @@ def observation_bounds() -> tuple[np.ndarray, np.ndarray]:
 
 
 @njit(cache=True)
-def measure(s, pv, beta, thrust, out):
-    """Attitude, Euler rates, body velocities and Euler accelerations of the state ``s``.
-
-    ``out`` (12,) receives [phi, theta, psi, phi_dot, theta_dot, psi_dot, u, v, w,
-    phi_ddot, theta_ddot, psi_ddot]; the accelerations use the fins held in the state.
-    Returns False when the attitude is too close to the Euler singularity (|theta| > 89 deg).
-    """
+def measure_with_rates(s, pdot, qdot, rdot, out):
+    """:func:`measure` given the body angular accelerations (pdot, qdot, rdot) of ``s``, for
+    callers that already evaluated the right-hand side (the batched step)."""
     phi, theta, psi = euler_from_quaternion(s[3], s[4], s[5], s[6])
     out[0], out[1], out[2] = phi, theta, psi
     if abs(theta) > math.radians(89.0):
@@ -91,7 +94,18 @@ def measure(s, pv, beta, thrust, out):
     p, q, r = s[10], s[11], s[12]
     out[3], out[4], out[5] = euler_rates(phi, theta, p, q, r)
     out[6], out[7], out[8] = s[7], s[8], s[9]
+    out[9], out[10], out[11] = euler_accelerations(phi, theta, p, q, r, pdot, qdot, rdot)
+    return True
+
+
+@njit(cache=True)
+def measure(s, pv, beta, thrust, out):
+    """Attitude, Euler rates, body velocities and Euler accelerations of the state ``s``.
+
+    ``out`` (12,) receives [phi, theta, psi, phi_dot, theta_dot, psi_dot, u, v, w,
+    phi_ddot, theta_ddot, psi_ddot]; the accelerations use the fins held in the state.
+    Returns False when the attitude is too close to the Euler singularity (|theta| > 89 deg).
+    """
     ds = np.empty(s.shape[0])
     state_derivative(s, pv, beta, thrust, s[13:17], 0.0, ds)
-    out[9], out[10], out[11] = euler_accelerations(phi, theta, p, q, r, ds[10], ds[11], ds[12])
-    return True
+    return measure_with_rates(s, ds[10], ds[11], ds[12], out)
