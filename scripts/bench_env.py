@@ -1,9 +1,11 @@
 """Benchmark AUVAttitude-v0 against baselines measured in the same run; prints Markdown tables.
 
 1. microseconds per ``step`` of ``gym.make("AUVAttitude-v0")`` and of ``gym.make("CartPole-v1")``;
-2. env-steps per second of the batched env (``gym.make_vec("AUVAttitude-v0", n)``) next to
+2. the compiled RK4 control period per vehicle, a block of 16 vehicles (SIMD across them) against
+   blocks of one (the scalar code path), one thread;
+3. env-steps per second of the batched env (``gym.make_vec("AUVAttitude-v0", n)``) next to
    Gymnasium's ``SyncVectorEnv`` over the same env and CartPole's own vector env;
-3. stable-baselines3 PPO training throughput with ``DummyVecEnv`` of single envs and with the
+4. stable-baselines3 PPO training throughput with ``DummyVecEnv`` of single envs and with the
    batched adapter (``auv_env.sb3_vec``), one torch thread, CPU.
 
 Random actions (drawn before timing), JIT warm-up excluded, each figure the best of
@@ -124,6 +126,53 @@ def single_env_table(settings: Settings) -> list[str]:
         "|---|---:|---:|",
         f"| {ENV_ID} (10 RK4 substeps of a 6-DOF model) | {auv:.1f} | {auv / cartpole:.2f}x |",
         f"| CartPole-v1 | {cartpole:.1f} | 1.00x |",
+    ]
+
+
+def _rk4_block_driver():
+    """A compiled loop of RK4 control periods over one block, so that the timing excludes
+    Python's call overhead; the block is restored before every period."""
+    from numba import njit
+
+    from auv_env.dynamics.model import rk4_block
+
+    @njit
+    def periods(start, sb, pb, ab, work, n, dt, n_sub, repeats):
+        for _ in range(repeats):
+            sb[:] = start
+            rk4_block(sb, pb, ab, n, dt, n_sub, work)
+
+    return periods
+
+
+def simd_table(settings: Settings) -> list[str]:
+    """Microseconds of one control period (the env's RK4 substeps) per vehicle: lanes 0..15 of
+    a block at once against the same block one lane at a time (n = 1 is the scalar path)."""
+    from auv_env.dynamics.model import LANES, new_block, pack_lane
+
+    env = gym.make(ENV_ID, hydro_perturbation=0.2).unwrapped
+    rng = np.random.default_rng(0)
+    sb, pb, ab, _, work = new_block()
+    for lane in range(LANES):
+        env.reset(seed=lane)
+        fins = rng.uniform(-0.3, 0.3, 4)
+        pack_lane(lane, env._state, env._pv, env._beta, env._thrust, fins, 0.0, sb, pb, ab)
+    start = sb.copy()
+    periods = _rk4_block_driver()
+    dt, n_sub, repeats = env.physics_dt, env.n_substeps, 50
+    periods(start, sb, pb, ab, work, LANES, dt, n_sub, 1)  # compile
+    block = best_rate(
+        lambda k: periods(start, sb, pb, ab, work, LANES, dt, n_sub, repeats), settings
+    )
+    single = best_rate(lambda k: periods(start, sb, pb, ab, work, 1, dt, n_sub, repeats), settings)
+    block_us = 1e6 / (block * repeats * LANES)
+    single_us = 1e6 / (single * repeats)
+    return [
+        f"| one control period ({n_sub} RK4 substeps), 1 thread | us per vehicle | speed-up |",
+        "|---|---:|---:|",
+        f"| block of {LANES} vehicles (SIMD across vehicles) | {block_us:.2f} | "
+        f"{single_us / block_us:.1f}x |",
+        f"| block of 1 (the scalar path; the single env) | {single_us:.2f} | 1.0x |",
     ]
 
 
@@ -261,7 +310,12 @@ def main(argv: list[str] | None = None) -> None:
             settings.sb3_sizes,
             settings.sb3_timesteps,
         )
-    sections = [header(), single_env_table(settings), vector_env_table(settings)]
+    sections = [
+        header(),
+        single_env_table(settings),
+        simd_table(settings),
+        vector_env_table(settings),
+    ]
     for lines in sections:
         print("\n".join(lines) + "\n", flush=True)
     if not args.no_sb3:

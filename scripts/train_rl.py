@@ -102,8 +102,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         choices=vec_choices(),
         default="dummy",
         help="training vector env: 'dummy' (make_vec_env + DummyVecEnv) or "
-        "'batched' (auv_env.sb3_vec, one batched env); equally fast here, "
-        "as the network updates dominate",
+        "'batched' (auv_env.sb3_vec, one batched env of n_envs vehicles; PPO's learn() "
+        "is 1.3-1.7x faster with it at 8-64 envs, see scripts/bench_env.py)",
     )
     parser.add_argument("--verbose", type=int, default=0, help="SB3 verbosity")
     return parser.parse_args(argv)
