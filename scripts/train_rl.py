@@ -139,12 +139,27 @@ def make_train_env(args: argparse.Namespace, config, n_envs: int, seed: int, env
     return VecNormalize(venv, **config.normalize) if config.normalize else venv
 
 
-def make_eval_env(config, seed: int, env_id: str):
-    """One unshaped env whose VecNormalize is synced from the training env, never updated."""
+def make_eval_env(args: argparse.Namespace, config, seed: int, env_id: str):
+    """One unshaped env whose VecNormalize is synced from the training env, never updated.
+
+    SB3's EvalCallback copies the VecNormalize statistics by walking the training and the
+    evaluation wrapper chains in step, so the evaluation env is built the same way as the
+    training env; with ``--vec batched`` and shaping, an empty shaping layer stands in (the
+    evaluation reward stays the env's own)."""
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import VecNormalize
 
-    venv = make_vec_env(env_id, n_envs=1, seed=seed, env_kwargs={"scenario": "random"})
+    from auv_env.rl import make_env_wrapper
+
+    env_kwargs = {"scenario": "random"}
+    if args.vec == "batched":
+        from auv_env.sb3_vec import BatchedRewardShaping, make_sb3_vec_env
+
+        venv = make_sb3_vec_env(1, seed=seed, env_kwargs=env_kwargs)
+        if make_env_wrapper(config.env_wrapper) is not None:
+            venv = BatchedRewardShaping(venv, layers=())
+    else:
+        venv = make_vec_env(env_id, n_envs=1, seed=seed, env_kwargs=env_kwargs)
     if not config.normalize:
         return venv
     return VecNormalize(
@@ -208,7 +223,7 @@ def train(algo: str, args: argparse.Namespace) -> dict[str, Any]:
     if run_dir.exists():
         shutil.rmtree(run_dir)
     train_env = make_train_env(args, config, n_envs, args.seed, ENV_ID)
-    eval_env = make_eval_env(config, args.seed + 1_000, ENV_ID)
+    eval_env = make_eval_env(args, config, args.seed + 1_000, ENV_ID)
     callbacks, evaluation = make_callbacks(train_env, eval_env, run_dir, n_envs, args)
     algo_class = getattr(stable_baselines3, algo.upper())
     model = algo_class(

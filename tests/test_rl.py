@@ -338,7 +338,8 @@ def _script():
     return module
 
 
-def test_script_trains_ships_and_reports(tmp_path):
+@pytest.mark.parametrize("vec", ["dummy", "batched"])
+def test_script_trains_ships_and_reports(tmp_path, vec):
     script = _script()
     code = script.main(
         [
@@ -362,7 +363,7 @@ def test_script_trains_ships_and_reports(tmp_path):
             "--report-seeds",
             "1",
             "--vec",
-            "dummy",
+            vec,
         ]
     )
     assert code == 0
@@ -370,6 +371,7 @@ def test_script_trains_ships_and_reports(tmp_path):
     assert {p.name for p in shipped.iterdir()} == {"model.zip", "vecnormalize.pkl", "metadata.json"}
     meta = json.loads((shipped / "metadata.json").read_text())
     assert meta["timesteps"] >= 512 and meta["n_envs"] == 2 and meta["seed"] == 0
+    assert meta["vec_env"] == vec
     assert meta["shipped_model"]["which"] == "best"
     assert (tmp_path / "runs" / "ppo_s0" / "checkpoints").is_dir()
     assert any((tmp_path / "runs" / "ppo_s0" / "tb").iterdir())
