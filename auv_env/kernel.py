@@ -72,6 +72,9 @@ def pack_reward(weights) -> np.ndarray:
 
 @njit(cache=True)
 def _wrap(angle):
+    """``angle`` wrapped to [-pi, pi), in float64 (compiled code promotes a float32 argument;
+    the explicit conversion makes plain Python, where NumPy would keep float32, agree)."""
+    angle = float(angle)
     return (angle + math.pi) % (2.0 * math.pi) - math.pi
 
 

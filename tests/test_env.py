@@ -300,3 +300,48 @@ def test_sensor_noise_changes_only_measured_entries():
     assert np.any(a[0:9] != b[0:9])
     np.testing.assert_array_equal(a[9:12], b[9:12])
     assert np.max(np.abs(a[0:3] - b[0:3])) < 5 * 5 * 0.2 * DEG
+
+
+_PLAIN_PYTHON_RUN = """
+import json, sys
+import numpy as np, gymnasium as gym, auv_env
+out = {}
+for tau in (0.0, 0.05):
+    env = gym.make("AUVAttitude-v0", fin_time_constant=tau, hydro_perturbation=0.2)
+    rows = [env.reset(seed=3)[0]]
+    for a in ([0.3, -0.2, 0.5], [-1.0, 0.4, 0.1], [0.0, 1.2, -0.7]):
+        obs, reward, *_ = env.step(np.array(a, dtype=np.float32))
+        rows += [obs, [reward]]
+    out[str(tau)] = np.concatenate(rows).astype(np.float64).tolist()
+envs = gym.make_vec("AUVAttitude-v0", num_envs=3, fin_time_constant=0.05)
+envs.reset(seed=1)
+obs, rewards, *_ = envs.step(np.full((3, 3), 0.4, dtype=np.float32))
+out["vec"] = np.concatenate([obs.ravel(), rewards]).astype(np.float64).tolist()
+json.dump(out, sys.stdout)
+"""
+
+
+def test_plain_python_mode_runs_the_same_numbers():
+    """NUMBA_DISABLE_JIT=1 runs the same source as plain Python (for debugging): no warning
+    (e.g. no division by zero in the fin-lag select) and the same numbers as the compiled env."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    def run(disable_jit: bool) -> dict:
+        env = {**os.environ, "NUMBA_DISABLE_JIT": "1" if disable_jit else "0"}
+        done = subprocess.run(
+            [sys.executable, "-W", "error::RuntimeWarning", "-c", _PLAIN_PYTHON_RUN],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=600,
+        )
+        assert done.returncode == 0, done.stderr[-2000:]
+        return json.loads(done.stdout)
+
+    plain, compiled = run(True), run(False)
+    assert plain.keys() == compiled.keys()
+    for key in compiled:
+        assert np.array_equal(plain[key], compiled[key]), key

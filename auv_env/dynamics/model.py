@@ -533,6 +533,7 @@ def state_derivative_block(sb, pb, ab, dsb, n):
 
         # first-order fin lag towards the command (tau = 0: the fins are held)
         lagging = tau > 0.0
+        tau = tau if lagging else 1.0  # no division by zero in the unused branch
         lag0 = (ab[A_FIN * L + b] - top) / tau
         lag1 = (ab[(A_FIN + 1) * L + b] - bottom) / tau
         lag2 = (ab[(A_FIN + 2) * L + b] - port) / tau
