@@ -12,7 +12,7 @@ returning the same data as SB3's ``DummyVecEnv`` over single envs with the same 
 Usage::
 
     from auv_env.sb3_vec import make_sb3_vec_env
-    venv = make_sb3_vec_env(64, seed=0)            # VecMonitor(SB3VecEnv(...)) of 64 vehicles
+    venv = make_sb3_vec_env(64, seed=0)  # BatchedRewardShaping(VecMonitor(SB3VecEnv)), 64 vehicles
     model = PPO("MlpPolicy", venv, device="cpu").learn(100_000)
 
 Reward-shaping ``gym.Wrapper``s (``make_vec_env``'s ``wrapper_class``) cannot wrap one vehicle
@@ -179,7 +179,7 @@ class BatchedRewardShaping(VecEnvWrapper):
 
     :param venv: a VecEnv whose ``unwrapped`` is an :class:`SB3VecEnv`
     :param layers: objects with ``batch_reward(rewards (n,), info) -> rewards (n,)``, applied in
-        order (innermost wrapper first)
+        order (innermost wrapper first); none: the env's own reward is passed through
     """
 
     def __init__(self, venv: VecEnv, layers: Sequence[Any]) -> None:
@@ -192,6 +192,8 @@ class BatchedRewardShaping(VecEnvWrapper):
         return self.venv.reset()
 
     def step_wait(self) -> VecEnvStepReturn:
+        if not self.layers:  # no shaping: the env's own reward, as the inner env returned it
+            return self.venv.step_wait()
         obs, _, dones, infos = self.venv.step_wait()
         inner = self.venv.unwrapped
         rewards, info = inner.step_rewards(), inner.step_info()
@@ -232,9 +234,10 @@ def make_sb3_vec_env(
         vec_env.seed(seed)
     if monitor:
         vec_env = VecMonitor(vec_env, info_keywords=tuple(info_keywords))
-    if layers:
-        vec_env = BatchedRewardShaping(vec_env, layers)
-    return vec_env
+    # the shaping layer is there even without shaping (then it passes the env's reward through),
+    # so that the wrapper chain does not depend on wrapper_class: SB3's EvalCallback syncs
+    # VecNormalize by walking the training and the evaluation chains in step
+    return BatchedRewardShaping(vec_env, layers)
 
 
 def _shaping_layers(

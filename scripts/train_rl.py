@@ -142,22 +142,16 @@ def make_train_env(args: argparse.Namespace, config, n_envs: int, seed: int, env
 def make_eval_env(args: argparse.Namespace, config, seed: int, env_id: str):
     """One unshaped env whose VecNormalize is synced from the training env, never updated.
 
-    SB3's EvalCallback copies the VecNormalize statistics by walking the training and the
-    evaluation wrapper chains in step, so the evaluation env is built the same way as the
-    training env; with ``--vec batched`` and shaping, an empty shaping layer stands in (the
-    evaluation reward stays the env's own)."""
+    Built by the training env's builder (SB3's EvalCallback syncs VecNormalize by walking the
+    training and the evaluation wrapper chains in step, so they must have the same shape)."""
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from auv_env.rl import make_env_wrapper
-
     env_kwargs = {"scenario": "random"}
     if args.vec == "batched":
-        from auv_env.sb3_vec import BatchedRewardShaping, make_sb3_vec_env
+        from auv_env.sb3_vec import make_sb3_vec_env
 
         venv = make_sb3_vec_env(1, seed=seed, env_kwargs=env_kwargs)
-        if make_env_wrapper(config.env_wrapper) is not None:
-            venv = BatchedRewardShaping(venv, layers=())
     else:
         venv = make_vec_env(env_id, n_envs=1, seed=seed, env_kwargs=env_kwargs)
     if not config.normalize:

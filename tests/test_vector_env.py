@@ -458,6 +458,30 @@ def test_sb3_reward_shaping_matches_make_vec_env_wrapper_class():
         make_sb3_vec_env(2, wrapper_class=lambda env: gym.wrappers.ClipReward(env, 0.0, 1.0))
 
 
+def test_sb3_chains_with_and_without_shaping_have_the_same_shape():
+    """SB3's sync_envs_normalization (EvalCallback) walks both chains in step: a shaped
+    training env and an unshaped evaluation env from make_sb3_vec_env must sync, and the
+    unshaped chain returns the env's own reward."""
+    from stable_baselines3.common.vec_env import VecNormalize, sync_envs_normalization
+
+    from auv_env.sb3_vec import make_sb3_vec_env
+
+    train = VecNormalize(make_sb3_vec_env(2, seed=0, wrapper_class=ErrorPenalty))
+    evaluation = VecNormalize(make_sb3_vec_env(1, seed=5), training=False, norm_reward=False)
+    train.reset()
+    evaluation.reset()
+    rng = np.random.default_rng(2)
+    for _ in range(5):
+        train.step(random_actions(rng, 2))
+        _, rewards, _, _ = evaluation.step(random_actions(rng, 1))
+        own = evaluation.unwrapped.step_rewards().astype(np.float32)
+        assert np.array_equal(rewards, own)
+    sync_envs_normalization(train, evaluation)
+    assert train.obs_rms.count > 5
+    assert np.array_equal(evaluation.obs_rms.mean, train.obs_rms.mean)
+    assert np.array_equal(evaluation.obs_rms.var, train.obs_rms.var)
+
+
 def test_ppo_learns_on_the_adapter(torch_single_thread):
     from stable_baselines3 import PPO
 
