@@ -7,12 +7,14 @@ same raw observations, fin limits, sensor noise and seeds; the metrics are those
 
     python scripts/compare.py --quick          # short version of everything (< ~3 min)
     python scripts/compare.py                  # the full comparison (see README for its wall time)
+    python scripts/compare.py --ray [ADDRESS]  # the same runs as Ray tasks (README, "Scale-out")
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import importlib.util
 import json
 import os
 import sys
@@ -42,6 +44,7 @@ class Args:
     scenarios: list[str] = field(default_factory=list)  # subset (default: all)
     agents: Path = ROOT / "agents"  # shipped RL agents
     sweep: list[int] = field(default_factory=lambda: [243, 729, 1458, 4374])
+    ray: str | None = None  # None: in-process; "": Ray's default (RAY_ADDRESS or local); address
 
 
 def parse_args(argv: list[str] | None = None) -> Args:
@@ -68,6 +71,16 @@ def parse_args(argv: list[str] | None = None) -> Args:
         default=[243, 729, 1458, 4374],
         help="numbers of kernel centres for the Fig. 1 sweep (empty: skip)",
     )
+    p.add_argument(
+        "--ray",
+        nargs="?",
+        const="",
+        default=None,
+        metavar="ADDRESS",
+        help="run every episode and sweep point as a Ray task (needs the [ray] extra): on the "
+        "cluster at ADDRESS ('auto', 'HOST:6379', 'ray://HOST:10001'), or without ADDRESS on "
+        "the cluster in RAY_ADDRESS if set, else on a new local Ray. Default: in-process",
+    )
     ns = p.parse_args(argv)
     if ns.seeds < 1:
         p.error(f"--seeds must be >= 1, got {ns.seeds}")
@@ -77,6 +90,8 @@ def parse_args(argv: list[str] | None = None) -> Args:
     for name in ns.scenarios:
         if name not in SCENARIOS:
             p.error(f"--scenarios: unknown {name!r}; choose from {list(SCENARIOS)}")
+    if ns.ray is not None and importlib.util.find_spec("ray") is None:
+        p.error(f"--ray {ns.ray!r} needs Ray: pip install 'auv-rkhs-mrac[ray]' (or omit --ray)")
     out = ns.out if ns.out is not None else (Args.out / "quick" if ns.quick else Args.out)
     return Args(
         out=out,
@@ -86,6 +101,7 @@ def parse_args(argv: list[str] | None = None) -> Args:
         scenarios=ns.scenarios,
         agents=ns.agents,
         sweep=ns.sweep,
+        ray=ns.ray,
     )
 
 
@@ -182,12 +198,18 @@ def _has_f_hat(policy) -> bool:
 
 def reference_matrices():
     """The common reference model (the MRAC controllers' default reference model (7), exactly
-    discretised over the 0.1 s step) as (A_d, B_d): every controller is measured against it."""
+    discretised over the 0.1 s step) as (A_d, B_d): every controller is measured against it.
+    Computed once per process (a plain dict cache: Ray ships this script's functions by value)."""
     import controllers
 
-    env = gym.make("AUVAttitude-v0")
-    reference = controllers.FixedGain.from_env(env).discrete_reference
-    return reference.a_d, reference.b_d_r
+    if not _REFERENCE:
+        env = gym.make("AUVAttitude-v0")
+        reference = controllers.FixedGain.from_env(env).discrete_reference
+        _REFERENCE.update(a_d=reference.a_d, b_d=reference.b_d_r)
+    return _REFERENCE["a_d"], _REFERENCE["b_d"]
+
+
+_REFERENCE: dict = {}
 
 
 # ----------------------------------------------------------------------------- running
@@ -206,73 +228,154 @@ def _shorten(scen: str, options: dict, duration: float | None) -> dict:
     return options
 
 
-def run_all(args: Args) -> tuple[list[dict], dict]:
-    duration = 300.0 if args.quick else None
-    seeds = list(range(1 if args.quick else args.seeds))
-    names = args.controllers or list(CONTROLLERS)
-    scen_names = args.scenarios or list(SCENARIOS)
-    a_d, b_d = reference_matrices()
-    rows, traces = [], {}
-    for scen in scen_names:
-        env_kwargs, options, _ = SCENARIOS[scen]
-        options = _shorten(scen, dict(options), duration)
-        for name in names:
-            for seed in seeds:
-                env = gym.make("AUVAttitude-v0", **env_kwargs)
-                try:
-                    policy = CONTROLLERS[name](env, args)
-                except FileNotFoundError as err:
-                    print(f"  skip {name}: {err}", file=sys.stderr)
-                    break
-                est = _function_estimate if _has_f_hat(policy) else None
-                t0 = time.perf_counter()
-                trace = run_episode(env, policy, seed=seed, options=options, function_estimate=est)
-                wall = time.perf_counter() - t0
-                m = episode_metrics(trace, a_d, b_d)
-                rows.append(
-                    {"scenario": scen, "controller": name, "seed": seed, "wall_s": wall, **m}
-                )
-                if seed == 0:
-                    traces[(scen, name)] = trace
-                print(
-                    f"{scen:14s} {name:18s} seed {seed}: ||e|| {m['mean_error_norm_ref']:.4f} "
-                    f"rms pitch {m['rms_pitch_deg']:.2f} yaw {m['rms_yaw_deg']:.2f} deg "
-                    f"({wall:.1f} s)",
-                    flush=True,
-                )
-                env.close()
-    return rows, traces
+def _duration(args: Args) -> float | None:
+    """Episode length of the shortened runs (``--quick``), None for the full scenarios."""
+    return 300.0 if args.quick else None
 
 
-def centers_sweep(args: Args, a_d, b_d) -> list[dict]:
-    """Fig. 1: average state and function error norms against the number of centres."""
+class ControllerUnavailable(Exception):
+    """A controller whose files (shipped agent, search result) are missing: its runs are skipped."""
+
+
+def _build_controller(name: str, env, args: Args):
+    try:
+        return CONTROLLERS[name](env, args)
+    except FileNotFoundError as err:
+        raise ControllerUnavailable(str(err)) from err
+
+
+def run_one(scenario: str, controller: str, seed: int, settings: Args) -> tuple[dict, object]:
+    """One seeded episode of ``controller`` on ``scenario``: its metrics row and, for seed 0
+    (the figures' seed), its trace (None for the others).
+
+    Builds its env and controller from names, so it runs the same in-process and as a Ray task.
+
+    :raises ControllerUnavailable: the controller's files are missing.
+    """
+    env_kwargs, options, _ = SCENARIOS[scenario]
+    options = _shorten(scenario, dict(options), _duration(settings))
+    env = gym.make("AUVAttitude-v0", **env_kwargs)
+    try:
+        policy = _build_controller(controller, env, settings)
+        est = _function_estimate if _has_f_hat(policy) else None
+        t0 = time.perf_counter()
+        trace = run_episode(env, policy, seed=seed, options=options, function_estimate=est)
+        wall = time.perf_counter() - t0
+    finally:
+        env.close()
+    m = episode_metrics(trace, *reference_matrices())
+    row = {"scenario": scenario, "controller": controller, "seed": seed, "wall_s": wall, **m}
+    return row, (trace if seed == 0 else None)
+
+
+def _episode_task(scenario: str, controller: str, seed: int, settings: Args):
+    """:func:`run_one`, or ``(None, reason)`` when the controller is unavailable."""
+    try:
+        return run_one(scenario, controller, seed, settings)
+    except ControllerUnavailable as err:
+        return None, str(err)
+
+
+def sweep_point(n_centers: int, settings: Args) -> dict:
+    """Fig. 1, one point: state and function error norms of the RKHS-MRAC with ``n_centers``
+    grid centres on paper-exp1 (seed 0)."""
     import controllers
 
-    duration = 300.0 if args.quick else None
-    sweep = [n for n in args.sweep if not (args.quick and n > 1458)]
-    out = []
-    for n in sweep:
-        env = gym.make("AUVAttitude-v0", scenario="paper-exp1")
-        policy = controllers.RKHSMRAC.from_env(env, n_centers=n)
-        options = {"duration_s": duration} if duration else {}
-        trace = run_episode(
-            env, policy, seed=0, options=options, function_estimate=_function_estimate
-        )
-        m = episode_metrics(trace, a_d, b_d)
-        out.append(
-            {
-                "n_centers": policy.n_centres,
-                "mean_error_norm_ref": m["mean_error_norm_ref"],
-                "mean_function_error": m["mean_function_error"],
-                "compute_us_per_step": m["compute_us_per_step"],
-            }
-        )
+    duration = _duration(settings)
+    env = gym.make("AUVAttitude-v0", scenario="paper-exp1")
+    policy = controllers.RKHSMRAC.from_env(env, n_centers=n_centers)
+    options = {"duration_s": duration} if duration else {}
+    trace = run_episode(env, policy, seed=0, options=options, function_estimate=_function_estimate)
+    env.close()
+    m = episode_metrics(trace, *reference_matrices())
+    return {
+        "n_centers": policy.n_centres,
+        "mean_error_norm_ref": m["mean_error_norm_ref"],
+        "mean_function_error": m["mean_function_error"],
+        "compute_us_per_step": m["compute_us_per_step"],
+    }
+
+
+def sweep_sizes(args: Args) -> list[int]:
+    """The numbers of centres of the Fig. 1 sweep (``--quick`` drops those above 1458)."""
+    return [n for n in args.sweep if not (args.quick and n > 1458)]
+
+
+def warm_up() -> None:
+    """Load (or, without a cache, compile) the numba-compiled env and MRAC steps in this process;
+    run once per Ray worker."""
+    import controllers
+
+    env = gym.make("AUVAttitude-v0")
+    policy = controllers.RKHSMRAC.from_env(env, n_centers=27)
+    obs, _ = env.reset(seed=0)
+    state = None
+    for _ in range(3):
+        action, state = policy.predict(obs, state=state)
+        obs, *_ = env.step(action)
+    env.close()
+    reference_matrices()
+
+
+@dataclass
+class Results:
+    """Everything :func:`run_all` computes, in the serial order."""
+
+    rows: list[dict]  # one per (scenario, controller, seed) run, scenario-major
+    traces: dict  # (scenario, controller) -> Trace of seed 0
+    sweep: list[dict]  # Fig. 1 points, in --sweep order
+    bound: dict  # ultimate_bound_check
+
+
+def run_all(args: Args) -> Results:
+    """Every episode, every sweep point and the ultimate-bound check: in this process, or as Ray
+    tasks with ``--ray`` (same results, apart from the timing columns).
+
+    The sweep and bound runs are submitted first because they are the longest (better packing
+    on Ray); the results are put back in the serial order."""
+    from auv_env.parallel import run_in_order
+
+    seeds = list(range(1 if args.quick else args.seeds))
+    names = args.controllers or list(CONTROLLERS)
+    episodes = [
+        (scen, name, seed)
+        for scen in args.scenarios or list(SCENARIOS)
+        for name in names
+        for seed in seeds
+    ]
+    sizes = sweep_sizes(args) if args.sweep else []
+    calls = [(ultimate_bound_check, (args,))]
+    calls += [(sweep_point, (n, args)) for n in sizes]
+    calls += [(_episode_task, (*episode, args)) for episode in episodes]
+    results = run_in_order(calls, ray_address=args.ray, warm_up=warm_up)
+    bound = _print_bound(next(results))
+    sweep = [_print_sweep(next(results)) for _ in sizes]
+    rows, traces, skipped = [], {}, set()
+    for (scen, name, seed), (row, trace) in zip(episodes, results, strict=True):
+        if row is None:
+            if (scen, name) not in skipped:
+                print(f"  skip {name}: {trace}", file=sys.stderr)
+            skipped.add((scen, name))
+            continue
+        rows.append(row)
+        if trace is not None:
+            traces[(scen, name)] = trace
         print(
-            f"sweep N={policy.n_centres}: ||e|| {m['mean_error_norm_ref']:.4f}, "
-            f"||f~|| {m['mean_function_error']:.4f}",
+            f"{scen:14s} {name:18s} seed {seed}: ||e|| {row['mean_error_norm_ref']:.4f} "
+            f"rms pitch {row['rms_pitch_deg']:.2f} yaw {row['rms_yaw_deg']:.2f} deg "
+            f"({row['wall_s']:.1f} s)",
             flush=True,
         )
-    return out
+    return Results(rows, traces, sweep, bound)
+
+
+def _print_sweep(point: dict) -> dict:
+    print(
+        f"sweep N={point['n_centers']}: ||e|| {point['mean_error_norm_ref']:.4f}, "
+        f"||f~|| {point['mean_function_error']:.4f}",
+        flush=True,
+    )
+    return point
 
 
 def ultimate_bound_check(args: Args) -> dict:
@@ -311,10 +414,15 @@ def ultimate_bound_check(args: Args) -> dict:
             "mean_error": float(np.mean(e)),
         }
     )
+    return out
+
+
+def _print_bound(out: dict) -> dict:
     print(
-        f"ultimate bound: dead zone used {bound.dead_zone:.4g}; (16) needs >= "
-        f"{bound.dead_zone_empirical:.4g} (empirical C = {bound.c_empirical:.4g}) or >= "
-        f"{apriori.dead_zone_apriori:.4g} (Corollary 1, R = {apriori.rkhs_norm_bound:.3g}); "
+        f"ultimate bound: dead zone used {out['dead_zone']:.4g}; (16) needs >= "
+        f"{out['dead_zone_empirical']:.4g} (empirical C = {out['c_empirical']:.4g}) or >= "
+        f"{out['dead_zone_apriori']:.4g} (Corollary 1, R = "
+        f"{out['rkhs_norm_R_used_for_apriori']:.3g}); "
         f"max ||e|| over the second half {out['max_error_second_half']:.4g}",
         flush=True,
     )
@@ -466,10 +574,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     t_start = time.perf_counter()
-    rows, traces = run_all(args)
+    results = run_all(args)
+    rows, traces, sweep, bound = results.rows, results.traces, results.sweep, results.bound
     a_d, b_d = reference_matrices()
-    sweep = centers_sweep(args, a_d, b_d) if args.sweep else []
-    bound = ultimate_bound_check(args)
     summary = summarise(rows)
     with open(args.out / "metrics.csv", "w", newline="") as handle:
         writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
