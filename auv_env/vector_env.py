@@ -109,6 +109,8 @@ class AUVAttitudeVectorEnv(VectorEnv):
         max_episode_steps: int | None = None,
     ) -> None:
         super().__init__()
+        # first, so that close() (called by Gymnasium's __del__) works if a check below raises
+        self._renderers: list[Any] | None = None
         if not (_is_int(num_envs) and num_envs >= 1):
             raise ValueError(f"num_envs must be an int >= 1, got {num_envs!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -146,7 +148,6 @@ class AUVAttitudeVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._allocate()
-        self._renderers: list[Any] | None = None
 
     # ------------------------------------------------------------------ attributes
     @property
@@ -320,7 +321,7 @@ class AUVAttitudeVectorEnv(VectorEnv):
         )
 
     def close_extras(self, **kwargs: Any) -> None:
-        for renderer in self._renderers or ():
+        for renderer in getattr(self, "_renderers", None) or ():
             renderer.close()
         self._renderers = None
 
