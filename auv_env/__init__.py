@@ -1,7 +1,14 @@
 """AUVAttitude-v0: attitude control of the Virginia Tech 690 AUV, as a Gymnasium environment.
 
 ``import auv_env`` registers ``AUVAttitude-v0``; ``gym.make("auv_env:AUVAttitude-v0")`` imports
-the package for you.
+the package for you. Use that form wherever the env is made in a process that may not have
+imported ``auv_env`` (SubprocVecEnv and AsyncVectorEnv workers, RLlib env runners): Gymnasium
+1.x has no plugin mechanism that would register the plain id in a fresh process.
+
+``import auv_env`` also selects numba's ``"forksafe"`` threading layer (TBB if installed, else
+workqueue) unless ``NUMBA_THREADING_LAYER`` or ``numba.config.THREADING_LAYER`` says otherwise
+(:mod:`auv_env.vector_env`): with numba's default on Linux, GNU OpenMP, a process that forks
+after stepping the batched env gets the child killed at its first batched step.
 """
 
 from gymnasium.envs.registration import register, registry

@@ -13,8 +13,11 @@ draw when ``sensor_noise`` > 0 (each vehicle has its own generator).
 
 from __future__ import annotations
 
+import os
+import threading
 from typing import Any
 
+import numba
 import numpy as np
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
@@ -34,6 +37,13 @@ _NUMERICAL_OK = INFO_SLICES["numerical_ok"]
 _ENVELOPE_OK = INFO_SLICES["envelope_ok"]
 # a schedule switch is "due" within this margin; advance_schedule then decides exactly
 _DUE_MARGIN_S = 1e-6
+# numba's parallel launch releases the GIL, and its workqueue threading layer (the fork-safe one
+# auv_env selects, see auv_env/__init__.py) aborts the process on concurrent launches: batched
+# steps from several Python threads take turns (each uses all of numba's threads anyway)
+_KERNEL_LOCK = threading.Lock()
+# set in a child forked from a process that ran parallel code on GNU OpenMP, where a parallel
+# launch gets the child killed (SIGTERM); the batched env raises instead
+_FORKED_AFTER_GNU_OMP = False
 # same truncation tolerance as AUVAttitudeEnv.step
 _TIME_TOL_S = 1e-9
 
@@ -249,7 +259,7 @@ class AUVAttitudeVectorEnv(VectorEnv):
         if self._template.sensor_noise > 0:
             self._draw_step_noise(np.flatnonzero(stepping))
         template = self._template
-        control_step_batch(
+        _step_kernel(
             self._states,
             self._pvs,
             betas_during,
@@ -525,6 +535,50 @@ class AUVAttitudeVectorEnv(VectorEnv):
         for key in list(info):
             info[f"_{key}"] = self._all_true.copy()
         return info
+
+
+def _step_kernel(*args: Any) -> None:
+    """:func:`auv_env.kernel.control_step_batch`, one launch at a time, refused in a child forked
+    after GNU OpenMP."""
+    if _FORKED_AFTER_GNU_OMP:
+        raise RuntimeError(
+            "this process was forked from one that ran numba's parallel code on GNU OpenMP "
+            f"(threading layer {numba.threading_layer()!r}), where a parallel step kills the "
+            "child; start worker processes with the 'spawn' or 'forkserver' start method, or "
+            "leave NUMBA_THREADING_LAYER unset so that auv_env selects a fork-safe layer"
+        )
+    with _KERNEL_LOCK:
+        control_step_batch(*args)
+
+
+def _after_fork_in_child() -> None:
+    global _KERNEL_LOCK, _FORKED_AFTER_GNU_OMP
+    _KERNEL_LOCK = threading.Lock()  # a thread of the parent may have held it
+    _FORKED_AFTER_GNU_OMP = _FORKED_AFTER_GNU_OMP or _uses_gnu_omp()
+
+
+def _uses_gnu_omp() -> bool:
+    try:
+        layer = numba.threading_layer()
+    except ValueError:  # no parallel launch yet: the layer is chosen in this process
+        return False
+    if layer != "omp":
+        return False
+    from numba.np.ufunc import omppool
+
+    return getattr(omppool, "openmp_vendor", "GNU") == "GNU"
+
+
+def _select_fork_safe_threading_layer() -> None:
+    """numba's "forksafe" layer (TBB if installed, else workqueue) in the place of its default
+    (GNU OpenMP on Linux), unless the user chose one; numba reads it at the first parallel
+    launch, so it has no effect if one already happened."""
+    if str(numba.config.THREADING_LAYER).lower() == "default":
+        numba.config.THREADING_LAYER = "forksafe"
+
+
+_select_fork_safe_threading_layer()
+os.register_at_fork(after_in_child=_after_fork_in_child)
 
 
 def _autoreset_mode(mode: AutoresetMode | str) -> AutoresetMode:
