@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import numbers
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -12,7 +14,7 @@ from gymnasium import spaces
 
 from auv_env.dynamics.analysis import design_model, trim
 from auv_env.dynamics.model import STATE_DIM, make_state, pack_params
-from auv_env.dynamics.params import VehicleParams, vehicle_params
+from auv_env.dynamics.params import VEHICLE_PRESETS, VehicleParams, vehicle_params
 from auv_env.fins import mix_and_clip, unmix
 from auv_env.kernel import (
     INFO_DIM,
@@ -22,14 +24,26 @@ from auv_env.kernel import (
     pack_reward,
     write_observation,
 )
-from auv_env.task.observation import NOISE_STD, OBS_DIM, OBS_NAMES, measure, observation_bounds
+from auv_env.task.observation import (
+    NOISE_STD,
+    OBS_DIM,
+    OBS_NAMES,
+    measure,
+    observation_bounds,
+    velocity_bound,
+)
 from auv_env.task.reward import RewardWeights
 from auv_env.task.scenarios import SCENARIOS, Scenario, make_scenario
 from auv_env.task.schedules import PiecewiseConstant
 
-__all__ = ["AUVAttitudeEnv"]
+__all__ = ["AUVAttitudeEnv", "check_seed", "episode_steps"]
 
 INITIAL_DEPTH_M = 100.0
+#: Largest accepted commanded speed, m/s: above it the fin forces (~ U^2) make RK4 at the
+#: default physics_dt stiff and the torpedo model (fitted at 1-2 m/s) is far outside its data.
+MAX_SPEED = 10.0
+#: Most RK4 substeps per control step (control_dt / physics_dt).
+MAX_SUBSTEPS = 10_000
 
 
 @dataclass(frozen=True)
@@ -78,7 +92,7 @@ class AUVAttitudeEnv(gym.Env):
     |-------|-----------------|-------|-----------|
     | 0-2   | roll, pitch, yaw (yaw wrapped to [-pi, pi)) | rad | pi, pi/2, pi |
     | 3-5   | roll_rate, pitch_rate, yaw_rate (Euler-angle rates) | rad/s | 5 |
-    | 6-8   | u, v, w (body velocities) | m/s | 5 |
+    | 6-8   | u, v, w (body velocities) | m/s | 5 (2 ``speed`` above 2.5 m/s) |
     | 9-11  | roll_cmd, pitch_cmd, yaw_cmd | rad | pi, pi/2, pi |
     | 12-14 | roll_error, pitch_error, yaw_error = attitude - command (yaw wrapped) | rad | 2 pi, pi, pi |
     | 15-17 | previous applied (roll, elevator, rudder), normalised | - | 1 |
@@ -117,9 +131,18 @@ class AUVAttitudeEnv(gym.Env):
     * ``random`` (default): seeded random step commands (pitch within +-20 deg, heading steps
       within +-60 deg, dwell 10-40 s), random initial heading, buoyancy in +-1 % with random
       events, 200 s.
+    * ``random-2pct``: the same commands with buoyancy in +-2 % and twice the event rate (one
+      change per 100 s on average): the domain-randomised training task of the adaptive RL
+      agent (with ``hydro_perturbation=0.3``).
 
     Scripted episodes: ``reset(options={"commands": [[t, roll, pitch, yaw], ...],
-    "buoyancy": [[t, fraction], ...], "duration_s": T, "initial_heading": psi0})``.
+    "buoyancy": [[t, fraction], ...], "duration_s": T, "initial_heading": psi0})``. Roll and
+    pitch commands must lie within the observation bounds (|roll| <= pi, |pitch| <= pi/2),
+    buoyancy fractions in (-0.5, 0.5); the first buoyancy fraction must admit a level trim at
+    the commanded speed (about +-3.5 % for the VT 690 at 1.5 m/s), since episodes start trimmed.
+    An episode lasts ``ceil(duration_s / control_dt)`` steps (time is counted in whole steps:
+    ``time_s`` = steps x ``control_dt``), and a switch at time t takes effect at the first step
+    whose end time is >= t.
 
     ## Arguments
 
@@ -128,14 +151,18 @@ class AUVAttitudeEnv(gym.Env):
     | vehicle | "vt690_rev12" | preset name (``auv_env.VEHICLE_PRESETS``) or ``VehicleParams`` |
     | scenario | "random" | see above |
     | render_mode | None | "rgb_array" or "human" |
-    | speed | 1.5 | commanded speed, m/s |
+    | speed | 1.5 | commanded speed, m/s, in (0, 10] (the vehicle must trim at it) |
     | control_dt | 0.1 | control period, s |
     | physics_dt | 0.01 | RK4 step, s (must divide control_dt) |
-    | fin_time_constant | 0.0 | first-order fin lag, s (0: ideal fins) |
+    | fin_time_constant | 0.0 | first-order fin lag, s (0: ideal fins; integrated exactly) |
     | sensor_noise | 0.0 | multiplier of the sensor-noise standard deviations |
     | hydro_perturbation | 0.0 | each reset multiplies every hydrodynamic coefficient by U(1 - p, 1 + p) |
     | max_attitude_deg | 60.0 | roll/pitch envelope for termination |
     | reward_weights | None | dict overriding fields of ``RewardWeights`` |
+
+    Every numeric argument must be a real number (not a bool or a string); an invalid argument
+    raises ``ValueError`` naming it, its value and what is allowed. Seeds are ``None`` or an
+    int >= 0 (Python or NumPy integer, not bool), as in the batched env.
 
     ## Info
 
@@ -169,8 +196,13 @@ class AUVAttitudeEnv(gym.Env):
         reward_weights: dict[str, float] | None = None,
     ) -> None:
         super().__init__()
+        if not isinstance(vehicle, (str, VehicleParams)):
+            raise ValueError(
+                f"vehicle must be a preset name {list(VEHICLE_PRESETS)} or a VehicleParams "
+                f"(VehicleParams.from_dict builds one from a dict), got {vehicle!r}"
+            )
         self.nominal_params = vehicle_params(vehicle)
-        if scenario not in SCENARIOS:
+        if not isinstance(scenario, str) or scenario not in SCENARIOS:
             raise ValueError(
                 f"scenario={scenario!r} is not known; valid scenarios: {list(SCENARIOS)}"
             )
@@ -178,24 +210,33 @@ class AUVAttitudeEnv(gym.Env):
             raise ValueError(
                 f"render_mode={render_mode!r} is not supported; use one of {self.metadata['render_modes']} or None"
             )
-        _check_positive("speed", speed)
-        _check_positive("control_dt", control_dt)
-        _check_positive("physics_dt", physics_dt)
+        speed = _check_positive("speed", speed)
+        if speed > MAX_SPEED:
+            raise ValueError(f"speed must be in (0, {MAX_SPEED}] m/s, got {speed!r}")
+        control_dt = _check_positive("control_dt", control_dt)
+        physics_dt = _check_positive("physics_dt", physics_dt)
         n_sub = control_dt / physics_dt
-        if abs(n_sub - round(n_sub)) > 1e-9 or round(n_sub) < 1:
+        if abs(n_sub - round(n_sub)) > 1e-9 or not 1 <= round(n_sub) <= MAX_SUBSTEPS:
             raise ValueError(
-                f"physics_dt={physics_dt!r} must divide control_dt={control_dt!r} into a whole number of steps"
+                f"physics_dt={physics_dt!r} must divide control_dt={control_dt!r} into a whole "
+                f"number of steps between 1 and {MAX_SUBSTEPS}"
             )
         for name, value in (
             ("fin_time_constant", fin_time_constant),
             ("sensor_noise", sensor_noise),
         ):
-            if not (np.isfinite(value) and value >= 0):
+            if not _real(name, value) >= 0:
                 raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
-        if not (0.0 <= hydro_perturbation < 1.0):
+        if not (0.0 <= _real("hydro_perturbation", hydro_perturbation) < 1.0):
             raise ValueError(f"hydro_perturbation must be in [0, 1), got {hydro_perturbation!r}")
-        if not (0.0 < max_attitude_deg < 89.0):
+        if not (0.0 < _real("max_attitude_deg", max_attitude_deg) < 89.0):
             raise ValueError(f"max_attitude_deg must be in (0, 89) deg, got {max_attitude_deg!r}")
+        if reward_weights is not None and not isinstance(reward_weights, Mapping):
+            raise ValueError(
+                f"reward_weights must be None or a dict of RewardWeights fields, got "
+                f"{reward_weights!r}"
+            )
+        _check_trim_speed(self.nominal_params, float(speed))
 
         self.scenario_name = scenario
         self.render_mode = render_mode
@@ -213,7 +254,7 @@ class AUVAttitudeEnv(gym.Env):
         self.fin_limit_rad = self.nominal_params.fin_limit_rad
         self.obs_names = OBS_NAMES
 
-        low, high = observation_bounds()
+        low, high = observation_bounds(self.speed)
         self._obs_low, self._obs_high = low, high
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32)
@@ -226,6 +267,8 @@ class AUVAttitudeEnv(gym.Env):
         self._meas = np.zeros(12)
         self._obs = np.zeros(OBS_DIM, dtype=np.float32)
         self._scenario: Scenario | None = None
+        self._steps = 0
+        self._episode_steps = 0
         self._renderer = None
         self._history: list[np.ndarray] = []
 
@@ -235,22 +278,34 @@ class AUVAttitudeEnv(gym.Env):
         return design_model(self.nominal_params, self.speed)
 
     @property
+    def _time(self) -> float:
+        """Episode time, s: whole steps times the control period (no accumulated round-off)."""
+        return self._steps * self.control_dt
+
+    @property
+    def noise_std_per_unit(self) -> dict[str, float]:
+        """1-sigma sensor noise of each noisy observation entry per unit of ``sensor_noise``
+        (rad, rad/s, m/s); the public sensor specification a noise-aware controller may use."""
+        return dict(zip(OBS_NAMES[:9], (float(v) for v in NOISE_STD), strict=True))
+
+    @property
     def state(self) -> np.ndarray:
         """A copy of the full simulator state (see :mod:`auv_env.dynamics.model`)."""
         return self._state.copy()
 
     # ------------------------------------------------------------------ gymnasium API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        super().reset(seed=seed)
+        super().reset(seed=check_seed(seed))
         episode = self.new_episode(self.np_random, options)
         self._scenario, self.params = episode.scenario, episode.params
         self._pv, self._thrust = episode.param_vector, episode.thrust
         self._state, self._beta = episode.state, episode.beta
         self._command, self._prev_action = episode.command, episode.prev_action
-        self._time = 0.0
+        self._steps = 0
+        self._episode_steps = episode_steps(self._scenario.duration_s, self.control_dt)
         self._cmd_index = self._buoy_index = 0
-        ok = measure(self._state, self._pv, self._beta, self._thrust, self._meas)
-        assert ok, "initial attitude is singular"
+        if not measure(self._state, self._pv, self._beta, self._thrust, self._meas):
+            raise RuntimeError("initial attitude is singular (|pitch| > 89 deg)")
         self._obs = np.empty(OBS_DIM, dtype=np.float32)
         write_observation(
             self._meas,
@@ -282,7 +337,7 @@ class AUVAttitudeEnv(gym.Env):
         if self._scenario is None:
             raise RuntimeError("step() called before reset()")
         action = self._validate_action(action)
-        t_next = self._time + self.control_dt
+        t_next = (self._steps + 1) * self.control_dt
         beta_during = self._beta
         command_changed = self._advance_schedule("commands", t_next)
         buoyancy_event = self._advance_schedule("buoyancy", t_next)
@@ -309,9 +364,9 @@ class AUVAttitudeEnv(gym.Env):
             self._obs,
             diag,
         )
-        self._time = t_next
+        self._steps += 1
         terminated = not valid
-        truncated = (not terminated) and self._time >= self._scenario.duration_s - 1e-9
+        truncated = (not terminated) and self._steps >= self._episode_steps
         info = self._info(diag, buoyancy_event, command_changed)
         if self.render_mode is not None:
             self._history.append(np.concatenate([[self._time], self._meas[0:3], self._command]))
@@ -349,7 +404,7 @@ class AUVAttitudeEnv(gym.Env):
         else:
             params = self.nominal_params
         beta = float(scenario.buoyancy.at(0.0)[0])
-        state = self._initial_state(params, scenario, beta)
+        state = self._initial_state(params, scenario, beta, options)
         return Episode(
             scenario=scenario,
             params=params,
@@ -374,8 +429,23 @@ class AUVAttitudeEnv(gym.Env):
             raise ValueError(f"action must be finite, got {arr.tolist()}")
         return arr
 
-    def _initial_state(self, params: VehicleParams, scenario: Scenario, beta: float) -> np.ndarray:
-        point = trim(params, self.speed, beta)
+    def _initial_state(
+        self, params: VehicleParams, scenario: Scenario, beta: float, options: Any = None
+    ) -> np.ndarray:
+        try:
+            point = trim(params, self.speed, beta)
+        except RuntimeError:
+            source = (
+                "options['buoyancy'] starts at"
+                if options and "buoyancy" in options
+                else f"scenario {scenario.name!r} starts with buoyancy"
+            )
+            limit = trimmable_buoyancy(params, self.speed, beta)
+            raise ValueError(
+                f"{source} {beta!r}: vehicle {params.name!r} has no level trim with it at "
+                f"{self.speed} m/s, and episodes start trimmed; starting fractions must lie "
+                f"within about +-{limit:.3g} (later fractions may use all of (-0.5, 0.5))"
+            ) from None
         roll = point.roll + scenario.initial_attitude_offset[0]
         pitch = point.pitch + scenario.initial_attitude_offset[1]
         physical, _ = mix_and_clip(point.virtual_fins, self.fin_limit_rad)
@@ -471,6 +541,69 @@ def advance_schedule(schedule: PiecewiseConstant, index: int, t_next: float) -> 
     return new_index, bool(np.any(schedule.values[new_index] != schedule.values[index]))
 
 
-def _check_positive(name: str, value: float) -> None:
-    if not (np.isfinite(value) and value > 0):
+def _real(name: str, value: Any) -> float:
+    """``value`` as a finite float; anything else (bool, str, NaN, inf) is a ValueError."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ValueError(f"{name} must be a real number, got {value!r} ({type(value).__name__})")
+    out = float(value)
+    if not math.isfinite(out):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return out
+
+
+def _check_positive(name: str, value: Any) -> float:
+    out = _real(name, value)
+    if not out > 0:
         raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+    return out
+
+
+def check_seed(seed: Any) -> int | None:
+    """``seed`` as a Python int (or None); the one seed check of the single and the batched env.
+
+    :raises ValueError: for anything but None or an integer >= 0 (Python int or NumPy integer;
+        bool is rejected).
+    """
+    if seed is None:
+        return None
+    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(
+            f"seed must be None or an int >= 0 (a Python int or NumPy integer, not bool), "
+            f"got {seed!r} ({type(seed).__name__})"
+        )
+    return int(seed)
+
+
+def episode_steps(duration_s: float, control_dt: float) -> int:
+    """Number of control steps of an episode of ``duration_s``: ``ceil(duration_s / control_dt)``,
+    where a ratio within 1e-9 (relative) of a whole number counts as that number."""
+    ratio = duration_s / control_dt
+    nearest = round(ratio)
+    if abs(ratio - nearest) <= 1e-9 * max(1.0, ratio):
+        return max(1, int(nearest))
+    return max(1, math.ceil(ratio))
+
+
+def _check_trim_speed(params: VehicleParams, speed: float) -> None:
+    try:
+        trim(params, speed, 0.0)
+    except RuntimeError:
+        raise ValueError(
+            f"speed={speed!r} m/s: vehicle {params.name!r} has no level trim at this speed "
+            f"(neutral buoyancy); use a speed in (0, {MAX_SPEED}] m/s at which it trims"
+        ) from None
+
+
+def trimmable_buoyancy(params: VehicleParams, speed: float, beta: float) -> float:
+    """About the largest |buoyancy fraction| (towards the sign of ``beta``) with a level trim at
+    ``speed``, by bisection between 0 and |beta| (0 if even neutral buoyancy does not trim)."""
+    sign = 1.0 if beta >= 0 else -1.0
+    lo, hi = 0.0, abs(beta)
+    for _ in range(12):
+        mid = 0.5 * (lo + hi)
+        try:
+            trim(params, speed, sign * mid)
+            lo = mid
+        except RuntimeError:
+            hi = mid
+    return lo

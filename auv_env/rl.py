@@ -9,10 +9,13 @@ Everything that needs stable-baselines3 or torch imports them inside the functio
   evaluator (:func:`parse_zoo_expression`) instead of ``eval``.
 * :class:`TrackingRewardShaping` is the training-only reward shaping the yml files name in the
   zoo's ``env_wrapper`` (:func:`make_env_wrapper` accepts only this module's wrappers).
-* :func:`load_agent` loads ``<directory>/model.zip`` and ``vecnormalize.pkl`` as written by
-  ``scripts/train_rl.py``; :class:`RLPolicy` wraps them into an object with the SB3
+* :class:`RLPolicy` loads a shipped agent from its safe files (``policy.json`` and
+  ``policy.npz``, :mod:`auv_env.policy_file`: no torch, no pickle) into an object with the SB3
   ``predict`` interface that takes RAW observations, so a comparison loop feeds RL agents and
-  adaptive controllers the same observation.
+  adaptive controllers the same observation. :func:`load_sb3_files_unsafe` reads SB3's own
+  ``model.zip`` / ``vecnormalize.pkl`` (which can run code) for :class:`SB3Policy`.
+* :func:`incremental_action` is the rate-command action transform of
+  :class:`auv_env.sb3_wrappers.VecIncrementalAction`.
 * :func:`evaluate_tracking` rolls out any such policy on seeded episodes and reports the return
   and the mean absolute pitch and yaw errors.
 """
@@ -28,26 +31,34 @@ from typing import Any, Protocol
 import gymnasium as gym
 import numpy as np
 
+from auv_env.policy_file import NumpyPolicy, load_policy_file
+
 __all__ = [
     "ALGOS",
     "LinearSchedule",
     "RLPolicy",
     "RandomPolicy",
+    "SB3Policy",
     "TrackingMetrics",
     "TrackingRewardShaping",
     "ZeroPolicy",
     "ZooConfig",
+    "evaluate_returns_batched",
     "evaluate_tracking",
-    "load_agent",
+    "incremental_action",
     "load_hyperparams",
     "load_metadata",
+    "load_sb3_files_unsafe",
     "make_env_wrapper",
+    "make_vec_env_wrapper",
     "parse_zoo_expression",
     "zoo_to_sb3",
 ]
 
 ALGOS = ("ppo", "sac")
 MODEL_FILE, VECNORMALIZE_FILE, METADATA_FILE = "model.zip", "vecnormalize.pkl", "metadata.json"
+#: Observation entries 15-17: the previous applied (roll, elevator, rudder), normalised.
+PREV_ACTION_SLICE = slice(15, 18)
 
 #: Keys of a zoo entry that configure the experiment rather than the algorithm's constructor.
 _ZOO_EXPERIMENT_KEYS = (
@@ -62,6 +73,8 @@ _ZOO_EXPERIMENT_KEYS = (
     "frame_stack",
     "vec_env_wrapper",
 )
+#: VecEnv wrappers a zoo entry may name in ``vec_env_wrapper``, by import path.
+_ALLOWED_VEC_WRAPPERS = ("auv_env.sb3_wrappers.VecIncrementalAction",)
 #: Constructor arguments that the zoo may write as a ``lin_<x>`` schedule.
 _SCHEDULE_KEYS = ("learning_rate", "clip_range")
 #: Names the restricted evaluator resolves (torch activations, by their usual zoo spellings).
@@ -93,6 +106,8 @@ class ZooConfig:
     algo_kwargs: dict[str, Any] = field(default_factory=dict)
     env_wrapper: Any = None  # the zoo's env_wrapper spec (see make_env_wrapper)
     env_kwargs: dict[str, Any] = field(default_factory=dict)
+    vec_env_wrapper: Any = None  # the zoo's vec_env_wrapper spec (see make_vec_env_wrapper)
+    frame_stack: int = 0  # VecFrameStack(n_stack) outside VecNormalize; 0: none
 
 
 def parse_zoo_expression(text: str) -> Any:
@@ -191,9 +206,7 @@ def zoo_to_sb3(entry: dict[str, Any]) -> ZooConfig:
     for key in ("n_envs", "n_timesteps", "policy"):
         if key not in entry:
             raise ValueError(f"zoo entry is missing {key!r}; it has {sorted(entry)}")
-    unsupported = sorted(
-        k for k in ("callback", "frame_stack", "vec_env_wrapper", "monitor_kwargs") if entry.get(k)
-    )
+    unsupported = sorted(k for k in ("callback", "monitor_kwargs") if entry.get(k))
     if unsupported:
         raise ValueError(f"zoo keys {unsupported} are not supported by this package's trainer")
     normalize = _normalize_kwargs(entry.get("normalize", False), entry.get("gamma"))
@@ -202,6 +215,10 @@ def zoo_to_sb3(entry: dict[str, Any]) -> ZooConfig:
     if n_envs < 1 or n_timesteps < 1:
         raise ValueError(f"n_envs={n_envs!r} and n_timesteps={n_timesteps!r} must be >= 1")
     make_env_wrapper(entry.get("env_wrapper"))  # validate early
+    _vec_wrapper_items(entry.get("vec_env_wrapper"))
+    frame_stack = entry.get("frame_stack") or 0
+    if isinstance(frame_stack, bool) or not isinstance(frame_stack, int) or frame_stack < 0:
+        raise ValueError(f"frame_stack must be an integer >= 0, got {frame_stack!r}")
     return ZooConfig(
         n_envs,
         n_timesteps,
@@ -210,6 +227,8 @@ def zoo_to_sb3(entry: dict[str, Any]) -> ZooConfig:
         algo_kwargs,
         entry.get("env_wrapper"),
         dict(entry.get("env_kwargs") or {}),
+        entry.get("vec_env_wrapper"),
+        int(frame_stack),
     )
 
 
@@ -241,6 +260,8 @@ class TrackingRewardShaping(gym.Wrapper):
     r"""Training-only reward shaping: a wide tracking kernel and heavier fin penalties.
 
     .. math:: r' = r + c \sum_i w_i e^{-|e_i| / \sigma_c} - k_s r_{smooth} - k_e r_{effort}
+              - k_r \lVert a_t - a_{t-1} \rVert_2
+
 
     with the env's own axis weights w = (roll, pitch, yaw) of ``RewardWeights``, e =
     ``info["tracking_error"]``, r_smooth = ``info["reward_smoothness"]`` (the env's
@@ -249,6 +270,10 @@ class TrackingRewardShaping(gym.Wrapper):
     The env's kernel (sigma = 0.1 rad) is flat beyond about 30 deg, so a 60 deg heading step
     gives almost no gradient; the wide kernel (sigma_c = 0.5 rad) does, while the env's narrow
     kernel still sets the precision; k_s, k_e > 0 discourage bang-bang fin chatter.
+    The rate term k_r ||a_t - a_{t-1}||_2 (normalised commands per step, recovered exactly from
+    r_smooth = c_s mean((a_t - a_{t-1})^2) as sqrt(3 r_smooth / c_s)) is not squared: like an
+    L1 penalty it is sharp at zero, so small dithering costs in proportion and the policy holds
+    its fins still unless a move pays (the quadratic r_smooth barely charges small moves).
 
     Applied after ``Monitor`` (by ``make_vec_env``'s ``wrapper_class`` and by the zoo's
     ``env_wrapper``) or, for the batched env, through :meth:`batch_reward` outside its monitor;
@@ -259,6 +284,7 @@ class TrackingRewardShaping(gym.Wrapper):
     :param coarse_sigma_rad: sigma_c, rad, > 0
     :param extra_smoothness: k_s, >= 0
     :param extra_effort: k_e, >= 0
+    :param rate_weight: k_r, >= 0 (needs the env's smoothness weight c_s > 0)
     """
 
     def __init__(
@@ -268,12 +294,14 @@ class TrackingRewardShaping(gym.Wrapper):
         coarse_sigma_rad: float = 0.5,
         extra_smoothness: float = 0.0,
         extra_effort: float = 0.0,
+        rate_weight: float = 0.0,
     ) -> None:
         super().__init__(env)
         for name, value in (
             ("coarse_weight", coarse_weight),
             ("extra_smoothness", extra_smoothness),
             ("extra_effort", extra_effort),
+            ("rate_weight", rate_weight),
         ):
             if not (np.isfinite(value) and value >= 0):
                 raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
@@ -282,9 +310,16 @@ class TrackingRewardShaping(gym.Wrapper):
                 f"coarse_sigma_rad must be a finite number > 0, got {coarse_sigma_rad!r}"
             )
         weights = env.unwrapped.reward_weights
+        if rate_weight > 0 and not weights.smoothness > 0:
+            raise ValueError(
+                f"rate_weight={rate_weight!r} needs the env's smoothness weight > 0 (the rate is "
+                f"recovered from reward_smoothness), got smoothness={weights.smoothness!r}"
+            )
         self.axis_weights = np.array([weights.roll, weights.pitch, weights.yaw])
+        self.smoothness_weight = float(weights.smoothness)
         self.coarse_weight, self.coarse_sigma_rad = float(coarse_weight), float(coarse_sigma_rad)
         self.extra_smoothness, self.extra_effort = float(extra_smoothness), float(extra_effort)
+        self.rate_weight = float(rate_weight)
 
     def shaping(
         self, tracking_error: np.ndarray, reward_smoothness: np.ndarray, reward_effort: np.ndarray
@@ -292,11 +327,16 @@ class TrackingRewardShaping(gym.Wrapper):
         """r' - r for errors (..., 3) in rad and the env's smoothness and effort terms (...)."""
         error = np.abs(np.asarray(tracking_error, dtype=np.float64))
         bonus = np.exp(-error / self.coarse_sigma_rad) @ self.axis_weights
-        return (
+        smooth = np.asarray(reward_smoothness, dtype=np.float64)
+        shaped = (
             self.coarse_weight * bonus
-            - self.extra_smoothness * np.asarray(reward_smoothness)
+            - self.extra_smoothness * smooth
             - self.extra_effort * np.asarray(reward_effort)
         )
+        if self.rate_weight > 0:
+            rate = np.sqrt(np.maximum(3.0 * smooth / self.smoothness_weight, 0.0))
+            shaped = shaped - self.rate_weight * rate
+        return shaped
 
     def step(self, action):
         obs, reward, terminated, truncated, info = self.env.step(action)
@@ -344,6 +384,52 @@ def _wrapper_item(item: Any) -> tuple[type, dict[str, Any]]:
     return _ALLOWED_WRAPPERS[name], dict(kwargs or {})
 
 
+def _vec_wrapper_items(spec: Any) -> list[tuple[str, dict[str, Any]]]:
+    if not spec:
+        return []
+    items = spec if isinstance(spec, list) else [spec]
+    out = [(item, {}) if isinstance(item, str) else _single_pair(item) for item in items]
+    for name, _ in out:
+        if name not in _ALLOWED_VEC_WRAPPERS:
+            raise ValueError(
+                f"vec_env_wrapper {name!r} is not allowed; allowed: {list(_ALLOWED_VEC_WRAPPERS)}"
+            )
+    return [(name, dict(kwargs or {})) for name, kwargs in out]
+
+
+def make_vec_env_wrapper(spec: Any):
+    """The zoo's ``vec_env_wrapper`` spec as one callable ``venv -> wrapped venv`` (None if
+    empty); only :data:`_ALLOWED_VEC_WRAPPERS` are accepted. Imports stable-baselines3."""
+    items = _vec_wrapper_items(spec)
+    if not items:
+        return None
+    from auv_env import sb3_wrappers
+
+    chain = [(getattr(sb3_wrappers, name.rpartition(".")[2]), kwargs) for name, kwargs in items]
+
+    def wrap(venv):
+        for cls, kwargs in chain:
+            venv = cls(venv, **kwargs)
+        return venv
+
+    return wrap
+
+
+def incremental_action(observation: Any, action: Any, max_step: float) -> np.ndarray:
+    """clip(previous applied commands + max_step * clip(action, -1, 1), -1, 1), float32.
+
+    The previous applied commands are the raw observation's entries 15-17
+    (:data:`PREV_ACTION_SLICE`); see :mod:`auv_env.sb3_wrappers`.
+
+    :param observation: raw observation(s) (..., 18)
+    :param action: agent action(s) (..., 3) in [-1, 1]
+    :param max_step: largest change of a normalised command per step
+    """
+    prev = np.asarray(observation, dtype=np.float64)[..., PREV_ACTION_SLICE]
+    step = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
+    return np.clip(prev + max_step * step, -1.0, 1.0).astype(np.float32)
+
+
 def _single_pair(item: Any) -> tuple[str, dict[str, Any]]:
     if not (isinstance(item, dict) and len(item) == 1):
         raise ValueError(f"env_wrapper entries must be a name or a one-key dict, got {item!r}")
@@ -371,26 +457,35 @@ def _algo_class(algo: str):
     return getattr(stable_baselines3, algo.upper())
 
 
-def load_agent(algo: str, directory: str | Path, env_id: str = "AUVAttitude-v0"):
-    """Load a shipped agent: ``(model, vec_normalize)`` on the CPU.
+def load_sb3_files_unsafe(
+    algo: str,
+    model_path: str | Path,
+    stats_path: str | Path | None = None,
+    env_id: str = "AUVAttitude-v0",
+):
+    """Load stable-baselines3's own files: ``(model, vec_normalize)`` on the CPU.
+
+    **Warning: these files can run code.** SB3's ``model.zip`` holds cloudpickled fields and
+    ``vecnormalize.pkl`` is a pickle; loading either executes whatever the file's author put in
+    it. Use this only on files you made yourself (a training run directory, a zoo log folder),
+    never on downloaded agents; shipped agents are read by :meth:`RLPolicy.load`, which reads
+    plain arrays and JSON (:mod:`auv_env.policy_file`).
 
     ``vec_normalize`` wraps a one-env DummyVecEnv of ``env_id`` and is switched to evaluation
-    (``training=False``, ``norm_reward=False``); it is None when the directory has no
-    ``vecnormalize.pkl``.
+    (``training=False``, ``norm_reward=False``); it is None without ``stats_path``.
 
     :param algo: "ppo" or "sac"
-    :param directory: e.g. ``agents/ppo``
+    :param model_path: e.g. ``runs/ppo/seed0/best/model.zip``
+    :param stats_path: its ``vecnormalize.pkl``, or None
     """
-    directory = Path(directory)
-    model_path = directory / MODEL_FILE
+    model_path = Path(model_path)
     if not model_path.is_file():
-        raise FileNotFoundError(
-            f"no {MODEL_FILE} in {directory}; train with scripts/train_rl.py --train"
-        )
+        raise FileNotFoundError(f"model_path={str(model_path)!r} does not exist")
     model = _algo_class(algo).load(model_path, device="cpu")
-    stats_path = directory / VECNORMALIZE_FILE
-    if not stats_path.is_file():
+    if stats_path is None:
         return model, None
+    if not Path(stats_path).is_file():
+        raise FileNotFoundError(f"stats_path={str(stats_path)!r} does not exist")
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
     import auv_env  # noqa: F401  (registers env_id)
@@ -401,51 +496,44 @@ def load_agent(algo: str, directory: str | Path, env_id: str = "AUVAttitude-v0")
 
 
 def load_metadata(directory: str | Path) -> dict[str, Any]:
-    """The ``metadata.json`` written next to a shipped model (algo, seed, budget, metrics...)."""
+    """The ``metadata.json`` written next to a shipped agent (algo, seeds, budget, metrics...)."""
     with open(Path(directory) / METADATA_FILE, encoding="utf-8") as stream:
         return json.load(stream)
 
 
 class RLPolicy:
-    """An SB3 model plus frozen VecNormalize observation statistics, fed RAW observations.
+    """A shipped agent: its deterministic actor in numpy, fed RAW observations.
 
-    ``predict`` normalises as VecNormalize does, clip((obs - mean) / sqrt(var + eps), +-clip),
-    then calls the model's ``predict``. The statistics are copied at construction and never
-    updated, so the policy is a pure function of the observation (``state`` passes through).
+    Read from ``policy.json`` and ``policy.npz`` (:mod:`auv_env.policy_file`): plain arrays
+    and JSON, checksummed; loading imports neither torch nor stable-baselines3 and unpickles
+    nothing. ``predict`` normalises the observation with the frozen VecNormalize statistics,
+    stacks frames (the frame stack is the returned ``state``), runs the network and applies
+    the action transform, exactly as the SB3 model's deterministic ``predict`` in its training
+    chain (tested within 1e-5).
 
-    :param model: a stable-baselines3 algorithm (PPO, SAC, ...)
-    :param vec_normalize: the VecNormalize the model was trained with, or None (no normalisation)
+    :param policy: the numpy actor
+    :param algo: "ppo" or "sac" (the algorithm that trained it)
     """
 
-    def __init__(self, model: Any, vec_normalize: Any | None = None) -> None:
-        self.model = model
-        self.observation_space = model.observation_space
-        self.action_space = model.action_space
-        self.normalize_obs = vec_normalize is not None and bool(vec_normalize.norm_obs)
-        if self.normalize_obs:
-            self.obs_mean = np.array(vec_normalize.obs_rms.mean, dtype=np.float64)
-            self.obs_std = np.sqrt(
-                np.array(vec_normalize.obs_rms.var, dtype=np.float64) + vec_normalize.epsilon
-            )
-            self.clip_obs = float(vec_normalize.clip_obs)
+    def __init__(self, policy: NumpyPolicy, algo: str) -> None:
+        self.policy, self.algo = policy, algo
+        self.observation_dim, self.action_dim = policy.obs_dim, policy.action_dim
 
     @classmethod
     def load(cls, algo: str, directory: str | Path) -> RLPolicy:
-        """:func:`load_agent` then wrap; e.g. ``RLPolicy.load("ppo", "agents/ppo")``."""
-        return cls(*load_agent(algo, directory))
+        """E.g. ``RLPolicy.load("ppo", "agents/ppo")``.
 
-    def normalize(self, observation: np.ndarray) -> np.ndarray:
-        """Raw observation(s) (..., 18) to what the network was trained on."""
-        obs = np.asarray(observation, dtype=np.float64)
-        if obs.shape[-1:] != self.observation_space.shape:
+        :raises ValueError: ``algo`` is not one of :data:`ALGOS` or not the file's algorithm
+        :raises PolicyFileError: the files are missing, malformed or fail their checksum
+        """
+        if algo not in ALGOS:
+            raise ValueError(f"algo={algo!r} is not supported; valid: {list(ALGOS)}")
+        policy = load_policy_file(directory)
+        if policy.algo != algo:
             raise ValueError(
-                "observation must have last dimension "
-                f"{self.observation_space.shape}, got shape {obs.shape}"
+                f"algo={algo!r} but the agent in {directory} was trained with {policy.algo!r}"
             )
-        if not self.normalize_obs:
-            return obs.astype(np.float32)
-        scaled = np.clip((obs - self.obs_mean) / self.obs_std, -self.clip_obs, self.clip_obs)
-        return scaled.astype(np.float32)
+        return cls(policy, algo)
 
     def predict(
         self,
@@ -455,12 +543,67 @@ class RLPolicy:
         deterministic: bool = True,
     ) -> tuple[np.ndarray, Any]:
         """Actions in [-1, 1]^3 for one (18,) or a batch (n, 18) of raw observations."""
-        return self.model.predict(
-            self.normalize(observation),
-            state=state,
-            episode_start=episode_start,
-            deterministic=deterministic,
-        )
+        return self.policy.predict(observation, state, episode_start, deterministic)
+
+
+class SB3Policy:
+    """An SB3 model in its training chain's transforms, fed RAW observations (needs torch).
+
+    The same steps as :class:`RLPolicy` (frozen VecNormalize statistics, frame stack as the
+    ``state``, the action transform) around the model's own ``predict``; used to evaluate
+    training runs and to test the numpy forward pass against SB3.
+
+    :param model: a stable-baselines3 algorithm
+    :param vec_normalize: the VecNormalize the model trained with, or None
+    :param frame_stack: ``VecFrameStack`` n_stack outside VecNormalize (0: none)
+    :param max_step: the ``VecIncrementalAction`` max_step (None: no transform)
+    """
+
+    def __init__(
+        self,
+        model: Any,
+        vec_normalize: Any | None = None,
+        frame_stack: int = 0,
+        max_step: float | None = None,
+    ) -> None:
+        self.model, self.frame_stack, self.max_step = model, int(frame_stack), max_step
+        self.normalize_obs = vec_normalize is not None and bool(vec_normalize.norm_obs)
+        if self.normalize_obs:
+            self.obs_mean = np.array(vec_normalize.obs_rms.mean, dtype=np.float64)
+            self.obs_std = np.sqrt(
+                np.array(vec_normalize.obs_rms.var, dtype=np.float64) + vec_normalize.epsilon
+            )
+            self.clip_obs = float(vec_normalize.clip_obs)
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: Any = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, Any]:
+        obs = np.asarray(observation, dtype=np.float64)
+        single = obs.ndim == 1
+        obs = obs[None, :] if single else obs
+        x = obs
+        if self.normalize_obs:
+            x = np.clip((obs - self.obs_mean) / self.obs_std, -self.clip_obs, self.clip_obs)
+        x = x.astype(np.float32)
+        if self.frame_stack > 1:
+            width = x.shape[1] * self.frame_stack
+            starts = np.ones(len(x), bool) if state is None or episode_start is None else None
+            if starts is None:
+                starts = np.broadcast_to(np.asarray(episode_start, bool).reshape(-1), (len(x),))
+            stack = np.zeros((len(x), width), np.float32) if state is None else np.roll(
+                np.asarray(state, np.float32), -x.shape[1], axis=1
+            )
+            stack[starts] = 0.0
+            stack[:, -x.shape[1] :] = x
+            x = state = stack
+        action, _ = self.model.predict(x, deterministic=deterministic)
+        if self.max_step is not None:
+            action = incremental_action(obs, action, self.max_step)
+        return (action[0] if single else action), (state if self.frame_stack > 1 else None)
 
 
 # ---------------------------------------------------------------------- evaluation
@@ -530,6 +673,40 @@ def _episode(
         abs_error += np.abs(info["tracking_error"][1:3])
     pitch, yaw = np.rad2deg(abs_error / steps)
     return float(total), float(pitch), float(yaw), bool(terminated)
+
+
+def evaluate_returns_batched(
+    policy: Predictor,
+    seeds: list[int] | tuple[int, ...],
+    *,
+    env_kwargs: dict[str, Any] | None = None,
+) -> np.ndarray:
+    """The env's own return of one episode per seed, all episodes stepped as one batch.
+
+    Uses the native batched env (bit for bit the single env's episodes), so the returns equal
+    :func:`evaluate_tracking`'s; a sub-env that finished stops counting.
+
+    :param policy: any object with the SB3 ``predict`` interface, taking (n, 18) observations
+    :param seeds: reset seeds, one episode each
+    :param env_kwargs: keyword arguments of the env (default: the ``random`` scenario)
+    """
+    if len(seeds) == 0:
+        raise ValueError("seeds must name at least one episode, got an empty sequence")
+    from auv_env.vector_env import AUVAttitudeVectorEnv
+
+    env = AUVAttitudeVectorEnv(len(seeds), **{"scenario": "random", **(env_kwargs or {})})
+    obs, _ = env.reset(seed=[int(s) for s in seeds])
+    totals = np.zeros(len(seeds))
+    running = np.ones(len(seeds), dtype=bool)
+    state, start = None, np.ones(len(seeds), dtype=bool)
+    while running.any():
+        action, state = policy.predict(obs, state=state, episode_start=start, deterministic=True)
+        start = np.zeros(len(seeds), dtype=bool)
+        obs, rewards, terminated, truncated, _ = env.step(np.asarray(action, dtype=np.float32))
+        totals += np.where(running, rewards, 0.0)
+        running &= ~(terminated | truncated)
+    env.close()
+    return totals
 
 
 class ZeroPolicy:

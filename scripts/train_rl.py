@@ -1,25 +1,34 @@
-"""Train PPO and SAC on AUVAttitude-v0 (``random`` scenario), or check the shipped agents.
+"""Train the RL agents on AUVAttitude-v0 over several seeds, ship the best, or check shipped ones.
 
-Without ``--train`` this script only loads the agents shipped in ``--out`` (default
-``agents/``), evaluates them on seeded ``random``-scenario episodes next to the zero-action and
-random-action baselines, and prints the metrics together with the ones recorded at training
-time. With ``--train`` it (re)trains from ``hyperparams/<algo>.yml`` (rl-baselines3-zoo format,
-keyed by the env id), then copies the best model of the periodic evaluation (``--ship best``,
-default) or the final one (``--ship final``) with its VecNormalize statistics and a
-``metadata.json`` into ``<out>/<algo>/``. TensorBoard logs, evaluations and checkpoints go to
-``<run-dir>/<algo>_s<seed>/`` (not shipped).
+Agents are named by their hyperparameter file, ``hyperparams/<agent>.yml`` (rl-baselines3-zoo
+format, keyed by the env id); the algorithm is the name's first part (``ppo``, ``sac``,
+``ppo_adaptive`` -> PPO).
 
-    python scripts/train_rl.py                        # evaluate the shipped PPO and SAC agents
-    python scripts/train_rl.py --train --algo ppo     # retrain PPO with hyperparams/ppo.yml
-    python scripts/train_rl.py --train --algo sac --timesteps 20000 --out my_agents
+    python scripts/train_rl.py                                   # check the shipped agents
+    python scripts/train_rl.py --train --agent ppo --seeds 0 1 2 # three seeds, one after another
+    python scripts/train_rl.py --train --agent ppo --seeds 0 1 2 --ray      # in parallel on Ray
+    python scripts/train_rl.py --train --agent sac --seeds 0 1 2 --ship-to agents/sac
+    python scripts/train_rl.py --ship-from runs/sac --agent sac --ship-to agents/sac
 
-Runs on the CPU with one torch thread (the env is cheap; the networks are small).
+Training writes only under ``--run-dir`` (default ``runs/``): ``<run-dir>/<agent>/seed<k>/``
+holds TensorBoard logs, checkpoints, the periodic evaluations (``eval/evaluations.npz``), the
+best and final models in SB3's format and in the safe policy format, and ``record.json``.
+Nothing is copied into ``agents/`` unless ``--ship-to DIR`` names the destination; shipping
+picks the training seed whose model scores the highest mean return on held-out ``random``
+episodes (``--report-seeds``, never the comparison's episodes) and writes the safe policy files
+and a ``metadata.json`` with every seed's record. Periodic evaluations run on their own fixed
+held-out seeds (``--eval-seeds``) with the env's unshaped reward, so learning curves of
+different seeds and algorithms are comparable.
+
+Runs on the CPU with one torch thread per training process (the env is cheap, the networks are
+small, and more threads only contend on a small machine).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import shutil
 import sys
@@ -27,319 +36,440 @@ import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parents[1]
+#: Flags that only mean something when training; an error without --train.
+TRAIN_ONLY = ("timesteps", "n_envs", "vec", "ray", "eval_freq", "checkpoint_freq", "seeds")
+DEFAULT_EVAL_SEEDS = list(range(20_000, 20_008))
+DEFAULT_REPORT_SEEDS = list(range(10_000, 10_010))
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument(
-        "--algo",
-        choices=("ppo", "sac", "both"),
-        default="both",
-        help="which agent(s) to train or check",
+    parser = argparse.ArgumentParser(
+        description=__doc__.split("\n\n")[0],
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog=__doc__.split("\n\n", 1)[1],
     )
-    parser.add_argument(
-        "--train",
-        action="store_true",
-        help="(re)train; without it only the shipped agents are evaluated",
-    )
-    parser.add_argument(
-        "--timesteps",
-        type=int,
-        default=None,
-        help="override the yml's n_timesteps (env steps over all envs)",
-    )
-    parser.add_argument("--seed", type=int, default=0, help="seed of the model and train envs")
-    parser.add_argument("--n-envs", type=int, default=None, help="override the yml's n_envs")
-    parser.add_argument(
-        "--out",
-        type=Path,
-        default=ROOT / "agents",
-        help="directory of the shipped agents (<out>/<algo>/model.zip ...)",
-    )
-    parser.add_argument(
-        "--hyperparams",
-        type=Path,
-        default=ROOT / "hyperparams",
-        help="directory holding ppo.yml and sac.yml",
-    )
-    parser.add_argument(
-        "--run-dir",
-        type=Path,
-        default=ROOT / "runs",
-        help="TensorBoard logs, evaluations and checkpoints (not shipped)",
-    )
-    parser.add_argument(
-        "--eval-freq",
-        type=int,
-        default=25_000,
-        help="env steps (over all envs) between periodic evaluations",
-    )
-    parser.add_argument(
-        "--eval-episodes", type=int, default=4, help="episodes per periodic evaluation"
-    )
-    parser.add_argument(
-        "--checkpoint-freq",
-        type=int,
-        default=100_000,
-        help="env steps (over all envs) between checkpoints",
-    )
-    parser.add_argument(
-        "--ship",
-        choices=("best", "final"),
-        default="best",
-        help="which model to copy into --out after training",
-    )
-    parser.add_argument(
-        "--report-seeds",
-        type=int,
-        nargs="+",
-        default=list(range(10_000, 10_005)),
-        help="reset seeds of the final evaluation episodes (200 s each)",
-    )
-    parser.add_argument(
-        "--vec",
-        choices=vec_choices(),
-        default="dummy",
-        help="training vector env: 'dummy' (make_vec_env + DummyVecEnv) or "
-        "'batched' (auv_env.sb3_vec, one batched env of n_envs vehicles; PPO's learn() "
-        "is 1.3-1.7x faster with it at 8-64 envs, see scripts/bench_env.py)",
-    )
-    parser.add_argument("--verbose", type=int, default=0, help="SB3 verbosity")
-    return parser.parse_args(argv)
+    add = parser.add_argument
+    add("--agent", nargs="+", default=None, help="agent name(s): hyperparams/<agent>.yml")
+    add("--train", action="store_true", help="train; without it the shipped agents are checked")
+    add("--seeds", type=int, nargs="+", default=None, help="training seeds (default: 0)")
+    add("--timesteps", type=int, default=None, help="override the yml's n_timesteps")
+    add("--n-envs", type=int, default=None, help="override the yml's n_envs")
+    add("--vec", choices=("dummy", "batched"), default=None, help="training vector env "
+        "(default batched: one process steps all vehicles, auv_env.sb3_vec)")
+    add("--ray", nargs="?", const="local", default=None, metavar="ADDRESS",
+        help="train the seeds as Ray tasks, one CPU each (no ADDRESS: a local Ray)")
+    add("--eval-freq", type=int, default=None, help="env steps between evaluations (50000)")
+    add("--checkpoint-freq", type=int, default=None, help="env steps between checkpoints")
+    add("--run-dir", type=Path, default=ROOT / "runs", help="where training writes")
+    add("--ship-to", type=Path, default=None, help="copy the best seed's agent into this folder")
+    add("--ship-from", type=Path, default=None,
+        help="ship from an existing <run-dir>/<agent> without training")
+    add("--agents", type=Path, default=ROOT / "agents", help="shipped agents to check")
+    add("--hyperparams", type=Path, default=ROOT / "hyperparams", help="folder of <agent>.yml")
+    add("--eval-seeds", type=int, nargs="+", default=DEFAULT_EVAL_SEEDS,
+        help="reset seeds of the periodic evaluations (held out)")
+    add("--report-seeds", type=int, nargs="+", default=DEFAULT_REPORT_SEEDS,
+        help="reset seeds of each seed's final evaluation, which picks the shipped seed")
+    add("--verbose", type=int, default=0, help="SB3 verbosity")
+    args = parser.parse_args(argv)
+    if not args.train:
+        given = [f"--{name.replace('_', '-')}" for name in TRAIN_ONLY if getattr(args, name)]
+        if given:
+            parser.error(f"{', '.join(given)} only apply with --train")
+    if args.ship_from is not None and args.train:
+        parser.error("--ship-from ships an existing run; it cannot be combined with --train")
+    if (args.ship_from is not None or args.train) and not args.agent:
+        parser.error("--train and --ship-from need --agent NAME")
+    if args.ship_to is not None and not (args.train or args.ship_from):
+        parser.error("--ship-to needs --train or --ship-from")
+    if args.ship_to is not None and args.agent and len(args.agent) > 1:
+        parser.error(f"--ship-to names one folder, but --agent lists {args.agent}")
+    for name in args.agent or []:
+        if not (args.hyperparams / f"{name}.yml").is_file():
+            known = sorted(p.stem for p in args.hyperparams.glob("*.yml"))
+            parser.error(f"--agent {name!r}: no {args.hyperparams / (name + '.yml')}; "
+                         f"known: {known}")
+    for name in ("timesteps", "n_envs", "eval_freq", "checkpoint_freq"):
+        value = getattr(args, name)
+        if value is not None and value < 1:
+            parser.error(f"--{name.replace('_', '-')} must be >= 1, got {value}")
+    args.seeds = args.seeds or [0]
+    if len(set(args.seeds)) != len(args.seeds):
+        parser.error(f"--seeds must be distinct, got {args.seeds}")
+    return args
 
 
-def vec_choices() -> tuple[str, ...]:
-    """('dummy', 'batched') when the package's batched SB3 adapter is importable."""
-    try:
-        from auv_env import sb3_vec  # noqa: F401
-    except ImportError:
-        return ("dummy",)
-    return ("dummy", "batched")
+def algo_of(agent: str) -> str:
+    """``ppo_adaptive`` -> ``ppo``: the algorithm is the agent name's first part."""
+    algo = agent.split("_")[0]
+    from auv_env.rl import ALGOS
+
+    if algo not in ALGOS:
+        raise ValueError(f"agent {agent!r}: its algorithm {algo!r} is not one of {list(ALGOS)}")
+    return algo
 
 
-# ---------------------------------------------------------------------- building blocks
-def make_train_env(args: argparse.Namespace, config, n_envs: int, seed: int, env_id: str):
-    """Monitor-wrapped training envs (optionally shaped, after Monitor), with VecNormalize."""
+# ---------------------------------------------------------------------- one training run
+def settings_of(args: argparse.Namespace, agent: str, seed: int) -> dict[str, Any]:
+    """Plain settings of one training run (what a Ray task receives)."""
+    return {
+        "agent": agent,
+        "seed": seed,
+        "hyperparams": str(args.hyperparams / f"{agent}.yml"),
+        "run_dir": str(args.run_dir / agent / f"seed{seed}"),
+        "timesteps": args.timesteps,
+        "n_envs": args.n_envs,
+        "vec": args.vec or "batched",
+        "eval_freq": args.eval_freq or 50_000,
+        "checkpoint_freq": args.checkpoint_freq or 500_000,
+        "eval_seeds": list(args.eval_seeds),
+        "report_seeds": list(args.report_seeds),
+        "verbose": args.verbose,
+        "command": command_line(args, agent, seed),
+    }
+
+
+def command_line(args: argparse.Namespace, agent: str, seed: int) -> str:
+    parts = ["python scripts/train_rl.py --train", f"--agent {agent}", f"--seeds {seed}"]
+    if args.timesteps:
+        parts.append(f"--timesteps {args.timesteps}")
+    if args.n_envs:
+        parts.append(f"--n-envs {args.n_envs}")
+    if args.vec:
+        parts.append(f"--vec {args.vec}")
+    return " ".join(parts)
+
+
+def train_one(settings: dict[str, Any]) -> dict[str, Any]:
+    """Train one (agent, seed) and return its record (also written to <run>/record.json)."""
+    import stable_baselines3
+    import torch
+
+    import auv_env  # noqa: F401  (registers the env)
+    from auv_env.rl import load_hyperparams, zoo_to_sb3
+
+    torch.set_num_threads(1)
+    agent, seed = settings["agent"], settings["seed"]
+    algo = algo_of(agent)
+    entry = load_hyperparams(settings["hyperparams"], "AUVAttitude-v0")
+    config = zoo_to_sb3(entry)
+    n_envs = settings["n_envs"] or config.n_envs
+    timesteps = settings["timesteps"] or config.n_timesteps
+    run_dir = Path(settings["run_dir"])
+    if run_dir.exists():
+        shutil.rmtree(run_dir)
+    run_dir.mkdir(parents=True)
+    train_env, vec_normalize = make_train_env(config, n_envs, seed, settings["vec"])
+    model = getattr(stable_baselines3, algo.upper())(
+        config.policy,
+        train_env,
+        seed=seed,
+        device="cpu",
+        tensorboard_log=str(run_dir / "tb"),
+        verbose=settings["verbose"],
+        **config.algo_kwargs,
+    )
+    evaluation = PeriodicEvaluation(
+        model, vec_normalize, config, run_dir, settings["eval_seeds"], settings["eval_freq"]
+    )
+    callbacks = make_callbacks(evaluation, run_dir, n_envs, settings["checkpoint_freq"])
+    print(f"[{agent} seed {seed}] training {timesteps} env steps on {n_envs} envs "
+          f"({settings['vec']}); writing {run_dir}", flush=True)
+    start = time.perf_counter()
+    model.learn(total_timesteps=timesteps, callback=callbacks, tb_log_name=agent)
+    wall_time = time.perf_counter() - start
+    evaluation.evaluate_now()  # the final model is always evaluated
+    save_model(model, vec_normalize, config, run_dir / "final")
+    train_env.close()
+    best_dir = run_dir / "best"
+    which = "best"
+    if not (best_dir / "policy.json").is_file():
+        print(f"[{agent} seed {seed}] no periodic evaluation ran: using the final model",
+              flush=True)
+        best_dir, which = run_dir / "final", "final"
+    final_eval = evaluate_policy_dir(best_dir, settings["report_seeds"])
+    record = {
+        "agent": agent,
+        "algo": algo,
+        "seed": seed,
+        "n_envs": n_envs,
+        "timesteps": int(model.num_timesteps),
+        "wall_time_s": round(wall_time, 1),
+        "vec_env": settings["vec"],
+        "selected_model": {"which": which, **evaluation.best_row()},
+        "eval_seeds": settings["eval_seeds"],
+        "eval_history": evaluation.history,
+        "plateau": plateau(evaluation.history, int(model.num_timesteps)),
+        "final_eval": {"seeds": settings["report_seeds"], **final_eval},
+        "hyperparameters": entry,
+        "hardware": hardware(),
+        "versions": versions(),
+        "command": settings["command"],
+    }
+    (run_dir / "record.json").write_text(json.dumps(record, indent=2) + "\n", encoding="utf-8")
+    print(f"[{agent} seed {seed}] done in {wall_time:.0f} s: held-out return "
+          f"{final_eval['mean_reward']:.1f}; record {run_dir / 'record.json'}", flush=True)
+    return record
+
+
+def make_train_env(config, n_envs: int, seed: int, vec: str):
+    """The training chain: envs (shaped after the monitor) -> vec_env_wrapper -> VecNormalize ->
+    VecFrameStack, the order rl-baselines3-zoo uses. Returns (env, its VecNormalize or None)."""
     from stable_baselines3.common.env_util import make_vec_env
-    from stable_baselines3.common.vec_env import VecNormalize
+    from stable_baselines3.common.vec_env import VecFrameStack, VecNormalize
 
-    from auv_env.rl import make_env_wrapper
+    from auv_env.rl import make_env_wrapper, make_vec_env_wrapper
 
     env_kwargs = {"scenario": "random", **config.env_kwargs}
     wrapper = make_env_wrapper(config.env_wrapper)
-    if args.vec == "batched":
+    if vec == "batched":
         from auv_env.sb3_vec import make_sb3_vec_env
 
         venv = make_sb3_vec_env(n_envs, seed=seed, env_kwargs=env_kwargs, wrapper_class=wrapper)
     else:
         venv = make_vec_env(
-            env_id, n_envs=n_envs, seed=seed, env_kwargs=env_kwargs, wrapper_class=wrapper
+            "AUVAttitude-v0", n_envs=n_envs, seed=seed, env_kwargs=env_kwargs,
+            wrapper_class=wrapper,
         )
-    return VecNormalize(venv, **config.normalize) if config.normalize else venv
+    vec_wrapper = make_vec_env_wrapper(config.vec_env_wrapper)
+    if vec_wrapper is not None:
+        venv = vec_wrapper(venv)
+    vec_normalize = VecNormalize(venv, **config.normalize) if config.normalize else None
+    venv = vec_normalize or venv
+    if config.frame_stack > 1:
+        venv = VecFrameStack(venv, config.frame_stack)
+    return venv, vec_normalize
 
 
-def make_eval_env(args: argparse.Namespace, config, seed: int, env_id: str):
-    """One unshaped env whose VecNormalize is synced from the training env, never updated.
+def max_step_of(config) -> float | None:
+    """The VecIncrementalAction max_step of a zoo config (None without the transform)."""
+    from auv_env.rl import _vec_wrapper_items
 
-    Built by the training env's builder (SB3's EvalCallback syncs VecNormalize by walking the
-    training and the evaluation wrapper chains in step, so they must have the same shape)."""
-    from stable_baselines3.common.env_util import make_vec_env
-    from stable_baselines3.common.vec_env import VecNormalize
-
-    env_kwargs = {"scenario": "random"}
-    if args.vec == "batched":
-        from auv_env.sb3_vec import make_sb3_vec_env
-
-        venv = make_sb3_vec_env(1, seed=seed, env_kwargs=env_kwargs)
-    else:
-        venv = make_vec_env(env_id, n_envs=1, seed=seed, env_kwargs=env_kwargs)
-    if not config.normalize:
-        return venv
-    return VecNormalize(
-        venv,
-        training=False,
-        norm_obs=config.normalize.get("norm_obs", True),
-        norm_reward=False,
-        gamma=config.normalize.get("gamma", 0.99),
-    )
+    for name, kwargs in _vec_wrapper_items(config.vec_env_wrapper):
+        if name.endswith("VecIncrementalAction"):
+            return float(kwargs.get("max_step", 0.1))
+    return None
 
 
-def make_callbacks(train_env, eval_env, run_dir: Path, n_envs: int, args: argparse.Namespace):
-    """EvalCallback (best model + its VecNormalize) and CheckpointCallback, in env.step calls."""
-    from stable_baselines3.common.callbacks import (
-        BaseCallback,
-        CallbackList,
-        CheckpointCallback,
-        EvalCallback,
-    )
+def sb3_policy(model, vec_normalize, config):
+    from auv_env.rl import SB3Policy
 
-    class SaveVecNormalize(BaseCallback):
-        """On a new best evaluation, save the training statistics next to best_model.zip."""
+    return SB3Policy(model, vec_normalize, config.frame_stack, max_step_of(config))
 
+
+def save_model(model, vec_normalize, config, directory: Path) -> None:
+    """SB3's files (for resuming; they can run code when loaded) and the safe policy files."""
+    from auv_env.policy_file import export_sb3
+
+    directory.mkdir(parents=True, exist_ok=True)
+    model.save(directory / "model.zip")
+    if vec_normalize is not None:
+        vec_normalize.save(str(directory / "vecnormalize.pkl"))
+    max_step = max_step_of(config)
+    export_sb3(
+        model,
+        vec_normalize,
+        frame_stack=config.frame_stack,
+        action_transform="none" if max_step is None else "incremental",
+        max_step=max_step,
+    ).save(directory)
+
+
+class PeriodicEvaluation:
+    """Evaluate the current policy on fixed held-out ``random`` seeds (the env's own reward),
+    keep the best model, and write SB3's ``eval/evaluations.npz`` layout."""
+
+    def __init__(self, model, vec_normalize, config, run_dir: Path, seeds, freq: int) -> None:
+        self.model, self.vec_normalize, self.config = model, vec_normalize, config
+        self.run_dir, self.seeds, self.freq = run_dir, list(seeds), int(freq)
+        self.history: list[dict[str, Any]] = []
+        self._returns: list[np.ndarray] = []
+        self._last = 0
+
+    def maybe_evaluate(self, num_timesteps: int) -> None:
+        if num_timesteps - self._last >= self.freq:
+            self.evaluate_now()
+
+    def evaluate_now(self) -> None:
+        from auv_env.rl import evaluate_returns_batched
+
+        steps = int(self.model.num_timesteps)
+        if self.history and self.history[-1]["timesteps"] == steps:
+            return
+        self._last = steps
+        policy = sb3_policy(self.model, self.vec_normalize, self.config)
+        returns = evaluate_returns_batched(policy, self.seeds)
+        row = {
+            "timesteps": steps,
+            "mean_reward": round(float(np.mean(returns)), 2),
+            "std_reward": round(float(np.std(returns)), 2),
+        }
+        if not self.history or row["mean_reward"] > max(r["mean_reward"] for r in self.history):
+            save_model(self.model, self.vec_normalize, self.config, self.run_dir / "best")
+        self.history.append(row)
+        self._returns.append(returns)
+        (self.run_dir / "eval").mkdir(exist_ok=True)
+        np.savez(
+            self.run_dir / "eval" / "evaluations.npz",
+            timesteps=np.array([r["timesteps"] for r in self.history]),
+            results=np.array(self._returns),
+        )
+        print(f"  eval at {steps}: {row['mean_reward']:.1f} +- {row['std_reward']:.1f}",
+              flush=True)
+
+    def best_row(self) -> dict[str, Any]:
+        if not self.history:
+            return {}
+        best = max(self.history, key=lambda r: r["mean_reward"])
+        return {"at_timesteps": best["timesteps"], "eval_mean_reward": best["mean_reward"]}
+
+
+def make_callbacks(evaluation: PeriodicEvaluation, run_dir: Path, n_envs: int, ckpt_freq: int):
+    from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
+
+    class Evaluate(BaseCallback):
         def _on_step(self) -> bool:
-            if hasattr(train_env, "obs_rms"):
-                train_env.save(str(run_dir / "best" / "vecnormalize.pkl"))
+            evaluation.maybe_evaluate(self.num_timesteps)
             return True
 
-    evaluation = EvalCallback(
-        eval_env,
-        callback_on_new_best=SaveVecNormalize(),
-        n_eval_episodes=args.eval_episodes,
-        eval_freq=max(args.eval_freq // n_envs, 1),
-        best_model_save_path=str(run_dir / "best"),
-        log_path=str(run_dir / "eval"),
-        deterministic=True,
-    )
     checkpoints = CheckpointCallback(
-        save_freq=max(args.checkpoint_freq // n_envs, 1),
+        save_freq=max(ckpt_freq // n_envs, 1),
         save_path=str(run_dir / "checkpoints"),
         name_prefix="model",
         save_vecnormalize=True,
     )
-    return CallbackList([evaluation, checkpoints]), evaluation
+    return CallbackList([Evaluate(), checkpoints])
 
 
-def train(algo: str, args: argparse.Namespace) -> dict[str, Any]:
-    """Train one agent, copy the chosen model into <out>/<algo>/ and return the training record."""
-    import stable_baselines3
-    import torch
-
-    from auv_env import ENV_ID
-    from auv_env.rl import load_hyperparams, zoo_to_sb3
-
-    torch.set_num_threads(1)
-    entry = load_hyperparams(args.hyperparams / f"{algo}.yml", ENV_ID)
-    config = zoo_to_sb3(entry)
-    n_envs = args.n_envs or config.n_envs
-    timesteps = args.timesteps or config.n_timesteps
-    run_dir = args.run_dir / f"{algo}_s{args.seed}"
-    if run_dir.exists():
-        shutil.rmtree(run_dir)
-    train_env = make_train_env(args, config, n_envs, args.seed, ENV_ID)
-    eval_env = make_eval_env(args, config, args.seed + 1_000, ENV_ID)
-    callbacks, evaluation = make_callbacks(train_env, eval_env, run_dir, n_envs, args)
-    algo_class = getattr(stable_baselines3, algo.upper())
-    model = algo_class(
-        config.policy,
-        train_env,
-        seed=args.seed,
-        device="cpu",
-        tensorboard_log=str(run_dir / "tb"),
-        verbose=args.verbose,
-        **config.algo_kwargs,
-    )
-    print(f"[{algo}] training {timesteps} steps with {n_envs} envs ({args.vec}); logs in {run_dir}")
-    start = time.perf_counter()
-    model.learn(total_timesteps=timesteps, callback=callbacks, progress_bar=True, tb_log_name=algo)
-    wall_time = time.perf_counter() - start
-    (run_dir / "final").mkdir(parents=True, exist_ok=True)
-    model.save(run_dir / "final" / "model.zip")
-    if hasattr(train_env, "obs_rms"):
-        train_env.save(str(run_dir / "final" / "vecnormalize.pkl"))
-    shipped = ship(algo, run_dir, args)
-    history = evaluation_history(run_dir / "eval" / "evaluations.npz")
-    train_env.close()
-    eval_env.close()
+def plateau(history: list[dict[str, Any]], total: int) -> dict[str, Any]:
+    """Relative change of the evaluation return over the last 20 % of the budget: the mean of
+    the evaluations in the last 10 % against those in the 10 % before the 80 % mark."""
+    rows = [(r["timesteps"], r["mean_reward"]) for r in history]
+    late = [m for t, m in rows if t >= 0.9 * total]
+    early = [m for t, m in rows if 0.7 * total <= t < 0.8 * total]
+    if not late or not early:
+        return {"relative_improvement": None, "note": "too few evaluations"}
+    improvement = (np.mean(late) - np.mean(early)) / abs(np.mean(early))
     return {
-        "algo": algo,
-        "env_id": ENV_ID,
-        "scenario": "random",
-        "seed": args.seed,
-        "n_envs": n_envs,
-        "timesteps": int(model.num_timesteps),
-        "wall_time_s": round(wall_time, 1),
-        "vec_env": args.vec,
-        "shipped_model": shipped,
-        "hyperparameters": entry,
-        "eval_history": history,
-        "hardware": hardware_note(),
-        "versions": versions(),
-        "command": (
-            f"python scripts/train_rl.py --train --algo {algo} --seed {args.seed}"
-            + (f" --timesteps {args.timesteps}" if args.timesteps else "")
-            + (f" --n-envs {args.n_envs}" if args.n_envs else "")
-        ),
+        "relative_improvement": round(float(improvement), 4),
+        "mean_return_70_80pct": round(float(np.mean(early)), 2),
+        "mean_return_90_100pct": round(float(np.mean(late)), 2),
+        "flat": bool(improvement < 0.02),
     }
 
 
-def ship(algo: str, run_dir: Path, args: argparse.Namespace) -> dict[str, Any]:
-    """Copy best (if an evaluation produced one) or final model + statistics to <out>/<algo>/."""
-    best = run_dir / "best" / "best_model.zip"
-    use_best = args.ship == "best" and best.is_file()
-    source_model = best if use_best else run_dir / "final" / "model.zip"
-    source_dir = source_model.parent
-    target = args.out / algo
+def evaluate_policy_dir(directory: Path, seeds: list[int]) -> dict[str, float]:
+    """The safe policy in ``directory`` on held-out ``random`` episodes (one per seed)."""
+    from auv_env.policy_file import load_policy_file
+    from auv_env.rl import evaluate_tracking
+
+    return evaluate_tracking(load_policy_file(directory), seeds).summary()
+
+
+# ---------------------------------------------------------------------- several seeds
+def train_seeds(args: argparse.Namespace, agent: str) -> list[dict[str, Any]]:
+    settings = [settings_of(args, agent, seed) for seed in args.seeds]
+    if args.ray is None:
+        return [train_one(s) for s in settings]
+    import ray
+
+    address = None if args.ray == "local" else args.ray
+    if not ray.is_initialized():
+        ray.init(address=address, include_dashboard=False,
+                 runtime_env={"env_vars": {"OMP_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1"}})
+    task = ray.remote(num_cpus=1)(train_one)
+    return ray.get([task.remote(s) for s in settings])
+
+
+def ship(agent: str, source: Path, target: Path) -> dict[str, Any]:
+    """Copy the best seed's selected policy from ``source`` (<run-dir>/<agent>) to ``target``."""
+    records = []
+    for path in sorted(source.glob("seed*/record.json")):
+        records.append(json.loads(path.read_text(encoding="utf-8")))
+    if not records:
+        raise SystemExit(f"--ship: no seed*/record.json under {source}; train first")
+    best = max(records, key=lambda r: r["final_eval"]["mean_reward"])
+    policy_dir = source / f"seed{best['seed']}" / best["selected_model"]["which"]
     target.mkdir(parents=True, exist_ok=True)
-    export_model(algo, source_model, target / "model.zip")
-    stats = source_dir / "vecnormalize.pkl"
-    if stats.is_file():
-        shutil.copyfile(stats, target / "vecnormalize.pkl")
-    note = {"which": "best" if use_best else "final"}
-    if use_best:
-        history = evaluation_history(run_dir / "eval" / "evaluations.npz")
-        best_row = max(history, key=lambda row: row["mean_reward"])
-        note.update(at_timesteps=best_row["timesteps"], eval_mean_reward=best_row["mean_reward"])
-    return note
-
-
-def export_model(algo: str, source: Path, target: Path) -> None:
-    """Re-save a model for shipping, without the machine's TensorBoard log path."""
-    import stable_baselines3
-
-    model = getattr(stable_baselines3, algo.upper()).load(source, device="cpu")
-    model.tensorboard_log = None
-    model.save(target)
-
-
-def evaluation_history(path: Path) -> list[dict[str, float]]:
-    """(timesteps, mean and std of the eval return) of every periodic evaluation."""
-    import numpy as np
-
-    if not path.is_file():
-        return []
-    data = np.load(path)
-    return [
-        {
-            "timesteps": int(t),
-            "mean_reward": round(float(np.mean(r)), 2),
-            "std_reward": round(float(np.std(r)), 2),
-        }
-        for t, r in zip(data["timesteps"], data["results"], strict=True)
-    ]
-
-
-# ---------------------------------------------------------------------- reporting
-def report(algo: str, args: argparse.Namespace) -> dict[str, Any]:
-    """Evaluate <out>/<algo> on the report seeds; raw obs through RLPolicy."""
-    from auv_env.rl import RLPolicy, evaluate_tracking
-
-    policy = RLPolicy.load(algo, args.out / algo)
-    return evaluate_tracking(policy, args.report_seeds).summary()
-
-
-def baselines(seeds: list[int]) -> dict[str, dict[str, float]]:
-    """Zero-action and random-action metrics on the same seeds."""
-    from auv_env.rl import RandomPolicy, ZeroPolicy, evaluate_tracking
-
-    return {
-        "zero_action": evaluate_tracking(ZeroPolicy(), seeds).summary(),
-        "random_action": evaluate_tracking(RandomPolicy(seed=0), seeds).summary(),
+    for name in ("policy.json", "policy.npz"):
+        shutil.copyfile(policy_dir / name, target / name)
+    metadata = {
+        "agent": agent,
+        "algo": best["algo"],
+        "env_id": "AUVAttitude-v0",
+        "shipped_seed": best["seed"],
+        "selection": "highest mean return on the held-out report seeds",
+        "format": "policy.json + policy.npz (auv_env.policy_file); no pickle, no torch",
+        "training_seeds": [_seed_summary(r) for r in records],
+        "hyperparameters": best["hyperparameters"],
+        "command": best["command"],
+        "commands": [r["command"] for r in records],
+        "hardware": best["hardware"],
+        "versions": best["versions"],
     }
+    (target / "metadata.json").write_text(json.dumps(metadata, indent=2) + "\n", encoding="utf-8")
+    print(f"[{agent}] shipped seed {best['seed']} ({policy_dir}) to {target}", flush=True)
+    return metadata
 
 
-def hardware_note() -> dict[str, Any]:
-    import os
+def _seed_summary(record: dict[str, Any]) -> dict[str, Any]:
+    keys = ("seed", "timesteps", "wall_time_s", "n_envs", "vec_env", "selected_model",
+            "plateau", "final_eval", "eval_seeds", "eval_history", "command")
+    return {k: record[k] for k in keys}
 
+
+# ---------------------------------------------------------------------- checking
+def check(args: argparse.Namespace) -> int:
+    """Evaluate every shipped agent (or --agent) on the report seeds, next to zero action."""
+    from auv_env.rl import RLPolicy, ZeroPolicy, evaluate_tracking, load_metadata
+
+    names = args.agent or sorted(p.parent.name for p in args.agents.glob("*/policy.json"))
+    if not names:
+        print(f"no shipped agents under {args.agents}", file=sys.stderr)
+        return 1
+    rows = {"zero_action": evaluate_tracking(ZeroPolicy(), args.report_seeds).summary()}
+    for name in names:
+        directory = args.agents / name
+        meta = load_metadata(directory)
+        policy = RLPolicy.load(meta["algo"], directory)
+        rows[name] = evaluate_tracking(policy, args.report_seeds).summary()
+        recorded = next(s for s in meta["training_seeds"] if s["seed"] == meta["shipped_seed"])
+        same = recorded["final_eval"]["seeds"] == list(args.report_seeds)
+        note = f"recorded {recorded['final_eval']['mean_reward']:.1f}" if same else ""
+        print(f"[{name}] {directory}: seed {meta['shipped_seed']} of "
+              f"{[s['seed'] for s in meta['training_seeds']]}; {note}")
+    print(f"random scenario, seeds {args.report_seeds}, 200 s episodes:")
+    print(f"{'policy':<16}{'mean return':>14}{'std':>9}{'|pitch err| deg':>17}"
+          f"{'|yaw err| deg':>15}{'terminated':>12}")
+    for name, m in rows.items():
+        print(f"{name:<16}{m['mean_reward']:>14.1f}{m['std_reward']:>9.1f}"
+              f"{m['mean_abs_pitch_error_deg']:>17.2f}{m['mean_abs_yaw_error_deg']:>15.2f}"
+              f"{m['terminated_episodes']:>8d}/{m['episodes']}")
+    return 0
+
+
+def hardware() -> dict[str, Any]:
+    """The machine as measured when the record is written."""
     import torch
 
+    model = "unknown"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
     return {
         "machine": platform.machine(),
-        "processor": platform.processor() or "unknown",
+        "cpu_model": model,
         "logical_cpus": os.cpu_count(),
+        "load_average_1min": round(os.getloadavg()[0], 2) if hasattr(os, "getloadavg") else None,
         "torch_threads": torch.get_num_threads(),
         "device": "cpu",
-        "note": "CPU shared with other jobs during training",
     }
 
 
@@ -361,61 +491,24 @@ def versions() -> dict[str, str]:
     }
 
 
-def print_table(rows: dict[str, dict[str, float]]) -> None:
-    print(
-        f"{'policy':<16}{'mean return':>14}{'std':>9}{'|pitch err| deg':>17}"
-        f"{'|yaw err| deg':>15}{'terminated':>12}"
-    )
-    for name, m in rows.items():
-        print(
-            f"{name:<16}{m['mean_reward']:>14.1f}{m['std_reward']:>9.1f}"
-            f"{m['mean_abs_pitch_error_deg']:>17.2f}{m['mean_abs_yaw_error_deg']:>15.2f}"
-            f"{m['terminated_episodes']:>8d}/{m['episodes']}"
-        )
-
-
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
-    import torch
-
-    import auv_env  # noqa: F401  (registers AUVAttitude-v0)
-    from auv_env.rl import METADATA_FILE, load_metadata
-
-    torch.set_num_threads(1)
-    algos = ("ppo", "sac") if args.algo == "both" else (args.algo,)
-    seeds = list(args.report_seeds)
-    rows = baselines(seeds)
-    for algo in algos:
-        record = train(algo, args) if args.train else None
-        if not (args.out / algo / "model.zip").is_file():
-            print(
-                f"[{algo}] no shipped agent in {args.out / algo}; run with --train", file=sys.stderr
-            )
-            return 1
-        rows[algo] = report(algo, args)
-        if record is not None:
-            record.update(
-                final_eval={
-                    "seeds": seeds,
-                    "duration_s": 200.0,
-                    algo: rows[algo],
-                    **{k: rows[k] for k in ("zero_action", "random_action")},
-                }
-            )
-            with open(args.out / algo / METADATA_FILE, "w", encoding="utf-8") as stream:
-                json.dump(record, stream, indent=2)
-        else:
-            meta = load_metadata(args.out / algo)
-            recorded = meta["final_eval"][algo]["mean_reward"]
-            print(
-                f"[{algo}] shipped: {meta['timesteps']} steps, seed {meta['seed']}, "
-                f"{meta['wall_time_s']:.0f} s wall; recorded mean return {recorded:.1f}, "
-                f"now {rows[algo]['mean_reward']:.1f}"
-            )
-    print(f"random scenario, seeds {seeds}, 200 s episodes:")
-    print_table(rows)
+    if not (args.train or args.ship_from):
+        return check(args)
+    for agent in args.agent:
+        algo_of(agent)
+        if args.train:
+            records = train_seeds(args, agent)
+            for r in records:
+                print(f"[{agent} seed {r['seed']}] {r['timesteps']} steps, {r['wall_time_s']} s, "
+                      f"held-out return {r['final_eval']['mean_reward']:.1f}, plateau "
+                      f"{r['plateau'].get('relative_improvement')}")
+        if args.ship_to is not None:
+            ship(agent, args.ship_from or args.run_dir / agent, args.ship_to)
+        print(f"[{agent}] runs: {(args.ship_from or args.run_dir / agent).resolve()}")
     return 0
 
 
 if __name__ == "__main__":
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
     raise SystemExit(main())

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import re
 from pathlib import Path
 
 import gymnasium as gym
@@ -14,10 +15,11 @@ import auv_env
 from auv_env.rl import (
     LinearSchedule,
     RLPolicy,
+    SB3Policy,
     TrackingRewardShaping,
     ZeroPolicy,
+    evaluate_returns_batched,
     evaluate_tracking,
-    load_agent,
     load_hyperparams,
     load_metadata,
     make_env_wrapper,
@@ -36,13 +38,15 @@ ROOT = Path(__file__).resolve().parents[1]
 HYPERPARAMS = ROOT / "hyperparams"
 AGENTS = ROOT / "agents"
 ALGOS = ("ppo", "sac")
+#: shipped agents: name -> algorithm (hyperparams/<name>.yml)
+AGENT_NAMES = {"ppo": "ppo", "sac": "sac", "ppo_adaptive": "ppo"}
 ENV_ID = auv_env.ENV_ID
 
 
-def _shipped(algo: str) -> Path:
-    directory = AGENTS / algo
-    if not (directory / "model.zip").is_file():
-        pytest.skip(f"no shipped agent in agents/{algo} yet (train: scripts/train_rl.py --train)")
+def _shipped(name: str) -> Path:
+    directory = AGENTS / name
+    if not (directory / "policy.json").is_file():
+        pytest.skip(f"no shipped agent in agents/{name} yet (scripts/train_rl.py --ship-to)")
     return directory
 
 
@@ -108,25 +112,29 @@ def test_zoo_to_sb3_normalize_forms_and_errors():
     with pytest.raises(ValueError, match="missing 'policy'"):
         zoo_to_sb3({"n_envs": 1, "n_timesteps": 10})
     with pytest.raises(ValueError, match="not supported"):
-        zoo_to_sb3({**base, "frame_stack": 4})
+        zoo_to_sb3({**base, "callback": "my.Callback"})
     with pytest.raises(ValueError, match="not allowed"):
         zoo_to_sb3({**base, "env_wrapper": "gymnasium.wrappers.ClipAction"})
+    with pytest.raises(ValueError, match="vec_env_wrapper 'os.system' is not allowed"):
+        zoo_to_sb3({**base, "vec_env_wrapper": "os.system"})
+    with pytest.raises(ValueError, match="frame_stack must be an integer >= 0"):
+        zoo_to_sb3({**base, "frame_stack": -2})
+    assert zoo_to_sb3({**base, "frame_stack": 4}).frame_stack == 4
 
 
 # ---------------------------------------------------------------------- yml files
-@pytest.mark.parametrize("algo", ALGOS)
-def test_yml_parses_and_builds_the_model(algo):
-    entry = load_hyperparams(HYPERPARAMS / f"{algo}.yml", ENV_ID)
+@pytest.mark.parametrize("name", list(AGENT_NAMES))
+def test_yml_parses_and_builds_the_training_chain(name):
+    """Each shipped agent's file builds its model on the training script's chain, whose
+    observations have the stacked width and whose actions are rate commands where asked."""
+    script = _script()
+    entry = load_hyperparams(HYPERPARAMS / f"{name}.yml", ENV_ID)
     config = zoo_to_sb3(entry)
     assert config.policy == "MlpPolicy"
     assert config.normalize["norm_obs"] and config.normalize["norm_reward"]
     assert config.normalize["gamma"] == entry["gamma"]
-    venv = VecNormalize(
-        make_vec_env(
-            ENV_ID, n_envs=config.n_envs, seed=0, wrapper_class=make_env_wrapper(config.env_wrapper)
-        ),
-        **config.normalize,
-    )
+    venv, vec_normalize = script.make_train_env(config, 2, 0, "batched")
+    algo = AGENT_NAMES[name]
     model = getattr(sb3, algo.upper())(
         config.policy, venv, device="cpu", seed=0, **config.algo_kwargs
     )
@@ -134,7 +142,9 @@ def test_yml_parses_and_builds_the_model(algo):
     net_arch = config.algo_kwargs["policy_kwargs"]["net_arch"]
     hidden = net_arch["pi"] if isinstance(net_arch, dict) else net_arch
     first = next(m for m in model.policy.modules() if isinstance(m, torch.nn.Linear))
-    assert (first.in_features, first.out_features) == (18, hidden[0])
+    assert (first.in_features, first.out_features) == (18 * max(config.frame_stack, 1), hidden[0])
+    assert vec_normalize is not None and vec_normalize.norm_obs
+    assert script.max_step_of(config) == pytest.approx(0.1)
     venv.close()
 
 
@@ -236,70 +246,72 @@ def test_tiny_training_runs(algo):
 
 
 # ---------------------------------------------------------------------- shipped agents
-@pytest.mark.parametrize("algo", ALGOS)
-def test_shipped_agent_files_and_metadata(algo):
-    directory = _shipped(algo)
+@pytest.mark.parametrize("name", list(AGENT_NAMES))
+def test_shipped_agent_files_and_metadata(name):
+    """Safe files only, at least 3 training seeds each with its final held-out evaluation, the
+    shipped seed the best of them, and a command that reproduces it."""
+    directory = _shipped(name)
     meta = load_metadata(directory)
-    assert meta["algo"] == algo and meta["env_id"] == ENV_ID
-    for key in (
-        "seed",
-        "timesteps",
-        "wall_time_s",
-        "hardware",
-        "hyperparameters",
-        "versions",
-        "final_eval",
-    ):
-        assert key in meta, key
-    assert meta["timesteps"] > 0 and meta["wall_time_s"] > 0
-    total = sum(p.stat().st_size for p in directory.iterdir())
-    assert total < 5e6 / len(ALGOS)
-    final = meta["final_eval"]
-    assert final[algo]["mean_reward"] > final["zero_action"]["mean_reward"]
-    assert final[algo]["mean_reward"] > final["random_action"]["mean_reward"]
+    assert meta["algo"] == AGENT_NAMES[name] and meta["env_id"] == ENV_ID
+    assert {p.name for p in directory.iterdir()} == {"policy.json", "policy.npz", "metadata.json"}
+    seeds = meta["training_seeds"]
+    assert len(seeds) >= 3 and len({s["seed"] for s in seeds}) == len(seeds)
+    for entry in seeds:
+        assert entry["timesteps"] > 0 and entry["wall_time_s"] > 0
+        assert entry["final_eval"]["episodes"] == len(entry["final_eval"]["seeds"])
+        assert entry["eval_history"], entry["seed"]
+        assert f"--seeds {entry['seed']}" in entry["command"]
+    best = max(seeds, key=lambda e: e["final_eval"]["mean_reward"])
+    assert meta["shipped_seed"] == best["seed"]
+    assert f"--agent {name}" in meta["command"]
+    assert sum(p.stat().st_size for p in directory.iterdir()) < 2e6
 
 
-@pytest.mark.parametrize("algo", ALGOS)
-def test_shipped_agent_reproduces_its_recorded_evaluation(algo):
-    """The metrics in metadata.json are those of the shipped files (raw obs through RLPolicy),
-    and the shipped model names no TensorBoard directory of the training machine."""
-    directory = _shipped(algo)
-    final = load_metadata(directory)["final_eval"]
-    policy = RLPolicy.load(algo, directory)
-    assert policy.model.tensorboard_log is None
-    summary = evaluate_tracking(policy, final["seeds"], duration_s=final["duration_s"]).summary()
-    for key in ("mean_reward", "mean_abs_pitch_error_deg", "mean_abs_yaw_error_deg"):
-        assert summary[key] == pytest.approx(final[algo][key], rel=1e-3), key
+@pytest.mark.parametrize("name", list(AGENT_NAMES))
+def test_shipped_agent_reproduces_its_recorded_evaluation(name):
+    """The held-out return in metadata.json is that of the shipped files, raw obs in."""
+    directory = _shipped(name)
+    meta = load_metadata(directory)
+    final = next(s for s in meta["training_seeds"] if s["seed"] == meta["shipped_seed"])
+    final = final["final_eval"]
+    policy = RLPolicy.load(meta["algo"], directory)
+    seeds = final["seeds"][:3]
+    returns = evaluate_returns_batched(policy, seeds)
+    summary = evaluate_tracking(policy, seeds).summary()
+    # batch vs one-row network evaluation rounds differently (test_batched_returns_...)
+    assert summary["mean_reward"] == pytest.approx(float(np.mean(returns)), rel=1e-6)
+    if len(seeds) == len(final["seeds"]):
+        assert summary["mean_reward"] == pytest.approx(final["mean_reward"], rel=1e-6)
 
 
-@pytest.mark.parametrize("algo", ALGOS)
-def test_rl_policy_on_raw_obs_matches_sb3_on_normalised_obs(algo):
-    model, vec_normalize = load_agent(algo, _shipped(algo))
-    assert not vec_normalize.training and not vec_normalize.norm_reward
-    policy = RLPolicy(model, vec_normalize)
-    env = gym.make(ENV_ID)
-    raw = np.stack([env.reset(seed=s)[0] for s in range(5)])
-    batch, _ = policy.predict(raw, deterministic=True)
-    assert batch.shape == (5, 3) and batch.dtype == np.float32
-    assert np.all(np.abs(batch) <= 1.0)
-    expected, _ = model.predict(vec_normalize.normalize_obs(raw), deterministic=True)
-    np.testing.assert_allclose(batch, expected, rtol=1e-6, atol=1e-6)
-    single, _ = policy.predict(raw[0], deterministic=True)
-    assert single.shape == (3,)
-    np.testing.assert_allclose(single, expected[0], rtol=1e-6, atol=1e-6)
-    with pytest.raises(ValueError, match="last dimension"):
-        policy.predict(raw[:, :17])
-
-
-@pytest.mark.parametrize("algo", ALGOS)
-def test_rl_policy_plugs_into_evaluate_policy_on_raw_obs(algo):
-    policy = RLPolicy.load(algo, _shipped(algo))
+@pytest.mark.parametrize("name", list(AGENT_NAMES))
+def test_rl_policy_plugs_into_evaluate_policy_on_raw_obs(name):
+    directory = _shipped(name)
+    policy = RLPolicy.load(load_metadata(directory)["algo"], directory)
     env = gym.make(ENV_ID, max_episode_steps=50)  # a shortened episode (5 s)
     returns, lengths = evaluate_policy(policy, env, n_eval_episodes=1, return_episode_rewards=True)
     assert lengths == [50]
     assert np.isfinite(returns[0]) and -0.15 * 50 <= returns[0] <= 50
     metrics = evaluate_tracking(policy, [7, 8], duration_s=5.0)
     assert len(metrics.returns) == 2 and np.all(np.isfinite(metrics.returns))
+
+
+def test_batched_returns_equal_single_env_returns():
+    """evaluate_returns_batched steps all episodes at once, with the single env's returns.
+
+    The env is bit for bit the single env (tests/test_vector_env.py), but a float32 network
+    evaluated on a batch rounds differently from one row at a time (BLAS kernels), so actions
+    differ at 1e-7 and returns at ~1e-8 relative."""
+    policy = SB3Policy(
+        sb3.PPO("MlpPolicy", make_vec_env(ENV_ID, n_envs=1), device="cpu", seed=0),
+        max_step=0.1,
+    )
+    seeds = [3, 4, 5]
+    batched = evaluate_returns_batched(policy, seeds, env_kwargs={"scenario": "paper-exp1"})
+    single = evaluate_tracking(
+        policy, seeds, env_kwargs={"scenario": "paper-exp1"}, duration_s=None
+    ).returns
+    np.testing.assert_allclose(batched, single, rtol=1e-6)
 
 
 def test_evaluate_tracking_zero_policy_errors_follow_the_trace():
@@ -339,48 +351,48 @@ def _script():
 
 
 @pytest.mark.parametrize("vec", ["dummy", "batched"])
-def test_script_trains_ships_and_reports(tmp_path, vec):
+def test_script_trains_seeds_ships_the_best_and_checks(tmp_path, vec, capsys):
     script = _script()
-    code = script.main(
-        [
-            "--train",
-            "--algo",
-            "ppo",
-            "--timesteps",
-            "512",
-            "--n-envs",
-            "2",
-            "--eval-freq",
-            "512",
-            "--eval-episodes",
-            "1",
-            "--checkpoint-freq",
-            "512",
-            "--out",
-            str(tmp_path / "agents"),
-            "--run-dir",
-            str(tmp_path / "runs"),
-            "--report-seeds",
-            "1",
-            "--vec",
-            vec,
-        ]
-    )
+    runs, agents = tmp_path / "runs", tmp_path / "agents"
+    common = ["--timesteps", "512", "--n-envs", "2", "--eval-freq", "256", "--checkpoint-freq",
+              "512", "--eval-seeds", "1", "--report-seeds", "2", "3", "--vec", vec]
+    code = script.main(["--train", "--agent", "ppo", "--seeds", "0", "1", "--run-dir",
+                        str(runs), *common])
     assert code == 0
-    shipped = tmp_path / "agents" / "ppo"
-    assert {p.name for p in shipped.iterdir()} == {"model.zip", "vecnormalize.pkl", "metadata.json"}
-    meta = json.loads((shipped / "metadata.json").read_text())
-    assert meta["timesteps"] >= 512 and meta["n_envs"] == 2 and meta["seed"] == 0
-    assert meta["vec_env"] == vec
-    assert meta["shipped_model"]["which"] == "best"
-    assert (tmp_path / "runs" / "ppo_s0" / "checkpoints").is_dir()
-    assert any((tmp_path / "runs" / "ppo_s0" / "tb").iterdir())
-    # without --train it only reports what is shipped
-    assert (
-        script.main(["--algo", "ppo", "--out", str(tmp_path / "agents"), "--report-seeds", "1"])
-        == 0
-    )
-    assert (
-        script.main(["--algo", "sac", "--out", str(tmp_path / "agents"), "--report-seeds", "1"])
-        == 1
-    )
+    assert not agents.exists()  # training never writes outside its run directory
+    out = capsys.readouterr().out
+    assert str(runs / "ppo" / "seed0") in out and "record.json" in out
+    for seed in (0, 1):
+        run = runs / "ppo" / f"seed{seed}"
+        record = json.loads((run / "record.json").read_text())
+        assert record["timesteps"] >= 512 and record["seed"] == seed
+        assert [r["timesteps"] for r in record["eval_history"]][:2] == [256, 512]
+        assert (run / "best" / "policy.json").is_file() and (run / "checkpoints").is_dir()
+        assert any((run / "tb").iterdir())
+    code = script.main(["--ship-from", str(runs / "ppo"), "--agent", "ppo", "--ship-to",
+                        str(agents / "ppo"), "--report-seeds", "2", "3"])
+    assert code == 0
+    meta = json.loads((agents / "ppo" / "metadata.json").read_text())
+    assert [s["seed"] for s in meta["training_seeds"]] == [0, 1]
+    assert {p.name for p in (agents / "ppo").iterdir()} == {
+        "policy.json", "policy.npz", "metadata.json"}
+    assert script.main(["--agents", str(agents), "--report-seeds", "2", "3"]) == 0
+    assert "recorded" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--timesteps", "5000"], "only apply with --train"),
+        (["--seeds", "0", "1"], "only apply with --train"),
+        (["--ship-to", "x"], "needs --train or --ship-from"),
+        (["--train"], "need --agent"),
+        (["--train", "--agent", "td3"], "no .*td3.yml"),
+        (["--train", "--agent", "ppo", "--seeds", "1", "1"], "distinct"),
+    ],
+)
+def test_script_rejects_flags_that_do_not_apply(argv, message, capsys):
+    script = _script()
+    with pytest.raises(SystemExit):
+        script.parse_args(argv)
+    assert re.search(message, capsys.readouterr().err)

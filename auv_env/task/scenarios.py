@@ -7,6 +7,8 @@ buoyancy schedule and the initial condition. All randomness comes from the gener
 
 from __future__ import annotations
 
+import math
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
@@ -15,7 +17,7 @@ from auv_env.task.schedules import PiecewiseConstant, wrap_angle
 
 __all__ = ["SCENARIOS", "Scenario", "make_scenario"]
 
-SCENARIOS = ("paper-exp1", "paper-exp2", "random")
+SCENARIOS = ("paper-exp1", "paper-exp2", "random", "random-2pct")
 
 #: Paper sec IV-C: pitch commands alternate +-5 deg, yaw +-10 deg, 1.5 m/s, buoyancy +1 % -> -1 %
 #: at 650 s in experiment 2. The paper does not give the switching times or the total length;
@@ -31,6 +33,11 @@ RANDOM_YAW_STEP_DEG = 60.0
 RANDOM_DWELL_S = (10.0, 40.0)
 RANDOM_BUOYANCY_LIMIT = 0.01
 RANDOM_EVENT_RATE_PER_S = 1.0 / 200.0
+#: ``random-2pct``: the domain-randomised training task of the adaptive RL agent. The same
+#: commands as ``random``, buoyancy within +-2 % (the comparison's ``buoyancy-2pct`` range) and
+#: twice the event rate, so that most episodes hold at least one mid-episode change.
+WIDE_BUOYANCY_LIMIT = 0.02
+WIDE_EVENT_RATE_PER_S = 2.0 / 200.0
 
 
 @dataclass(frozen=True)
@@ -94,8 +101,18 @@ def _random_steps(rng: np.random.Generator, duration: float, draw) -> tuple[np.n
     return np.array(times), np.array(values)
 
 
-def random_scenario(rng: np.random.Generator, duration: float = RANDOM_DURATION_S) -> Scenario:
-    """Seeded random step commands and buoyancy events within the practical envelope."""
+def random_scenario(
+    rng: np.random.Generator,
+    duration: float = RANDOM_DURATION_S,
+    buoyancy_limit: float = RANDOM_BUOYANCY_LIMIT,
+    event_rate_per_s: float = RANDOM_EVENT_RATE_PER_S,
+    name: str = "random",
+) -> Scenario:
+    """Seeded random step commands and buoyancy events within the practical envelope.
+
+    :param buoyancy_limit: buoyancy fractions are drawn from U(-limit, limit)
+    :param event_rate_per_s: Poisson rate of mid-episode buoyancy changes (1/s)
+    """
     heading = float(rng.uniform(-np.pi, np.pi))
     pitch_limit = np.deg2rad(RANDOM_PITCH_LIMIT_DEG)
     yaw_step = np.deg2rad(RANDOM_YAW_STEP_DEG)
@@ -109,15 +126,13 @@ def random_scenario(rng: np.random.Generator, duration: float = RANDOM_DURATION_
     )
     roll = (np.array([0.0]), np.array([0.0]))
     commands = _merge_commands(duration, [roll, pitch, yaw])
-    n_events = rng.poisson(RANDOM_EVENT_RATE_PER_S * duration)
+    n_events = rng.poisson(event_rate_per_s * duration)
     event_times = np.sort(rng.uniform(0.1 * duration, 0.9 * duration, size=n_events))
     event_times = np.unique(np.round(event_times, 1))
-    fractions = rng.uniform(
-        -RANDOM_BUOYANCY_LIMIT, RANDOM_BUOYANCY_LIMIT, size=event_times.size + 1
-    )
+    fractions = rng.uniform(-buoyancy_limit, buoyancy_limit, size=event_times.size + 1)
     buoyancy = PiecewiseConstant(np.concatenate([[0.0], event_times]), fractions.reshape(-1, 1))
     offset = tuple(float(x) for x in rng.uniform(-np.deg2rad(2.0), np.deg2rad(2.0), size=2))
-    return Scenario("random", duration, commands, buoyancy, heading, offset)
+    return Scenario(name, duration, commands, buoyancy, heading, offset)
 
 
 _OPTION_KEYS = ("scenario", "duration_s", "commands", "buoyancy", "initial_heading")
@@ -137,19 +152,53 @@ def make_scenario(name: str, rng: np.random.Generator, options: dict | None = No
     name = options.get("scenario", name)
     if name not in SCENARIOS:
         raise ValueError(f"scenario={name!r} is not known; valid scenarios: {list(SCENARIOS)}")
-    base = paper_scenario(name) if name.startswith("paper") else random_scenario(rng)
-    duration = float(options.get("duration_s", base.duration_s))
-    if not (np.isfinite(duration) and duration > 0):
+    if name.startswith("paper"):
+        base = paper_scenario(name)
+    elif name == "random-2pct":
+        base = random_scenario(
+            rng, buoyancy_limit=WIDE_BUOYANCY_LIMIT, event_rate_per_s=WIDE_EVENT_RATE_PER_S, name=name
+        )
+    else:
+        base = random_scenario(rng)
+    duration = _real_option(options, "duration_s", base.duration_s)
+    if not duration > 0:
         raise ValueError(
             f"options['duration_s'] must be a positive number of seconds, got {duration!r}"
         )
     commands = base.commands
     if "commands" in options:
         commands = PiecewiseConstant.from_rows(options["commands"], 3, "commands")
+        for axis, (column, limit) in enumerate(COMMAND_LIMITS_RAD.items()):
+            worst = float(np.max(np.abs(commands.values[:, axis])))
+            if worst > limit:
+                raise ValueError(
+                    f"options['commands'] {column} commands must lie within +-{limit:.6g} rad "
+                    f"(the observation bound), got {worst!r}"
+                )
     buoyancy = base.buoyancy
     if "buoyancy" in options:
         buoyancy = PiecewiseConstant.from_rows(options["buoyancy"], 1, "buoyancy")
         if np.any(np.abs(buoyancy.values) >= 0.5):
-            raise ValueError("options['buoyancy'] fractions must lie in (-0.5, 0.5)")
-    heading = float(options.get("initial_heading", base.initial_heading))
+            raise ValueError(
+                f"options['buoyancy'] fractions must lie in (-0.5, 0.5), got "
+                f"{buoyancy.values[:, 0].tolist()}"
+            )
+    heading = _real_option(options, "initial_heading", base.initial_heading)
     return Scenario(name, duration, commands, buoyancy, heading, base.initial_attitude_offset)
+
+
+#: |roll| and |pitch| command limits (the observation bounds of roll_cmd, pitch_cmd); the yaw
+#: command may be any finite angle (it is wrapped).
+COMMAND_LIMITS_RAD = {"roll": np.pi, "pitch": np.pi / 2}
+
+
+def _real_option(options: dict, key: str, default: float) -> float:
+    """``options[key]`` as a finite float (``default`` if absent); a ValueError naming the key
+    otherwise (bool and str are not numbers)."""
+    value = options.get(key, default)
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        raise ValueError(f"options[{key!r}] must be a real number, got {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ValueError(f"options[{key!r}] must be finite, got {value!r}")
+    return value

@@ -1,0 +1,400 @@
+"""A safe, torch-free file format for trained agents, and its numpy forward pass.
+
+An SB3 ``model.zip`` holds cloudpickled fields and ``vecnormalize.pkl`` is a pickle: loading
+either runs whatever code the file carries. A shipped agent is therefore stored as plain data:
+
+* ``policy.json``: the format version, the algorithm, the layer list (activation of each layer),
+  the output squashing, the observation normalisation (clip and epsilon), the frame stack, the
+  action transform, and the SHA-256 of ``policy.npz``;
+* ``policy.npz``: the actor's weights and biases (``layer<i>_weight``, ``layer<i>_bias``) and the
+  observation statistics (``obs_mean``, ``obs_var``), read with ``allow_pickle=False``.
+
+The deterministic action is computed exactly as stable-baselines3's ``predict`` does it:
+
+.. math:: x = \\mathrm{clip}((o - \\mu) / \\sqrt{\\sigma^2 + \\epsilon}, \\pm c), \\quad
+          h_{i+1} = g_i(W_i h_i + b_i), \\quad a = \\tanh(h_L)\\ \\text{(squashed policies)}
+
+with the frame stack (SB3's ``VecFrameStack``, outside ``VecNormalize``: the newest normalised
+observation last, zeros before the episode's first) as the policy's explicit ``state``, and
+then the action transform (``"none"`` or ``"incremental"``, see
+:func:`auv_env.rl.incremental_action`). Reading a file imports neither torch nor pickle.
+:func:`export_sb3` (which needs torch) writes the format from an SB3 model.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "FORMAT_VERSION",
+    "NumpyPolicy",
+    "PolicyFileError",
+    "export_sb3",
+    "load_policy_file",
+]
+
+FORMAT_VERSION = 1
+JSON_FILE, WEIGHTS_FILE = "policy.json", "policy.npz"
+#: Elementwise activations the forward pass knows (torch module name -> numpy function).
+ACTIVATIONS = {
+    "identity": lambda x: x,
+    "tanh": np.tanh,
+    "relu": lambda x: np.maximum(x, 0.0),
+    "elu": lambda x: np.where(x > 0, x, np.expm1(np.minimum(x, 0.0))),
+    "leaky_relu": lambda x: np.where(x > 0, x, 0.01 * x),
+    "silu": lambda x: x / (1.0 + np.exp(-x)),
+}
+_TORCH_ACTIVATIONS = {
+    "Tanh": "tanh",
+    "ReLU": "relu",
+    "ELU": "elu",
+    "LeakyReLU": "leaky_relu",
+    "SiLU": "silu",
+}
+ACTION_TRANSFORMS = ("none", "incremental")
+
+
+class PolicyFileError(ValueError):
+    """A policy file is missing, malformed, or does not match its checksum."""
+
+
+@dataclass(frozen=True)
+class Layer:
+    """One affine layer followed by an activation (and an optional clip, SAC's Hardtanh)."""
+
+    weight: np.ndarray  # (out, in)
+    bias: np.ndarray  # (out,)
+    activation: str  # a key of ACTIVATIONS
+    clip: float | None = None  # clip the output to [-clip, clip] after the activation
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        y = ACTIVATIONS[self.activation](x @ self.weight.T + self.bias)
+        return y if self.clip is None else np.clip(y, -self.clip, self.clip)
+
+
+class NumpyPolicy:
+    """A trained actor as numpy arrays, with the SB3 ``predict`` interface on RAW observations.
+
+    :param layers: the actor network, input first
+    :param obs_mean: VecNormalize running mean (obs_dim,), or None (no normalisation)
+    :param obs_var: VecNormalize running variance (obs_dim,)
+    :param clip_obs: VecNormalize ``clip_obs``
+    :param epsilon: VecNormalize ``epsilon``
+    :param squash: apply tanh to the network output (PPO with squash_output, SAC)
+    :param frame_stack: number of stacked normalised observations (0 or 1: none)
+    :param action_transform: ``"none"`` or ``"incremental"``
+    :param max_step: the incremental transform's largest change per step
+    :param algo: for messages and metadata only
+    """
+
+    def __init__(
+        self,
+        layers: list[Layer],
+        obs_mean: np.ndarray | None,
+        obs_var: np.ndarray | None,
+        clip_obs: float = 10.0,
+        epsilon: float = 1e-8,
+        squash: bool = True,
+        frame_stack: int = 0,
+        action_transform: str = "none",
+        max_step: float | None = None,
+        algo: str = "",
+    ) -> None:
+        if action_transform not in ACTION_TRANSFORMS:
+            raise PolicyFileError(
+                f"action_transform={action_transform!r} is not known; allowed: {ACTION_TRANSFORMS}"
+            )
+        if action_transform == "incremental" and not (max_step and max_step > 0):
+            raise PolicyFileError(f"the incremental transform needs max_step > 0, got {max_step!r}")
+        self.layers = list(layers)
+        self.obs_mean, self.obs_var = obs_mean, obs_var
+        self.clip_obs, self.epsilon, self.squash = float(clip_obs), float(epsilon), bool(squash)
+        self.frame_stack = int(frame_stack)
+        self.action_transform, self.max_step, self.algo = action_transform, max_step, algo
+        self.input_dim = int(self.layers[0].weight.shape[1])
+        self.obs_dim = self.input_dim // max(self.frame_stack, 1)
+        self.action_dim = int(self.layers[-1].weight.shape[0])
+        if self.obs_dim * max(self.frame_stack, 1) != self.input_dim:
+            raise PolicyFileError(
+                f"network input {self.input_dim} is not frame_stack={self.frame_stack} times "
+                "an observation size"
+            )
+        if obs_mean is not None and (obs_mean.shape != (self.obs_dim,) or obs_var is None):
+            raise PolicyFileError(
+                f"obs_mean shape {obs_mean.shape} does not match the observation size "
+                f"{self.obs_dim} (or obs_var is missing)"
+            )
+        self._obs_std = None if obs_var is None else np.sqrt(obs_var + self.epsilon)
+
+    # ------------------------------------------------------------------ forward pass
+    def normalize(self, observation: np.ndarray) -> np.ndarray:
+        """Raw observations (n, obs_dim) as the network saw them (before stacking)."""
+        if self.obs_mean is None:
+            return observation
+        scaled = (observation - self.obs_mean) / self._obs_std
+        return np.clip(scaled, -self.clip_obs, self.clip_obs)
+
+    def network(self, x: np.ndarray) -> np.ndarray:
+        """The deterministic action in the agent's own space (before the action transform)."""
+        for layer in self.layers:
+            x = layer(x)
+        return np.tanh(x) if self.squash else np.clip(x, -1.0, 1.0)
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: np.ndarray | None = None,
+        episode_start: Any = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, np.ndarray | None]:
+        """Actions in [-1, 1]^3 for one (obs_dim,) or a batch (n, obs_dim) of raw observations.
+
+        ``state`` is the frame stack (n, frame_stack * obs_dim) for stacked policies, else None;
+        ``episode_start`` (bool or (n,) bools) restarts it. Only deterministic actions exist.
+
+        :raises ValueError: wrong shape, non-finite observation, or ``deterministic=False``
+        """
+        if not deterministic:
+            raise ValueError(
+                "deterministic=False: a policy file holds only the deterministic actor"
+            )
+        obs = np.asarray(observation, dtype=np.float64)
+        single = obs.ndim == 1
+        obs = obs[None, :] if single else obs
+        if obs.ndim != 2 or obs.shape[1] != self.obs_dim:
+            raise ValueError(
+                f"observation must have shape ({self.obs_dim},) or (n, {self.obs_dim}), "
+                f"got {np.shape(observation)}"
+            )
+        if not np.all(np.isfinite(obs)):
+            raise ValueError("observation holds NaN or inf; the policy needs finite observations")
+        x = self.normalize(obs)
+        if self.frame_stack > 1:
+            state = self._stack(x, state, episode_start)
+            x = state
+        action = self.network(x)
+        if self.action_transform == "incremental":
+            from auv_env.rl import incremental_action
+
+            action = incremental_action(obs, action, self.max_step)
+        action = action.astype(np.float32)
+        return (action[0] if single else action), (state if self.frame_stack > 1 else None)
+
+    def _stack(self, x: np.ndarray, state: Any, episode_start: Any) -> np.ndarray:
+        n, width = x.shape[0], self.input_dim
+        starts = np.zeros(n, dtype=bool) if episode_start is None else _bools(episode_start, n)
+        if state is None:
+            stack, starts = np.zeros((n, width)), np.ones(n, dtype=bool)
+        else:
+            stack = np.asarray(state, dtype=np.float64)
+            if stack.shape != (n, width):
+                raise ValueError(f"state must have shape ({n}, {width}), got {stack.shape}")
+            stack = np.roll(stack, -self.obs_dim, axis=1)
+        stack[starts] = 0.0
+        stack[:, -self.obs_dim :] = x
+        return stack
+
+    # ------------------------------------------------------------------ files
+    def save(self, directory: str | Path) -> Path:
+        """Write ``policy.json`` and ``policy.npz`` into ``directory``; returns the json path."""
+        directory = Path(directory)
+        directory.mkdir(parents=True, exist_ok=True)
+        arrays: dict[str, np.ndarray] = {}
+        layers = []
+        for i, layer in enumerate(self.layers):
+            arrays[f"layer{i}_weight"] = np.asarray(layer.weight, dtype=np.float32)
+            arrays[f"layer{i}_bias"] = np.asarray(layer.bias, dtype=np.float32)
+            layers.append({"activation": layer.activation, "clip": layer.clip})
+        if self.obs_mean is not None:
+            arrays["obs_mean"], arrays["obs_var"] = self.obs_mean, self.obs_var
+        weights_path = directory / WEIGHTS_FILE
+        with open(weights_path, "wb") as stream:
+            np.savez(stream, **arrays)
+        spec = {
+            "format": "auv-policy",
+            "format_version": FORMAT_VERSION,
+            "algo": self.algo,
+            "layers": layers,
+            "squash": self.squash,
+            "normalize_obs": self.obs_mean is not None,
+            "clip_obs": self.clip_obs,
+            "epsilon": self.epsilon,
+            "frame_stack": self.frame_stack,
+            "action_transform": self.action_transform,
+            "max_step": self.max_step,
+            "weights_sha256": _sha256(weights_path),
+        }
+        json_path = directory / JSON_FILE
+        json_path.write_text(json.dumps(spec, indent=2) + "\n", encoding="utf-8")
+        return json_path
+
+
+def load_policy_file(directory: str | Path) -> NumpyPolicy:
+    """Read ``policy.json`` + ``policy.npz`` from ``directory`` (no torch, no pickle).
+
+    :raises PolicyFileError: a file is missing, malformed or fails its checksum
+    """
+    directory = Path(directory)
+    json_path, weights_path = directory / JSON_FILE, directory / WEIGHTS_FILE
+    for path in (json_path, weights_path):
+        if not path.is_file():
+            raise PolicyFileError(f"{path} does not exist; a policy directory holds both "
+                                  f"{JSON_FILE} and {WEIGHTS_FILE}")
+    try:
+        spec = json.loads(json_path.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise PolicyFileError(f"{json_path} is not valid JSON: {err}") from err
+    if not isinstance(spec, dict) or spec.get("format") != "auv-policy":
+        raise PolicyFileError(f"{json_path} is not an auv-policy file")
+    if spec.get("format_version") != FORMAT_VERSION:
+        raise PolicyFileError(
+            f"{json_path}: format_version={spec.get('format_version')!r}, this package reads "
+            f"{FORMAT_VERSION}"
+        )
+    digest = _sha256(weights_path)
+    if spec.get("weights_sha256") != digest:
+        raise PolicyFileError(f"{weights_path} does not match the checksum in {json_path}")
+    try:
+        with np.load(weights_path, allow_pickle=False) as data:
+            arrays = {key: np.array(data[key]) for key in data.files}
+        layers = [
+            Layer(
+                arrays[f"layer{i}_weight"].astype(np.float64),
+                arrays[f"layer{i}_bias"].astype(np.float64),
+                _activation(item["activation"]),
+                None if item.get("clip") is None else float(item["clip"]),
+            )
+            for i, item in enumerate(spec["layers"])
+        ]
+        normalize = bool(spec["normalize_obs"])
+        return NumpyPolicy(
+            layers,
+            arrays["obs_mean"].astype(np.float64) if normalize else None,
+            arrays["obs_var"].astype(np.float64) if normalize else None,
+            clip_obs=float(spec["clip_obs"]),
+            epsilon=float(spec["epsilon"]),
+            squash=bool(spec["squash"]),
+            frame_stack=int(spec["frame_stack"]),
+            action_transform=str(spec["action_transform"]),
+            max_step=None if spec["max_step"] is None else float(spec["max_step"]),
+            algo=str(spec.get("algo", "")),
+        )
+    except PolicyFileError:
+        raise
+    except (KeyError, TypeError, ValueError, IndexError, OSError) as err:
+        raise PolicyFileError(f"{directory}: malformed policy file ({type(err).__name__}: {err})")
+
+
+def _activation(name: Any) -> str:
+    if name not in ACTIVATIONS:
+        raise PolicyFileError(f"activation {name!r} is not known; allowed: {sorted(ACTIVATIONS)}")
+    return str(name)
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _bools(value: Any, n: int) -> np.ndarray:
+    flags = np.asarray(value)
+    if flags.dtype != np.bool_:
+        raise ValueError(f"episode_start must be bool or an array of bools, got {value!r}")
+    return np.broadcast_to(flags.reshape(-1), (n,)).copy() if flags.size in (1, n) else flags
+
+
+# ---------------------------------------------------------------------- export from SB3
+def export_sb3(
+    model: Any,
+    vec_normalize: Any | None = None,
+    *,
+    frame_stack: int = 0,
+    action_transform: str = "none",
+    max_step: float | None = None,
+) -> NumpyPolicy:
+    """The deterministic actor of an SB3 PPO or SAC model as a :class:`NumpyPolicy`.
+
+    Supported: ``MlpPolicy`` with a flatten feature extractor, Gaussian or gSDE actions, with
+    or without tanh squashing (PPO) and SAC's squashed actor (including gSDE's Hardtanh clip
+    of the mean). Needs torch.
+
+    :param model: a stable-baselines3 PPO or SAC
+    :param vec_normalize: the VecNormalize the model trained with (statistics are copied)
+    :param frame_stack: the ``VecFrameStack`` n_stack outside VecNormalize (0: none)
+    :param action_transform: ``"none"`` or ``"incremental"`` (the VecIncrementalAction used)
+    :param max_step: the incremental transform's max_step
+    """
+    import torch.nn as nn
+    from stable_baselines3.common.torch_layers import FlattenExtractor
+
+    name = type(model).__name__.lower()
+    policy = model.policy
+    if name == "ppo":
+        extractor = policy.pi_features_extractor
+        modules = list(policy.mlp_extractor.policy_net) + [policy.action_net]
+        squash = bool(policy.squash_output)
+    elif name == "sac":
+        extractor = policy.actor.features_extractor
+        mu = policy.actor.mu
+        modules = list(policy.actor.latent_pi) + (list(mu) if isinstance(mu, nn.Sequential) else [mu])
+        squash = True
+    else:
+        raise ValueError(f"model of type {type(model).__name__} is not supported; use PPO or SAC")
+    if not isinstance(extractor, FlattenExtractor):
+        raise ValueError(
+            f"feature extractor {type(extractor).__name__} is not supported; use MlpPolicy"
+        )
+    layers = _layers(modules, nn)
+    mean = var = None
+    clip_obs, epsilon = 10.0, 1e-8
+    if vec_normalize is not None and vec_normalize.norm_obs:
+        mean = np.array(vec_normalize.obs_rms.mean, dtype=np.float64)
+        var = np.array(vec_normalize.obs_rms.var, dtype=np.float64)
+        clip_obs, epsilon = float(vec_normalize.clip_obs), float(vec_normalize.epsilon)
+    return NumpyPolicy(
+        layers,
+        mean,
+        var,
+        clip_obs=clip_obs,
+        epsilon=epsilon,
+        squash=squash,
+        frame_stack=frame_stack,
+        action_transform=action_transform,
+        max_step=max_step,
+        algo=name,
+    )
+
+
+def _layers(modules: list[Any], nn: Any) -> list[Layer]:
+    """Fold a torch Sequential's Linear / activation / Hardtanh modules into :class:`Layer`s."""
+    layers: list[Layer] = []
+    for module in modules:
+        if isinstance(module, nn.Linear):
+            layers.append(
+                Layer(
+                    module.weight.detach().cpu().numpy().astype(np.float64),
+                    module.bias.detach().cpu().numpy().astype(np.float64),
+                    "identity",
+                )
+            )
+        elif not layers:
+            raise ValueError(f"the actor starts with {type(module).__name__}, not a Linear layer")
+        elif isinstance(module, nn.Hardtanh):
+            if module.min_val != -module.max_val:
+                raise ValueError(f"asymmetric Hardtanh {module} is not supported")
+            last = layers[-1]
+            layers[-1] = Layer(last.weight, last.bias, last.activation, float(module.max_val))
+        elif type(module).__name__ in _TORCH_ACTIVATIONS:
+            last = layers[-1]
+            if last.activation != "identity":
+                raise ValueError(f"two activations in a row ({type(module).__name__})")
+            activation = _TORCH_ACTIVATIONS[type(module).__name__]
+            layers[-1] = Layer(last.weight, last.bias, activation, last.clip)
+        else:
+            raise ValueError(f"actor module {type(module).__name__} is not supported")
+    return layers

@@ -1,0 +1,228 @@
+"""The safe agent format: numpy forward pass against SB3's predict, no torch and no pickle when
+loading, every malformed file a PolicyFileError, and the training-chain transforms (frame stack,
+incremental action) reproduced exactly."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import auv_env
+from auv_env.policy_file import PolicyFileError, load_policy_file
+from auv_env.rl import RLPolicy, incremental_action
+
+ROOT = Path(__file__).resolve().parents[1]
+ENV_ID = auv_env.ENV_ID
+
+
+def _raw_observations(n: int = 64, seed: int = 0) -> np.ndarray:
+    """Observations of a real episode under random fins (every entry varies)."""
+    env = gym.make(ENV_ID)
+    obs, _ = env.reset(seed=seed)
+    rng = np.random.default_rng(seed)
+    rows = []
+    for _ in range(n):
+        rows.append(obs)
+        obs, *_ = env.step(rng.uniform(-1, 1, 3).astype(np.float32))
+    return np.array(rows)
+
+
+# ---------------------------------------------------------------------- against SB3
+sb3 = pytest.importorskip("stable_baselines3")
+torch = pytest.importorskip("torch")
+from stable_baselines3.common.env_util import make_vec_env  # noqa: E402
+from stable_baselines3.common.vec_env import VecFrameStack, VecNormalize  # noqa: E402
+
+from auv_env.policy_file import export_sb3  # noqa: E402
+from auv_env.rl import SB3Policy  # noqa: E402
+
+torch.set_num_threads(1)
+
+CASES = {
+    "ppo-gsde-squash": ("PPO", dict(use_sde=True, policy_kwargs=dict(squash_output=True))),
+    "ppo-gaussian-clip": ("PPO", dict(policy_kwargs=dict(net_arch=[32, 16]))),
+    "ppo-relu": ("PPO", dict(policy_kwargs=dict(activation_fn=torch.nn.ReLU))),
+    "sac-gsde": ("SAC", dict(use_sde=True, buffer_size=100)),
+    "sac": ("SAC", dict(buffer_size=100, policy_kwargs=dict(net_arch=[32, 32]))),
+}
+
+
+def _randomise(model, seed: int) -> None:
+    """Weights of a trained net's scale (std 1.5 / sqrt(fan_in)), biases std 0.1: every
+    unit active and outputs spread over the action range, unlike the near-zero initial head."""
+    gen = torch.Generator().manual_seed(seed)
+    with torch.no_grad():
+        for p in model.policy.parameters():
+            scale = 1.5 / np.sqrt(p.shape[1]) if p.ndim == 2 else 0.1
+            p.copy_(torch.randn(p.shape, generator=gen) * scale)
+
+
+def _model(case: str, seed: int = 0):
+    """A model with randomised weights and VecNormalize statistics, so that no layer is
+    near zero and no output sits at the bound by construction."""
+    algo, kwargs = CASES[case]
+    venv = VecNormalize(make_vec_env(ENV_ID, n_envs=1, seed=seed))
+    model = getattr(sb3, algo)("MlpPolicy", venv, device="cpu", seed=seed, **kwargs)
+    _randomise(model, seed)
+    rng = np.random.default_rng(seed)
+    venv.obs_rms.mean = rng.normal(size=18) * 0.1
+    venv.obs_rms.var = rng.uniform(0.01, 2.0, size=18)
+    venv.training = False
+    return model, venv
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_numpy_forward_pass_matches_sb3_predict(case, tmp_path):
+    """policy.json + policy.npz reproduce SB3's deterministic predict within 1e-5 on the same
+    raw observations (normalised by the same VecNormalize)."""
+    model, venv = _model(case)
+    export_sb3(model, venv).save(tmp_path)
+    policy = load_policy_file(tmp_path)
+    raw = _raw_observations()
+    expected, _ = model.predict(venv.normalize_obs(raw.astype(np.float32)), deterministic=True)
+    actions, state = policy.predict(raw)
+    assert state is None and actions.shape == (len(raw), 3) and actions.dtype == np.float32
+    np.testing.assert_allclose(actions, expected, atol=1e-5, rtol=0)
+    assert np.std(actions) > 0.05  # a meaningful comparison, not two constant outputs
+    single, _ = policy.predict(raw[3])
+    np.testing.assert_allclose(single, expected[3], atol=1e-5, rtol=0)
+
+
+def test_frame_stack_and_incremental_action_match_the_training_chain(tmp_path):
+    """The stacked, incremental policy acts like SB3's predict inside the chain
+    VecIncrementalAction -> VecNormalize -> VecFrameStack over an episode with a reset."""
+    from auv_env.sb3_wrappers import VecIncrementalAction
+
+    venv = VecIncrementalAction(make_vec_env(ENV_ID, n_envs=1, seed=4), max_step=0.1)
+    norm = VecNormalize(venv)
+    chain = VecFrameStack(norm, 3)
+    model = sb3.PPO("MlpPolicy", chain, device="cpu", seed=0, use_sde=True,
+                    policy_kwargs=dict(squash_output=True))
+    _randomise(model, 1)
+    norm.obs_rms.mean = np.linspace(-0.1, 0.1, 18)
+    norm.obs_rms.var = np.linspace(0.05, 1.5, 18)
+    norm.training = False
+    export_sb3(model, norm, frame_stack=3, action_transform="incremental",
+               max_step=0.1).save(tmp_path)
+    policy = load_policy_file(tmp_path)
+    reference = SB3Policy(model, norm, frame_stack=3, max_step=0.1)
+    stacked = chain.reset()
+    raw = venv._obs
+    state = ref_state = None
+    start = np.array([True])
+    for step in range(60):
+        if step == 40:  # a new episode: the stack restarts
+            chain.env_method("reset", seed=9)
+            stacked = chain.reset()
+            raw, start = venv._obs, np.array([True])
+        agent_action, _ = model.predict(stacked, deterministic=True)
+        applied = incremental_action(raw, agent_action, 0.1)
+        ours, state = policy.predict(raw, state, start)
+        theirs, ref_state = reference.predict(raw, ref_state, start)
+        np.testing.assert_allclose(ours, applied, atol=1e-5, rtol=0)
+        np.testing.assert_allclose(theirs, applied, atol=1e-5, rtol=0)
+        np.testing.assert_allclose(state, stacked, atol=1e-5, rtol=0)
+        stacked, _, _, _ = chain.step(agent_action)
+        raw, start = venv._obs, np.array([False])
+
+
+def test_incremental_action_moves_at_most_max_step_from_the_applied_command():
+    raw = _raw_observations(8)
+    agent = np.array([[1, -1, 0.5]] * 8, dtype=np.float32)
+    out = incremental_action(raw, agent, 0.1)
+    np.testing.assert_allclose(out, np.clip(raw[:, 15:18] + 0.1 * agent, -1, 1), atol=1e-7)
+    # out-of-range agent actions are clipped to [-1, 1] first
+    full = np.array([[1, -1, 1]] * 8, dtype=np.float32)
+    np.testing.assert_allclose(
+        incremental_action(raw, 5 * full, 0.1), incremental_action(raw, full, 0.1), atol=1e-7
+    )
+
+
+# ---------------------------------------------------------------------- safety
+def test_loading_imports_no_torch_and_unpickles_nothing(tmp_path):
+    model, venv = _model("ppo-gsde-squash")
+    export_sb3(model, venv).save(tmp_path)
+    code = f"""
+import pickle, sys
+def refuse(*a, **k):
+    raise AssertionError("pickle used")
+pickle.load = pickle.loads = refuse
+pickle.Unpickler = refuse
+from auv_env.rl import RLPolicy
+import numpy as np
+policy = RLPolicy.load("ppo", {str(tmp_path)!r})
+action, _ = policy.predict(np.zeros(18))
+assert action.shape == (3,)
+bad = [m for m in ("torch", "stable_baselines3") if m in sys.modules]
+assert not bad, bad
+print("ok")
+"""
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          cwd=ROOT, timeout=120)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert proc.stdout.strip().endswith("ok")
+
+
+@pytest.fixture()
+def saved(tmp_path):
+    model, venv = _model("sac")
+    export_sb3(model, venv).save(tmp_path)
+    return tmp_path
+
+
+def test_tampered_weights_fail_their_checksum(saved):
+    data = bytearray((saved / "policy.npz").read_bytes())
+    data[len(data) // 2] ^= 0xFF
+    (saved / "policy.npz").write_bytes(bytes(data))
+    with pytest.raises(PolicyFileError, match="checksum"):
+        load_policy_file(saved)
+
+
+@pytest.mark.parametrize(
+    "edit, message",
+    [
+        (lambda spec: spec.update(format_version=99), "format_version"),
+        (lambda spec: spec.update(format="other"), "not an auv-policy"),
+        (lambda spec: spec["layers"][0].update(activation="exp"), "activation"),
+        (lambda spec: spec.update(action_transform="delta"), "action_transform"),
+        (lambda spec: spec.pop("squash"), "malformed"),
+    ],
+)
+def test_malformed_policy_json_raises_policy_file_error(saved, edit, message):
+    path = saved / "policy.json"
+    spec = json.loads(path.read_text())
+    edit(spec)
+    path.write_text(json.dumps(spec))
+    with pytest.raises(PolicyFileError, match=message):
+        load_policy_file(saved)
+
+
+def test_missing_or_non_json_files_raise_policy_file_error(saved):
+    (saved / "policy.json").write_text("[1, 2")
+    with pytest.raises(PolicyFileError, match="not valid JSON"):
+        load_policy_file(saved)
+    (saved / "policy.npz").unlink()
+    with pytest.raises(PolicyFileError, match="does not exist"):
+        load_policy_file(saved)
+
+
+def test_rl_policy_checks_the_algorithm_and_its_inputs(saved):
+    with pytest.raises(ValueError, match="trained with 'sac'"):
+        RLPolicy.load("ppo", saved)
+    with pytest.raises(ValueError, match="algo='td3'"):
+        RLPolicy.load("td3", saved)
+    policy = RLPolicy.load("sac", saved)
+    obs = np.zeros(18)
+    obs[4] = np.nan
+    with pytest.raises(ValueError, match="NaN or inf"):
+        policy.predict(obs)
+    with pytest.raises(ValueError, match=r"shape \(18,\)"):
+        policy.predict(np.zeros(17))
+    with pytest.raises(ValueError, match="deterministic=False"):
+        policy.predict(np.zeros(18), deterministic=False)
