@@ -24,7 +24,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from auv_env.dynamics.model import STATE_DIM
-from auv_env.env import AUVAttitudeEnv, advance_schedule, step_info
+from auv_env.env import AUVAttitudeEnv, advance_schedule, check_seed, episode_steps, step_info
 from auv_env.fins import unmix
 from auv_env.kernel import INFO_DIM, INFO_SLICES, control_step_batch, diagnostics, write_observation
 from auv_env.task.observation import NOISE_STD, OBS_DIM, measure
@@ -44,8 +44,6 @@ _KERNEL_LOCK = threading.Lock()
 # set in a child forked from a process that ran parallel code on GNU OpenMP, where a parallel
 # launch gets the child killed (SIGTERM); the batched env raises instead
 _FORKED_AFTER_GNU_OMP = False
-# same truncation tolerance as AUVAttitudeEnv.step
-_TIME_TOL_S = 1e-9
 
 
 class AUVAttitudeVectorEnv(VectorEnv):
@@ -191,6 +189,11 @@ class AUVAttitudeVectorEnv(VectorEnv):
         return self._template.sensor_noise
 
     @property
+    def noise_std_per_unit(self) -> dict[str, float]:
+        """1-sigma sensor noise per unit of ``sensor_noise`` (as the single env)."""
+        return self._template.noise_std_per_unit
+
+    @property
     def scenario_name(self) -> str:
         """Default scenario of every episode (``reset(options={"scenario": ...})`` overrides)."""
         return self._template.scenario_name
@@ -254,7 +257,7 @@ class AUVAttitudeVectorEnv(VectorEnv):
                 "reset them with reset(options={'reset_mask': mask}) before stepping"
             )
         stepping = ~pending
-        t_next = self._time + self.control_dt
+        t_next = (self._elapsed + 1) * self.control_dt
         betas_during = self._advance_schedules(t_next, stepping)
         if self._template.sensor_noise > 0:
             self._draw_step_noise(np.flatnonzero(stepping))
@@ -282,10 +285,10 @@ class AUVAttitudeVectorEnv(VectorEnv):
             self._diag,
             self._valid,
         )
-        self._time = t_next
         self._elapsed += 1
+        self._time = self._elapsed * self.control_dt  # whole steps, as the single env
         terminated = ~self._valid
-        truncated = ~terminated & (self._time >= self._duration - _TIME_TOL_S)
+        truncated = ~terminated & (self._elapsed >= self._episode_steps)
         if self.max_episode_steps is not None:
             truncated |= self._elapsed >= self.max_episode_steps
         rewards = self._diag[:, _REWARD].copy()
@@ -356,7 +359,7 @@ class AUVAttitudeVectorEnv(VectorEnv):
         self._valid = np.ones(n, dtype=np.bool_)
         self._time = np.zeros(n)
         self._elapsed = np.zeros(n, dtype=np.int64)
-        self._duration = np.full(n, np.inf)
+        self._episode_steps = np.zeros(n, dtype=np.int64)
         self._cmd_index = np.zeros(n, dtype=np.int64)
         self._buoy_index = np.zeros(n, dtype=np.int64)
         self._next_cmd_time = np.full(n, np.inf)
@@ -377,15 +380,17 @@ class AUVAttitudeVectorEnv(VectorEnv):
         return self._rngs[i]
 
     def _seed_list(self, seed: int | list[int | None] | None) -> list[int | None]:
-        if seed is None:
+        if isinstance(seed, (list, tuple)):
+            if len(seed) != self.num_envs:
+                raise ValueError(
+                    f"seed as a list must have one entry per sub-env ({self.num_envs}), "
+                    f"got {len(seed)}"
+                )
+            return [check_seed(s) for s in seed]  # the single env's check, per entry
+        base = check_seed(seed)
+        if base is None:
             return [None] * self.num_envs
-        if _is_int(seed):
-            return [int(seed) + i for i in range(self.num_envs)]
-        if isinstance(seed, (list, tuple)) and len(seed) == self.num_envs:
-            return list(seed)
-        raise ValueError(
-            f"seed must be None, an int or a list of {self.num_envs} ints/None, got {seed!r}"
-        )
+        return [base + i for i in range(self.num_envs)]
 
     def _reset_mask(self, mask: Any) -> np.ndarray:
         if mask is None:
@@ -432,7 +437,7 @@ class AUVAttitudeVectorEnv(VectorEnv):
         self._pvs[i], self._thrusts[i] = episode.param_vector, episode.thrust
         self._states[i], self._betas[i] = episode.state, episode.beta
         self._commands[i], self._prev_actions[i] = episode.command, episode.prev_action
-        self._duration[i] = scenario.duration_s
+        self._episode_steps[i] = episode_steps(scenario.duration_s, template.control_dt)
         self._next_cmd_time[i] = _next_switch_time(scenario.commands.times, 0)
         self._next_buoy_time[i] = _next_switch_time(scenario.buoyancy.times, 0)
         state, meas = self._states[i], self._meas[i]

@@ -285,7 +285,9 @@ A_THRUST = 1  # propeller thrust, N
 A_TAU = 2  # fin time constant, s
 A_FIN = 3  # 4 rows: commanded physical fins, rad
 A_SLIP = 7  # scratch: side-slip angle atan2(-v, u) of the state being differentiated
-AUX_ROWS = 8
+A_DECAY_HALF = 8  # scratch of rk4_block: exp(-dt / (2 tau)) of the fin lag
+A_DECAY_FULL = 9  # scratch of rk4_block: exp(-dt / tau)
+AUX_ROWS = 10
 _RK4_ROWS = 5 * STATE_DIM  # k1, k2, k3, k4 and the stage state
 
 
@@ -544,12 +546,33 @@ def state_derivative_block(sb, pb, ab, dsb, n):
         dsb[16 * L + b] = lag3 if lagging else 0.0
 
 
+@njit(cache=True)
+def _exact_fins(sb, ab, n, decay_row, out):
+    """Fin rows of ``out`` for the lanes with a fin lag: the exact solution of the first-order
+    lag ``fin' = (cmd - fin) / tau`` with the command held, ``cmd + (fin - cmd) decay`` from
+    the substep's start state ``sb`` (decay = exp(-t / tau)); other lanes are left as they are."""
+    L = LANES
+    for k in range(4):
+        row, cmd_row = (13 + k) * L, (A_FIN + k) * L
+        for b in range(n):
+            lagging = ab[A_TAU * L + b] > 0.0
+            cmd = ab[cmd_row + b]
+            exact = cmd + (sb[row + b] - cmd) * ab[decay_row * L + b]
+            out[row + b] = exact if lagging else out[row + b]
+
+
 @njit(cache=True, error_model="numpy")
 def rk4_block(sb, pb, ab, n, dt, n_substeps, work):
     """Advance lanes 0..n-1 of ``sb`` in place by ``n_substeps`` classical RK4 steps of ``dt``,
     fin commands held (zero-order hold); the quaternion is renormalised after every substep.
     ``work`` is the block's RK4 workspace (see :func:`new_block`). Checks nothing: the caller
-    tests the lanes for finiteness."""
+    tests the lanes for finiteness.
+
+    Fins: with tau = 0 the fin states jump to the command and are held. With a fin lag
+    (tau > 0) the fin states are not integrated by RK4 but set to the exact solution of the
+    linear lag at the stage times (0, dt/2, dt) and at the end of the substep, so the lag is
+    stable and exact for every tau > 0 (RK4 on ``fin' = -fin / tau`` is unstable for
+    dt / tau > 2.785); the rest of the state sees those exact fin angles."""
     L = LANES
     size = STATE_DIM * L
     k1, k2, k3, k4 = (
@@ -559,10 +582,18 @@ def rk4_block(sb, pb, ab, n, dt, n_substeps, work):
         work[3 * size : 4 * size],
     )
     stage = work[4 * size : 5 * size]
-    for k in range(4):  # instantaneous fins: the fin states jump to the command
-        for b in range(n):
-            if ab[A_TAU * L + b] <= 0.0:
+    any_lag = False
+    for b in range(n):
+        tau = ab[A_TAU * L + b]
+        if tau <= 0.0:  # instantaneous fins: the fin states jump to the command
+            for k in range(4):
                 sb[(13 + k) * L + b] = ab[(A_FIN + k) * L + b]
+            ab[A_DECAY_HALF * L + b] = 0.0
+            ab[A_DECAY_FULL * L + b] = 0.0
+        else:
+            any_lag = True
+            ab[A_DECAY_HALF * L + b] = math.exp(-0.5 * dt / tau)
+            ab[A_DECAY_FULL * L + b] = math.exp(-dt / tau)
     half = 0.5 * dt
     sixth = dt / 6.0
     for _ in range(n_substeps):
@@ -570,19 +601,32 @@ def rk4_block(sb, pb, ab, n, dt, n_substeps, work):
         for i in range(STATE_DIM):
             for b in range(n):
                 stage[i * L + b] = sb[i * L + b] + half * k1[i * L + b]
+        if any_lag:
+            _exact_fins(sb, ab, n, A_DECAY_HALF, stage)
         state_derivative_block(stage, pb, ab, k2, n)
         for i in range(STATE_DIM):
             for b in range(n):
                 stage[i * L + b] = sb[i * L + b] + half * k2[i * L + b]
+        if any_lag:
+            _exact_fins(sb, ab, n, A_DECAY_HALF, stage)
         state_derivative_block(stage, pb, ab, k3, n)
         for i in range(STATE_DIM):
             for b in range(n):
                 stage[i * L + b] = sb[i * L + b] + dt * k3[i * L + b]
+        if any_lag:
+            _exact_fins(sb, ab, n, A_DECAY_FULL, stage)
         state_derivative_block(stage, pb, ab, k4, n)
+        if any_lag:  # the substep's end fins, from its start state (before sb is updated)
+            _exact_fins(sb, ab, n, A_DECAY_FULL, stage)
         for i in range(STATE_DIM):
             for b in range(n):
                 j = i * L + b
                 sb[j] += sixth * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+        if any_lag:
+            for k in range(4):
+                row = (13 + k) * L
+                for b in range(n):
+                    sb[row + b] = stage[row + b] if ab[A_TAU * L + b] > 0.0 else sb[row + b]
         for b in range(n):
             q0, q1, q2, q3 = sb[3 * L + b], sb[4 * L + b], sb[5 * L + b], sb[6 * L + b]
             norm = math.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)

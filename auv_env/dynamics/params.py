@@ -129,6 +129,20 @@ class VehicleParams:
     prop_torque_per_thrust: float = _coeff("N m per N, propeller reaction roll torque")
 
     def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            if f.type not in ("float", float):
+                continue
+            value = getattr(self, f.name)
+            if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+                raise ValueError(
+                    f"VehicleParams.{f.name} must be a real number ({f.metadata.get('doc', '')}), "
+                    f"got {value!r}"
+                )
+            if not np.isfinite(value):
+                raise ValueError(
+                    f"VehicleParams.{f.name} must be finite ({f.metadata.get('doc', '')}), "
+                    f"got {value!r}"
+                )
         for name in ("mass", "Ixx", "Iyy", "Izz", "g", "fin_limit_deg"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):

@@ -18,6 +18,7 @@ __all__ = [
     "OBS_NAMES",
     "OBS_DIM",
     "observation_bounds",
+    "velocity_bound",
     "measure",
     "measure_with_rates",
     "NOISE_STD",
@@ -46,15 +47,24 @@ OBS_NAMES: tuple[str, ...] = (
 OBS_DIM = len(OBS_NAMES)
 
 RATE_LIMIT = 5.0  # rad/s, bound of the Euler-angle rates (beyond: numerical failure)
-SPEED_LIMIT = 5.0  # m/s, bound of each body velocity component
+SPEED_LIMIT = 5.0  # m/s, smallest bound of each body velocity component
+#: the velocity bound is max(SPEED_LIMIT, SPEED_BOUND_FACTOR * speed): 5 m/s up to 2.5 m/s
+SPEED_BOUND_FACTOR = 2.0
 
 #: 1-sigma sensor noise per unit of ``sensor_noise`` for (angles, Euler rates, body velocities):
 #: 0.2 deg, 0.2 deg/s, 0.01 m/s, a typical AHRS / DVL grade.
 NOISE_STD = np.array([np.deg2rad(0.2)] * 3 + [np.deg2rad(0.2)] * 3 + [0.01] * 3)
 
 
-def observation_bounds() -> tuple[np.ndarray, np.ndarray]:
-    """(low, high) of the observation space, float32."""
+def velocity_bound(speed: float = 1.5) -> float:
+    """Bound of each body velocity component (m/s) at the commanded ``speed``: 5 m/s, or twice
+    the speed above 2.5 m/s (so that cruise is always well inside the observation space)."""
+    return max(SPEED_LIMIT, SPEED_BOUND_FACTOR * float(speed))
+
+
+def observation_bounds(speed: float = 1.5) -> tuple[np.ndarray, np.ndarray]:
+    """(low, high) of the observation space at the commanded ``speed`` (m/s), float32."""
+    vel = velocity_bound(speed)
     high = np.array(
         [
             np.pi,
@@ -63,9 +73,9 @@ def observation_bounds() -> tuple[np.ndarray, np.ndarray]:
             RATE_LIMIT,
             RATE_LIMIT,
             RATE_LIMIT,
-            SPEED_LIMIT,
-            SPEED_LIMIT,
-            SPEED_LIMIT,
+            vel,
+            vel,
+            vel,
             np.pi,
             np.pi / 2,
             np.pi,

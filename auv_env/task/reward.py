@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 __all__ = ["RewardWeights"]
@@ -34,9 +36,17 @@ class RewardWeights:
     @classmethod
     def from_dict(cls, values: dict[str, float] | None) -> RewardWeights:
         """Defaults overridden by ``values``; unknown keys are an error listing the valid ones."""
+        if values is not None and not isinstance(values, Mapping):
+            raise ValueError(f"reward_weights must be None or a dict, got {values!r}")
         values = dict(values or {})
         valid = [f.name for f in dataclasses.fields(cls)]
         unknown = sorted(set(values) - set(valid))
         if unknown:
             raise ValueError(f"reward_weights: unknown key(s) {unknown}; valid keys: {valid}")
+        for key, value in values.items():
+            if isinstance(value, bool) or not isinstance(value, numbers.Real):
+                raise ValueError(
+                    f"reward_weights[{key!r}] must be a real number, got {value!r} "
+                    f"({type(value).__name__})"
+                )
         return cls(**{k: float(v) for k, v in values.items()})

@@ -55,10 +55,18 @@ class PiecewiseConstant:
     @classmethod
     def from_rows(cls, rows: np.ndarray | list, width: int, name: str) -> PiecewiseConstant:
         """Build from rows ``[t, v_1, ..., v_width]``, as given in ``reset(options=...)``."""
-        arr = np.asarray(rows, dtype=float)
+        try:
+            arr = np.asarray(rows, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(
+                f"options[{name!r}] must be numeric rows [t, {width} value(s)], got {rows!r}"
+            ) from None
         if arr.ndim != 2 or arr.shape[1] != width + 1:
             raise ValueError(
                 f"options[{name!r}] must be rows [t, {width} value(s)] (shape (k, {width + 1})), "
                 f"got shape {arr.shape}"
             )
-        return cls(arr[:, 0], arr[:, 1:])
+        try:
+            return cls(arr[:, 0], arr[:, 1:])
+        except ValueError as exc:
+            raise ValueError(f"options[{name!r}]: {exc}") from None
