@@ -244,8 +244,10 @@ def load_policy_file(directory: str | Path) -> NumpyPolicy:
     json_path, weights_path = directory / JSON_FILE, directory / WEIGHTS_FILE
     for path in (json_path, weights_path):
         if not path.is_file():
-            raise PolicyFileError(f"{path} does not exist; a policy directory holds both "
-                                  f"{JSON_FILE} and {WEIGHTS_FILE}")
+            raise PolicyFileError(
+                f"{path} does not exist; a policy directory holds both "
+                f"{JSON_FILE} and {WEIGHTS_FILE}"
+            )
     try:
         spec = json.loads(json_path.read_text(encoding="utf-8"))
     except (UnicodeDecodeError, json.JSONDecodeError) as err:
@@ -288,7 +290,9 @@ def load_policy_file(directory: str | Path) -> NumpyPolicy:
     except PolicyFileError:
         raise
     except (KeyError, TypeError, ValueError, IndexError, OSError) as err:
-        raise PolicyFileError(f"{directory}: malformed policy file ({type(err).__name__}: {err})")
+        raise PolicyFileError(
+            f"{directory}: malformed policy file ({type(err).__name__}: {err})"
+        ) from err
 
 
 def _activation(name: Any) -> str:
@@ -341,7 +345,9 @@ def export_sb3(
     elif name == "sac":
         extractor = policy.actor.features_extractor
         mu = policy.actor.mu
-        modules = list(policy.actor.latent_pi) + (list(mu) if isinstance(mu, nn.Sequential) else [mu])
+        modules = list(policy.actor.latent_pi) + (
+            list(mu) if isinstance(mu, nn.Sequential) else [mu]
+        )
         squash = True
     else:
         raise ValueError(f"model of type {type(model).__name__} is not supported; use PPO or SAC")

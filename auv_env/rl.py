@@ -594,8 +594,10 @@ class SB3Policy:
             starts = np.ones(len(x), bool) if state is None or episode_start is None else None
             if starts is None:
                 starts = np.broadcast_to(np.asarray(episode_start, bool).reshape(-1), (len(x),))
-            stack = np.zeros((len(x), width), np.float32) if state is None else np.roll(
-                np.asarray(state, np.float32), -x.shape[1], axis=1
+            stack = (
+                np.zeros((len(x), width), np.float32)
+                if state is None
+                else np.roll(np.asarray(state, np.float32), -x.shape[1], axis=1)
             )
             stack[starts] = 0.0
             stack[:, -x.shape[1] :] = x

@@ -145,7 +145,7 @@ SCENARIOS: dict[str, tuple[dict, dict, str]] = {
 
 # ----------------------------------------------------------------------------- controllers
 def _mrac(kind: str, **settings):
-    def build(env, args: Args):
+    def build(env, args: Args, **extra):
         import controllers
 
         cls = {
@@ -153,35 +153,87 @@ def _mrac(kind: str, **settings):
             "classic": controllers.ClassicMRAC,
             "fixed": controllers.FixedGain,
         }[kind]
-        return cls.from_env(env, **settings)
+        return cls.from_env(env, **settings, **extra)
 
     return build
 
 
-def _rl(algo: str):
-    def build(env, args: Args):
-        from auv_env.rl import RLPolicy
+#: RL controllers of the table -> their folder under --agents (agents/<folder>/, with every
+#: training seed's policy in seeds/seed<k>/); each training seed runs on every episode seed
+RL_AGENTS = {"ppo": "ppo", "sac": "sac", "ppo-adaptive": "ppo_adaptive"}
 
-        directory = args.agents / algo
-        if not (directory / "model.zip").exists():
+
+def _rl(name: str):
+    def build(env, args: Args, training_seed: int | None = None):
+        from auv_env.rl import RLPolicy, load_metadata
+
+        directory = args.agents / RL_AGENTS[name]
+        if training_seed is not None:
+            directory = directory / "seeds" / f"seed{training_seed}"
+        if not (directory / "policy.json").exists():
             raise FileNotFoundError(
-                f"no shipped {algo} agent in {directory} (train: scripts/train_rl.py --train)"
+                f"no shipped {name} agent in {directory} (train and ship: scripts/train_rl.py "
+                f"--train --agent {RL_AGENTS[name]} --seeds 0 1 2 --ship-to {directory})"
             )
-        return RLPolicy.load(algo, directory)
+        return RLPolicy.load(load_metadata(args.agents / RL_AGENTS[name])["algo"], directory)
+
+    return build
+
+
+def training_seeds(name: str, args: Args) -> list[int | None]:
+    """The training seeds whose policies a controller runs: every shipped seed for an RL
+    agent (None if the folder has no per-seed policies), [None] for the others."""
+    if name not in RL_AGENTS:
+        return [None]
+    folder = args.agents / RL_AGENTS[name]
+    found = sorted(
+        int(p.parent.name[len("seed") :]) for p in folder.glob("seeds/seed*/policy.json")
+    )
+    return found or [None]
+
+
+def shipped_seed(name: str, args: Args) -> int | None:
+    """The training seed of the agent shipped at agents/<folder>/ (the figures show it)."""
+    path = args.agents / RL_AGENTS.get(name, "-") / "metadata.json"
+    return json.loads(path.read_text()).get("shipped_seed") if path.is_file() else None
+
+
+#: the committed result of ``scripts/search.py --target mrac``: the "rkhs-mrac (best)" settings
+SEARCH_RESULT = ROOT / "results" / "search" / "mrac.json"
+
+
+def _searched_mrac(path: Path):
+    """RKHSMRAC.from_env with the best settings of a search. The file is read once, when this
+    script loads, so Ray tasks carry the settings (a small dict), not the file."""
+    kwargs = json.loads(path.read_text())["best"]["controller_kwargs"] if path.is_file() else None
+
+    def build(env, args: Args, **extra):
+        if kwargs is None:
+            raise FileNotFoundError(
+                f"no search result {path}; regenerate it with: python scripts/search.py "
+                "--target mrac (README, 'Tuning')"
+            )
+        return _mrac("rkhs", **kwargs)(env, args, **extra)
 
     return build
 
 
 CONTROLLERS = {
     "rkhs-mrac (paper)": _mrac("rkhs", n_centers=1458),
-    # best of a small search on shortened paper-exp2 and random episodes (README, "Tuning"):
-    # the paper's grid and kernel with a 4x larger adaptation gain gamma_f
-    "rkhs-mrac (best)": _mrac("rkhs", n_centers=1458, gamma_f=80.0),
+    # best of the Ray Tune/Optuna search of scripts/search.py on held-out seeds and shortened
+    # episodes (README, "Tuning"), read from its committed result
+    "rkhs-mrac (best)": _searched_mrac(SEARCH_RESULT),
     "classic-mrac": _mrac("classic"),
     "fixed-gain": _mrac("fixed"),
     "ppo": _rl("ppo"),
     "sac": _rl("sac"),
+    "ppo-adaptive": _rl("ppo-adaptive"),
 }
+#: Fairness: in these scenarios the model-based controllers design from the nominal vehicle
+#: (the RL agents only ever saw vt690_rev12), not from the scenario's true coefficients.
+DESIGN_VEHICLE = {"vt690-avl": "vt690_rev12"}
+#: Controllers whose design takes the env's sensor noise (the noise-aware dead zone).
+NOISE_AWARE = ("rkhs-mrac (paper)", "rkhs-mrac (best)", "classic-mrac")
 
 
 def _function_estimate(policy, state, obs):
@@ -237,16 +289,37 @@ class ControllerUnavailable(Exception):
     """A controller whose files (shipped agent, search result) are missing: its runs are skipped."""
 
 
-def _build_controller(name: str, env, args: Args):
+def _build_controller(
+    name: str, env, args: Args, training_seed: int | None = None, scenario: str = ""
+):
+    """The controller ``name``: an RL agent's training seed, or a model-based controller
+    designed from the nominal vehicle (DESIGN_VEHICLE) and, for the noise-aware ones, from the
+    env's sensor noise (as a user who knows their sensor would)."""
     try:
-        return CONTROLLERS[name](env, args)
+        if name in RL_AGENTS:
+            return CONTROLLERS[name](env, args, training_seed)
+        design_env = env
+        if scenario in DESIGN_VEHICLE:
+            design_env = gym.make("AUVAttitude-v0", vehicle=DESIGN_VEHICLE[scenario])
+        noise = float(SCENARIOS[scenario][0].get("sensor_noise", 0.0)) if scenario else 0.0
+        if noise > 0 and name in NOISE_AWARE:
+            return CONTROLLERS[name](design_env, args, sensor_noise=noise)
+        return CONTROLLERS[name](design_env, args)
     except FileNotFoundError as err:
         raise ControllerUnavailable(str(err)) from err
 
 
-def run_one(scenario: str, controller: str, seed: int, settings: Args) -> tuple[dict, object]:
-    """One seeded episode of ``controller`` on ``scenario``: its metrics row and, for seed 0
-    (the figures' seed), its trace (None for the others).
+def run_one(
+    scenario: str,
+    controller: str,
+    seed: int,
+    settings: Args,
+    training_seed: int | None = None,
+    keep_trace: bool | None = None,
+) -> tuple[dict, object]:
+    """One seeded episode of ``controller`` (for an RL agent: of its ``training_seed``) on
+    ``scenario``: its metrics row and, for seed 0 (the figures' seed) or ``keep_trace``, its
+    trace (None for the others).
 
     Builds its env and controller from names, so it runs the same in-process and as a Ray task.
 
@@ -256,7 +329,7 @@ def run_one(scenario: str, controller: str, seed: int, settings: Args) -> tuple[
     options = _shorten(scenario, dict(options), _duration(settings))
     env = gym.make("AUVAttitude-v0", **env_kwargs)
     try:
-        policy = _build_controller(controller, env, settings)
+        policy = _build_controller(controller, env, settings, training_seed, scenario)
         est = _function_estimate if _has_f_hat(policy) else None
         t0 = time.perf_counter()
         trace = run_episode(env, policy, seed=seed, options=options, function_estimate=est)
@@ -264,14 +337,29 @@ def run_one(scenario: str, controller: str, seed: int, settings: Args) -> tuple[
     finally:
         env.close()
     m = episode_metrics(trace, *reference_matrices())
-    row = {"scenario": scenario, "controller": controller, "seed": seed, "wall_s": wall, **m}
-    return row, (trace if seed == 0 else None)
+    row = {
+        "scenario": scenario,
+        "controller": controller,
+        "seed": seed,
+        "training_seed": "" if training_seed is None else training_seed,
+        "wall_s": wall,
+        **m,
+    }
+    keep = seed == 0 if keep_trace is None else keep_trace
+    return row, (trace if keep else None)
 
 
-def _episode_task(scenario: str, controller: str, seed: int, settings: Args):
+def _episode_task(
+    scenario: str,
+    controller: str,
+    seed: int,
+    settings: Args,
+    training_seed: int | None = None,
+    keep_trace: bool | None = None,
+):
     """:func:`run_one`, or ``(None, reason)`` when the controller is unavailable."""
     try:
-        return run_one(scenario, controller, seed, settings)
+        return run_one(scenario, controller, seed, settings, training_seed, keep_trace)
     except ControllerUnavailable as err:
         return None, str(err)
 
@@ -337,12 +425,14 @@ def run_all(args: Args) -> Results:
 
     seeds = list(range(1 if args.quick else args.seeds))
     names = args.controllers or list(CONTROLLERS)
-    episodes = [
-        (scen, name, seed)
-        for scen in args.scenarios or list(SCENARIOS)
-        for name in names
-        for seed in seeds
-    ]
+    episodes = []
+    for scen in args.scenarios or list(SCENARIOS):
+        for name in names:
+            shown = shipped_seed(name, args)
+            for tseed in training_seeds(name, args):
+                # the figures show the shipped training seed's episode 0
+                trace = tseed is None or tseed == shown
+                episodes += [(scen, name, seed, tseed, trace and seed == 0) for seed in seeds]
     sizes = sweep_sizes(args) if args.sweep else []
     calls = [(ultimate_bound_check, (args,))]
     calls += [(sweep_point, (n, args)) for n in sizes]
@@ -351,7 +441,7 @@ def run_all(args: Args) -> Results:
     bound = _print_bound(next(results))
     sweep = [_print_sweep(next(results)) for _ in sizes]
     rows, traces, skipped = [], {}, set()
-    for (scen, name, seed), (row, trace) in zip(episodes, results, strict=True):
+    for (scen, name, seed, tseed, _), (row, trace) in zip(episodes, results, strict=True):
         if row is None:
             if (scen, name) not in skipped:
                 print(f"  skip {name}: {trace}", file=sys.stderr)
@@ -360,10 +450,11 @@ def run_all(args: Args) -> Results:
         rows.append(row)
         if trace is not None:
             traces[(scen, name)] = trace
+        trained = "" if tseed is None else f" (training seed {tseed})"
         print(
-            f"{scen:14s} {name:18s} seed {seed}: ||e|| {row['mean_error_norm_ref']:.4f} "
-            f"rms pitch {row['rms_pitch_deg']:.2f} yaw {row['rms_yaw_deg']:.2f} deg "
-            f"({row['wall_s']:.1f} s)",
+            f"{scen:14s} {name:18s} seed {seed}{trained}: return {row['episode_return']:.0f} "
+            f"||e|| {row['mean_error_norm_ref']:.4f} rms pitch {row['rms_pitch_deg']:.2f} "
+            f"yaw {row['rms_yaw_deg']:.2f} deg ({row['wall_s']:.1f} s)",
             flush=True,
         )
     return Results(rows, traces, sweep, bound)
@@ -431,27 +522,70 @@ def _print_bound(out: dict) -> dict:
 
 # ----------------------------------------------------------------------------- outputs
 def summarise(rows: list[dict]) -> dict:
-    summary: dict = {}
+    """Mean and std of every metric per (scenario, controller).
+
+    Model-based controllers: over episode seeds. RL agents: each training seed is first
+    averaged over the episode seeds (all controllers run the same episode seeds), then mean
+    and std are taken over training seeds (``n`` counts training seeds), as RL papers report."""
+    groups: dict = {}
     for row in rows:
-        key = f"{row['scenario']}|{row['controller']}"
-        summary.setdefault(key, {k: [] for k in METRIC_DOC})
+        key = (row["scenario"], row["controller"])
+        groups.setdefault(key, {}).setdefault(row.get("training_seed", ""), []).append(row)
+    out: dict = {}
+    for (scen, ctrl), by_seed in groups.items():
+        trained = list(by_seed) != [""]
+        stats = {}
         for k in METRIC_DOC:
-            summary[key][k].append(row[k])
-    out = {}
-    for key, metrics in summary.items():
-        scen, ctrl = key.split("|")
-        out.setdefault(scen, {})[ctrl] = {
-            k: {
-                "mean": float(np.nanmean(v)) if np.any(np.isfinite(v)) else float("nan"),
-                "std": float(np.nanstd(v)) if np.any(np.isfinite(v)) else float("nan"),
-                "n": len(v),
+            if trained:
+                values = [_nanmean([r[k] for r in runs]) for runs in by_seed.values()]
+            else:
+                values = [r[k] for r in by_seed[""]]
+            values = np.asarray(values, dtype=float)
+            finite = np.any(np.isfinite(values))
+            stats[k] = {
+                "mean": float(np.nanmean(values)) if finite else float("nan"),
+                "std": float(np.nanstd(values)) if finite else float("nan"),
+                "n": len(values),
             }
-            for k, v in metrics.items()
-        }
+        stats["n_training_seeds"] = len(by_seed) if trained else 0
+        out.setdefault(scen, {})[ctrl] = stats
+    return out
+
+
+def _nanmean(values: list[float]) -> float:
+    values = np.asarray(values, dtype=float)
+    return float(np.nanmean(values)) if np.any(np.isfinite(values)) else float("nan")
+
+
+def aggregate(rows: list[dict], n_boot: int = 2000) -> dict:
+    """Across scenarios, per controller: the interquartile mean (IQM) with a 95 % stratified
+    bootstrap confidence interval (Agarwal et al. 2021, rliable) of two scores per run:
+    the env return per step (the RL objective, in [-0.15, 1]) and the tracking error
+    ``mean_error_norm_ref``. A run is one (training seed, episode seed) pair; the bootstrap
+    resamples runs within each scenario."""
+    from auv_env.stats import iqm_interval
+
+    scenarios = sorted({r["scenario"] for r in rows})
+    out: dict = {}
+    for ctrl in dict.fromkeys(r["controller"] for r in rows):
+        mine = [r for r in rows if r["controller"] == ctrl]
+        if {r["scenario"] for r in mine} != set(scenarios):
+            continue  # the aggregate needs every scenario
+        per_scen = [[r for r in mine if r["scenario"] == s] for s in scenarios]
+        n_runs = min(len(runs) for runs in per_scen)
+        entry = {"scenarios": scenarios, "runs_per_scenario": n_runs}
+        for score, fn in (
+            ("return_per_step", lambda r: r["episode_return"] / r["steps"]),
+            ("mean_error_norm_ref", lambda r: r["mean_error_norm_ref"]),
+        ):
+            matrix = np.array([[fn(r) for r in runs[:n_runs]] for runs in per_scen]).T
+            entry[score] = iqm_interval(matrix, n_boot=n_boot, seed=0)
+        out[ctrl] = entry
     return out
 
 
 TABLE_METRICS = [
+    "episode_return",
     "mean_error_norm_ref",
     "rms_pitch_deg",
     "rms_yaw_deg",
@@ -460,10 +594,15 @@ TABLE_METRICS = [
     "event_peak_pitch_dev_deg",
     "event_recovery_s",
     "rms_fin_deg",
+    "mean_fin_rate_dps",
     "saturated_fraction",
     "mean_function_error",
     "compute_us_per_step",
 ]
+
+
+#: Columns where higher is better (all others: lower is better).
+HIGHER_IS_BETTER = ("episode_return",)
 
 
 def _fmt(stat: dict) -> str:
@@ -480,12 +619,17 @@ def write_table(
     training_note: str,
     sweep: list[dict] | None = None,
     bound: dict | None = None,
+    aggregates: dict | None = None,
 ) -> None:
     lines = [
         "# RKHS-MRAC vs PPO/SAC on AUVAttitude-v0",
         "",
-        "Mean ± std over seeds (std 0 where the scenario and controller are deterministic). "
-        "Lower is better for every column. Units and definitions: `auv_env.evaluation.METRIC_DOC`.",
+        "Model-based controllers: mean ± std over episode seeds (std 0 where the scenario and "
+        "the controller are deterministic). RL agents (marked with their number of training "
+        "seeds): each training seed averaged over the same episode seeds, then mean ± std over "
+        "training seeds. `episode_return` is the env's own reward summed over the episode (the "
+        "RL training objective, before any shaping; higher is better); lower is better for "
+        "every other column. Units and definitions: `auv_env.evaluation.METRIC_DOC`.",
         "",
         training_note,
         "",
@@ -503,13 +647,37 @@ def write_table(
                 c: s[metric]["mean"] for c, s in ctrls.items() if np.isfinite(s[metric]["mean"])
             }
             if vals and metric not in ("compute_us_per_step",):
-                best[metric] = min(vals, key=vals.get)
+                pick = max if metric in HIGHER_IS_BETTER else min
+                best[metric] = pick(vals, key=vals.get)
         for ctrl, stats in ctrls.items():
             cells = []
             for metric in TABLE_METRICS:
                 cell = _fmt(stats[metric])
                 cells.append(f"**{cell}**" if best.get(metric) == ctrl else cell)
-            lines.append(f"| {ctrl} | " + " | ".join(cells) + " |")
+            label = ctrl + (f" ({stats['n_training_seeds']} seeds)"
+                            if stats.get("n_training_seeds") else "")
+            lines.append(f"| {label} | " + " | ".join(cells) + " |")
+        lines.append("")
+    if aggregates:
+        lines += [
+            "## Aggregate over scenarios: interquartile mean, 95 % stratified bootstrap CI",
+            "",
+            "A run is one (training seed, episode seed) pair; scores per run: env return per "
+            "step (higher is better, max 1) and mean ‖e‖ against the reference model (lower is "
+            "better). Computed as rliable's IQM and stratified bootstrap "
+            "(`auv_env.stats.iqm_interval`).",
+            "",
+            "| controller | runs per scenario | IQM return per step [95 % CI] | "
+            "IQM mean ‖e‖ [95 % CI] |",
+            "|---|---|---|---|",
+        ]
+        for ctrl, agg in aggregates.items():
+            r, e = agg["return_per_step"], agg["mean_error_norm_ref"]
+            lines.append(
+                f"| {ctrl} | {agg['runs_per_scenario']} | {r['iqm']:.4f} "
+                f"[{r['low']:.4f}, {r['high']:.4f}] | {e['iqm']:.4f} "
+                f"[{e['low']:.4f}, {e['high']:.4f}] |"
+            )
         lines.append("")
     if sweep:
         lines += [
@@ -550,24 +718,40 @@ def write_table(
 
 
 def training_note(args: Args) -> str:
+    """Each controller's budget side by side: RL training (env steps, wall time, seeds), the
+    search behind the tuned MRAC, and no training for the others (compute per step: table)."""
     notes = []
-    for algo in ("ppo", "sac"):
-        meta = args.agents / algo / "metadata.json"
-        if meta.exists():
-            data = json.loads(meta.read_text())
-            hw = data.get("hardware", {})
-            cpus = hw.get("logical_cpus", "?") if isinstance(hw, dict) else hw
-            notes.append(
-                f"{algo.upper()}: {data.get('timesteps', '?'):,} env steps, "
-                f"{data.get('wall_time_s', float('nan')) / 60:.0f} min on {cpus} shared CPU cores "
-                f"(1 torch thread), seed {data.get('seed', '?')}"
-            )
+    for name, folder in RL_AGENTS.items():
+        meta = args.agents / folder / "metadata.json"
+        if not meta.exists():
+            continue
+        data = json.loads(meta.read_text())
+        seeds = data.get("training_seeds", [])
+        if not seeds:
+            continue
+        steps = int(np.mean([s["timesteps"] for s in seeds]))
+        wall = float(np.mean([s["wall_time_s"] for s in seeds])) / 60
+        hw = data.get("hardware", {})
+        notes.append(
+            f"{name}: {len(seeds)} training seeds x {steps:,} env steps, {wall:.0f} min each "
+            f"on {hw.get('logical_cpus', '?')} shared CPU cores (1 torch thread; shipped: "
+            f"seed {data.get('shipped_seed')})"
+        )
+    if SEARCH_RESULT.is_file():
+        search = json.loads(SEARCH_RESULT.read_text())
+        trials = search.get("trials_finished", "?")
+        wall = search.get("wall_time_s")
+        notes.append(
+            f"rkhs-mrac (best): a Ray Tune/Optuna search of {trials} trials"
+            + (f", {wall / 60:.0f} min" if isinstance(wall, (int, float)) else "")
+            + " on held-out seeds (results/search/)"
+        )
     mrac = (
-        "MRAC controllers: no training; they adapt online within each episode from the design "
-        "model (A, B) of eq. (27)."
+        "The other MRAC controllers: no training or tuning; they adapt online within each "
+        "episode from the design model (A, B) of eq. (27) of the nominal vehicle."
     )
     found = "; ".join(notes) if notes else "no RL agents found"
-    return "Training compute: " + found + ". " + mrac
+    return "Budgets: " + found + ". " + mrac
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -578,6 +762,7 @@ def main(argv: list[str] | None = None) -> int:
     rows, traces, sweep, bound = results.rows, results.traces, results.sweep, results.bound
     a_d, b_d = reference_matrices()
     summary = summarise(rows)
+    aggregates = aggregate(rows)
     with open(args.out / "metrics.csv", "w", newline="") as handle:
         writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
         writer.writeheader()
@@ -587,6 +772,7 @@ def main(argv: list[str] | None = None) -> int:
         json.dumps(
             {
                 "summary": summary,
+                "aggregate": aggregates,
                 "centers_sweep": sweep,
                 "ultimate_bound": bound,
                 "wall_time_s": wall,
@@ -597,7 +783,7 @@ def main(argv: list[str] | None = None) -> int:
             indent=1,
         )
     )
-    write_table(summary, args.out / "table.md", training_note(args), sweep, bound)
+    write_table(summary, args.out / "table.md", training_note(args), sweep, bound, aggregates)
     np.savez_compressed(
         args.out / "traces.npz",
         **{
@@ -606,9 +792,11 @@ def main(argv: list[str] | None = None) -> int:
             for k, v in tr.to_arrays().items()
         },
     )
-    from figures import make_figures
+    from figures import learning_curves, make_figures
 
-    make_figures(traces, sweep, a_d, b_d, args.out)
+    make_figures(traces, sweep, a_d, b_d, args.out, _duration(args))
+    if learning_curves(args.agents, args.out / "learning_curves.png", RL_AGENTS):
+        print(f"wrote {args.out}/learning_curves.png")
     print(f"\nwrote {args.out}/table.md, summary.json, metrics.csv, traces.npz, fig_*.png")
     print(f"wall time {wall:.1f} s")
     return 0

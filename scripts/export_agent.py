@@ -55,14 +55,16 @@ def zoo_files(log: Path, which: str) -> tuple[Path, Path | None, dict[str, Any]]
     names = {"best": "best_model.zip", "final": f"{ENV_ID}.zip"}
     model = log / names[which]
     if not model.is_file():
-        raise FileNotFoundError(f"--zoo-log {log}: no {model.name} (files: "
-                                f"{sorted(p.name for p in log.iterdir())})")
+        raise FileNotFoundError(
+            f"--zoo-log {log}: no {model.name} (files: {sorted(p.name for p in log.iterdir())})"
+        )
     stats = params / "vecnormalize.pkl"
     return model, (stats if stats.is_file() else None), config
 
 
-def export(algo: str, model_path: Path, stats_path: Path | None, entry: dict[str, Any],
-           out: Path) -> Path:
+def export(
+    algo: str, model_path: Path, stats_path: Path | None, entry: dict[str, Any], out: Path
+) -> Path:
     from auv_env.policy_file import export_sb3
     from auv_env.rl import _vec_wrapper_items, load_sb3_files_unsafe
 
@@ -79,8 +81,12 @@ def export(algo: str, model_path: Path, stats_path: Path | None, entry: dict[str
         max_step=max_step,
     )
     path = policy.save(out)
-    meta = {"algo": algo, "env_id": ENV_ID, "exported_from": str(model_path),
-            "hyperparameters": {k: v for k, v in entry.items() if _plain(v)}}
+    meta = {
+        "algo": algo,
+        "env_id": ENV_ID,
+        "exported_from": str(model_path),
+        "hyperparameters": {k: v for k, v in entry.items() if _plain(v)},
+    }
     (out / "metadata.json").write_text(json.dumps(meta, indent=2, default=str) + "\n")
     return path
 
@@ -100,8 +106,12 @@ def main(argv: list[str] | None = None) -> int:
     source = parser.add_mutually_exclusive_group(required=True)
     source.add_argument("--zoo-log", type=Path, help="an rl-zoo3 log folder")
     source.add_argument("--model", type=Path, help="an SB3 model.zip")
-    parser.add_argument("--which", choices=("best", "final"), default="best",
-                        help="zoo: best_model.zip (falls back to final, said aloud) or final")
+    parser.add_argument(
+        "--which",
+        choices=("best", "final"),
+        default="best",
+        help="zoo: best_model.zip (falls back to final, said aloud) or final",
+    )
     parser.add_argument("--vecnormalize", type=Path, help="with --model: its vecnormalize.pkl")
     parser.add_argument("--hyperparams", type=Path, help="with --model: the zoo yml it used")
     args = parser.parse_args(argv)
@@ -112,8 +122,10 @@ def main(argv: list[str] | None = None) -> int:
             parser.error("--vecnormalize and --hyperparams go with --model; a zoo log has both")
         which = args.which
         if which == "best" and not (args.zoo_log / "best_model.zip").is_file():
-            print(f"{args.zoo_log}: no best_model.zip (no evaluation ran); exporting the final "
-                  "model", file=sys.stderr)
+            print(
+                f"{args.zoo_log}: no best_model.zip (no evaluation ran); exporting the final model",
+                file=sys.stderr,
+            )
             which = "final"
         model, stats, entry = zoo_files(args.zoo_log, which)
     else:

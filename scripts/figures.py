@@ -15,8 +15,15 @@ from auv_env.evaluation import reference_response  # noqa: E402
 DEG = np.pi / 180.0
 
 
-def _axis_figure(traces: dict, scen: str, axis: int, label: str, path: Path) -> None:
-    fig, ax = plt.subplots(figsize=(9, 3.6))
+def _legend_below(ax, ncol: int = 4) -> None:
+    """The legend under the axes, where it cannot hide the data."""
+    ax.legend(fontsize=7, ncol=ncol, loc="upper center", bbox_to_anchor=(0.5, -0.22), frameon=False)
+
+
+def _axis_figure(
+    traces: dict, scen: str, axis: int, label: str, path: Path, span: str = ""
+) -> None:
+    fig, ax = plt.subplots(figsize=(9, 4.2))
     first = None
     for (s, ctrl), tr in traces.items():
         if s != scen:
@@ -29,16 +36,16 @@ def _axis_figure(traces: dict, scen: str, axis: int, label: str, path: Path) -> 
     ax.plot(first.time_s, first.command[:, axis] / DEG, "k:", lw=1.2, label="command")
     ax.set_xlabel("time (s)")
     ax.set_ylabel(f"{label} (deg)")
-    ax.set_title(f"{scen}: vehicle {label}")
-    ax.legend(fontsize=7, ncol=4, loc="upper right")
+    ax.set_title(f"{scen}: vehicle {label}{span}")
+    _legend_below(ax)
     ax.grid(alpha=0.3)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
 
-def _error_figure(traces: dict, scen: str, a_d, b_d, path: Path) -> None:
-    fig, (ax_e, ax_f) = plt.subplots(2, 1, figsize=(9, 5.5), sharex=True)
+def _error_figure(traces: dict, scen: str, a_d, b_d, path: Path, span: str = "") -> None:
+    fig, (ax_e, ax_f) = plt.subplots(2, 1, figsize=(9, 6.2), sharex=True)
     found = False
     for (s, ctrl), tr in traces.items():
         if s != scen:
@@ -52,12 +59,12 @@ def _error_figure(traces: dict, scen: str, a_d, b_d, path: Path) -> None:
     if not found:
         plt.close(fig)
         return
-    ax_e.set_ylabel("||e|| = ||x - x_r||")
-    ax_e.set_title(f"{scen}: state error norm and function error norm")
-    ax_e.legend(fontsize=7, ncol=3)
-    ax_f.set_ylabel("||f_hat - f|| (rad)")
+    ax_e.set_ylabel("||x - x_r|| (rad, rad/s)")
+    ax_e.set_title(f"{scen}: state error norm and function error norm{span}")
+    ax_e.legend(fontsize=7, ncol=3, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
+    ax_f.set_ylabel("||f_hat - f|| (rad of fin)")
     ax_f.set_xlabel("time (s)")
-    ax_f.legend(fontsize=7)
+    ax_f.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
     for ax in (ax_e, ax_f):
         ax.grid(alpha=0.3)
     fig.tight_layout()
@@ -112,12 +119,72 @@ def _centers_figure(sweep: list[dict], path: Path) -> None:
     plt.close(fig)
 
 
-def make_figures(traces: dict, sweep: list[dict], a_d, b_d, out: Path) -> None:
-    """Write fig_pitch_*, fig_yaw_*, fig_errors_*, fig_event_* and fig_centers.png into ``out``."""
+def learning_curves(agents: Path, path: Path, names: dict[str, str]) -> bool:
+    """Every shipped agent's periodic evaluation return (held-out ``random`` seeds, the env's
+    own reward) against env steps: mean over training seeds and the min-max band.
+
+    :param agents: the agents folder (``<agents>/<folder>/metadata.json``)
+    :param names: table name -> folder
+    :returns: False when no agent has evaluation histories
+    """
+    import json
+
+    fig, ax = plt.subplots(figsize=(8, 4.4))
+    drawn = False
+    for label, folder in names.items():
+        meta_path = Path(agents) / folder / "metadata.json"
+        if not meta_path.is_file():
+            continue
+        seeds = json.loads(meta_path.read_text()).get("training_seeds", [])
+        histories = [s["eval_history"] for s in seeds if s.get("eval_history")]
+        if not histories:
+            continue
+        grid = np.array(sorted({r["timesteps"] for h in histories for r in h}), dtype=float)
+        curves = np.array(
+            [
+                np.interp(
+                    grid, [r["timesteps"] for r in h], [r["mean_reward"] for r in h], right=np.nan
+                )
+                for h in histories
+            ]
+        )
+        mean = np.nanmean(curves, axis=0)
+        line = ax.plot(grid, mean, lw=1.4, label=f"{label} ({len(histories)} seeds)")[0]
+        ax.fill_between(
+            grid,
+            np.nanmin(curves, axis=0),
+            np.nanmax(curves, axis=0),
+            color=line.get_color(),
+            alpha=0.2,
+            lw=0,
+        )
+        drawn = True
+    if not drawn:
+        plt.close(fig)
+        return False
+    ax.set_xlabel("env steps")
+    ax.set_ylabel("evaluation return (200 s episodes)")
+    ax.set_title("Learning curves on held-out random episodes: mean and min-max over seeds")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="lower right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return True
+
+
+def make_figures(
+    traces: dict, sweep: list[dict], a_d, b_d, out: Path, span_s: float | None = None
+) -> None:
+    """Write fig_pitch_*, fig_yaw_*, fig_errors_*, fig_event_* and fig_centers.png into ``out``.
+
+    :param span_s: the episodes' length when shortened (``--quick``), said in the titles
+    """
     out = Path(out)
+    span = f" (first {span_s:.0f} s only)" if span_s else ""
     for scen in ("paper-exp1", "paper-exp2"):
-        _axis_figure(traces, scen, 1, "pitch", out / f"fig_pitch_{scen}.png")
-        _axis_figure(traces, scen, 2, "yaw", out / f"fig_yaw_{scen}.png")
-        _error_figure(traces, scen, a_d, b_d, out / f"fig_errors_{scen}.png")
+        _axis_figure(traces, scen, 1, "pitch", out / f"fig_pitch_{scen}.png", span)
+        _axis_figure(traces, scen, 2, "yaw", out / f"fig_yaw_{scen}.png", span)
+        _error_figure(traces, scen, a_d, b_d, out / f"fig_errors_{scen}.png", span)
     _event_figure(traces, "paper-exp2", a_d, b_d, out / "fig_event_paper-exp2.png")
     _centers_figure(sweep, out / "fig_centers.png")

@@ -57,22 +57,47 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     add("--seeds", type=int, nargs="+", default=None, help="training seeds (default: 0)")
     add("--timesteps", type=int, default=None, help="override the yml's n_timesteps")
     add("--n-envs", type=int, default=None, help="override the yml's n_envs")
-    add("--vec", choices=("dummy", "batched"), default=None, help="training vector env "
-        "(default batched: one process steps all vehicles, auv_env.sb3_vec)")
-    add("--ray", nargs="?", const="local", default=None, metavar="ADDRESS",
-        help="train the seeds as Ray tasks, one CPU each (no ADDRESS: a local Ray)")
+    add(
+        "--vec",
+        choices=("dummy", "batched"),
+        default=None,
+        help="training vector env "
+        "(default batched: one process steps all vehicles, auv_env.sb3_vec)",
+    )
+    add(
+        "--ray",
+        nargs="?",
+        const="local",
+        default=None,
+        metavar="ADDRESS",
+        help="train the seeds as Ray tasks, one CPU each (no ADDRESS: a local Ray)",
+    )
     add("--eval-freq", type=int, default=None, help="env steps between evaluations (50000)")
     add("--checkpoint-freq", type=int, default=None, help="env steps between checkpoints")
     add("--run-dir", type=Path, default=ROOT / "runs", help="where training writes")
     add("--ship-to", type=Path, default=None, help="copy the best seed's agent into this folder")
-    add("--ship-from", type=Path, default=None,
-        help="ship from an existing <run-dir>/<agent> without training")
+    add(
+        "--ship-from",
+        type=Path,
+        default=None,
+        help="ship from an existing <run-dir>/<agent> without training",
+    )
     add("--agents", type=Path, default=ROOT / "agents", help="shipped agents to check")
     add("--hyperparams", type=Path, default=ROOT / "hyperparams", help="folder of <agent>.yml")
-    add("--eval-seeds", type=int, nargs="+", default=DEFAULT_EVAL_SEEDS,
-        help="reset seeds of the periodic evaluations (held out)")
-    add("--report-seeds", type=int, nargs="+", default=DEFAULT_REPORT_SEEDS,
-        help="reset seeds of each seed's final evaluation, which picks the shipped seed")
+    add(
+        "--eval-seeds",
+        type=int,
+        nargs="+",
+        default=DEFAULT_EVAL_SEEDS,
+        help="reset seeds of the periodic evaluations (held out)",
+    )
+    add(
+        "--report-seeds",
+        type=int,
+        nargs="+",
+        default=DEFAULT_REPORT_SEEDS,
+        help="reset seeds of each seed's final evaluation, which picks the shipped seed",
+    )
     add("--verbose", type=int, default=0, help="SB3 verbosity")
     args = parser.parse_args(argv)
     if not args.train:
@@ -90,8 +115,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     for name in args.agent or []:
         if not (args.hyperparams / f"{name}.yml").is_file():
             known = sorted(p.stem for p in args.hyperparams.glob("*.yml"))
-            parser.error(f"--agent {name!r}: no {args.hyperparams / (name + '.yml')}; "
-                         f"known: {known}")
+            parser.error(
+                f"--agent {name!r}: no {args.hyperparams / (name + '.yml')}; known: {known}"
+            )
     for name in ("timesteps", "n_envs", "eval_freq", "checkpoint_freq"):
         value = getattr(args, name)
         if value is not None and value < 1:
@@ -176,8 +202,11 @@ def train_one(settings: dict[str, Any]) -> dict[str, Any]:
         model, vec_normalize, config, run_dir, settings["eval_seeds"], settings["eval_freq"]
     )
     callbacks = make_callbacks(evaluation, run_dir, n_envs, settings["checkpoint_freq"])
-    print(f"[{agent} seed {seed}] training {timesteps} env steps on {n_envs} envs "
-          f"({settings['vec']}); writing {run_dir}", flush=True)
+    print(
+        f"[{agent} seed {seed}] training {timesteps} env steps on {n_envs} envs "
+        f"({settings['vec']}); writing {run_dir}",
+        flush=True,
+    )
     start = time.perf_counter()
     model.learn(total_timesteps=timesteps, callback=callbacks, tb_log_name=agent)
     wall_time = time.perf_counter() - start
@@ -187,8 +216,9 @@ def train_one(settings: dict[str, Any]) -> dict[str, Any]:
     best_dir = run_dir / "best"
     which = "best"
     if not (best_dir / "policy.json").is_file():
-        print(f"[{agent} seed {seed}] no periodic evaluation ran: using the final model",
-              flush=True)
+        print(
+            f"[{agent} seed {seed}] no periodic evaluation ran: using the final model", flush=True
+        )
         best_dir, which = run_dir / "final", "final"
     final_eval = evaluate_policy_dir(best_dir, settings["report_seeds"])
     record = {
@@ -210,8 +240,11 @@ def train_one(settings: dict[str, Any]) -> dict[str, Any]:
         "command": settings["command"],
     }
     (run_dir / "record.json").write_text(json.dumps(record, indent=2) + "\n", encoding="utf-8")
-    print(f"[{agent} seed {seed}] done in {wall_time:.0f} s: held-out return "
-          f"{final_eval['mean_reward']:.1f}; record {run_dir / 'record.json'}", flush=True)
+    print(
+        f"[{agent} seed {seed}] done in {wall_time:.0f} s: held-out return "
+        f"{final_eval['mean_reward']:.1f}; record {run_dir / 'record.json'}",
+        flush=True,
+    )
     return record
 
 
@@ -231,7 +264,10 @@ def make_train_env(config, n_envs: int, seed: int, vec: str):
         venv = make_sb3_vec_env(n_envs, seed=seed, env_kwargs=env_kwargs, wrapper_class=wrapper)
     else:
         venv = make_vec_env(
-            "AUVAttitude-v0", n_envs=n_envs, seed=seed, env_kwargs=env_kwargs,
+            "AUVAttitude-v0",
+            n_envs=n_envs,
+            seed=seed,
+            env_kwargs=env_kwargs,
             wrapper_class=wrapper,
         )
     vec_wrapper = make_vec_env_wrapper(config.vec_env_wrapper)
@@ -317,8 +353,7 @@ class PeriodicEvaluation:
             timesteps=np.array([r["timesteps"] for r in self.history]),
             results=np.array(self._returns),
         )
-        print(f"  eval at {steps}: {row['mean_reward']:.1f} +- {row['std_reward']:.1f}",
-              flush=True)
+        print(f"  eval at {steps}: {row['mean_reward']:.1f} +- {row['std_reward']:.1f}", flush=True)
 
     def best_row(self) -> dict[str, Any]:
         if not self.history:
@@ -378,8 +413,11 @@ def train_seeds(args: argparse.Namespace, agent: str) -> list[dict[str, Any]]:
 
     address = None if args.ray == "local" else args.ray
     if not ray.is_initialized():
-        ray.init(address=address, include_dashboard=False,
-                 runtime_env={"env_vars": {"OMP_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1"}})
+        ray.init(
+            address=address,
+            include_dashboard=False,
+            runtime_env={"env_vars": {"OMP_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1"}},
+        )
     task = ray.remote(num_cpus=1)(train_one)
     return ray.get([task.remote(s) for s in settings])
 
@@ -393,16 +431,24 @@ def ship(agent: str, source: Path, target: Path) -> dict[str, Any]:
         raise SystemExit(f"--ship: no seed*/record.json under {source}; train first")
     best = max(records, key=lambda r: r["final_eval"]["mean_reward"])
     policy_dir = source / f"seed{best['seed']}" / best["selected_model"]["which"]
-    target.mkdir(parents=True, exist_ok=True)
+    if target.exists():
+        shutil.rmtree(target)
+    target.mkdir(parents=True)
     for name in ("policy.json", "policy.npz"):
         shutil.copyfile(policy_dir / name, target / name)
+    for record in records:  # every training seed, for the comparison's spread over seeds
+        seed_dir = source / f"seed{record['seed']}" / record["selected_model"]["which"]
+        (target / "seeds" / f"seed{record['seed']}").mkdir(parents=True)
+        for name in ("policy.json", "policy.npz"):
+            shutil.copyfile(seed_dir / name, target / "seeds" / f"seed{record['seed']}" / name)
     metadata = {
         "agent": agent,
         "algo": best["algo"],
         "env_id": "AUVAttitude-v0",
         "shipped_seed": best["seed"],
         "selection": "highest mean return on the held-out report seeds",
-        "format": "policy.json + policy.npz (auv_env.policy_file); no pickle, no torch",
+        "format": "policy.json + policy.npz (auv_env.policy_file); no pickle, no torch; "
+        "seeds/seed<k>/ holds every training seed's policy",
         "training_seeds": [_seed_summary(r) for r in records],
         "hyperparameters": best["hyperparameters"],
         "command": best["command"],
@@ -416,8 +462,19 @@ def ship(agent: str, source: Path, target: Path) -> dict[str, Any]:
 
 
 def _seed_summary(record: dict[str, Any]) -> dict[str, Any]:
-    keys = ("seed", "timesteps", "wall_time_s", "n_envs", "vec_env", "selected_model",
-            "plateau", "final_eval", "eval_seeds", "eval_history", "command")
+    keys = (
+        "seed",
+        "timesteps",
+        "wall_time_s",
+        "n_envs",
+        "vec_env",
+        "selected_model",
+        "plateau",
+        "final_eval",
+        "eval_seeds",
+        "eval_history",
+        "command",
+    )
     return {k: record[k] for k in keys}
 
 
@@ -439,15 +496,21 @@ def check(args: argparse.Namespace) -> int:
         recorded = next(s for s in meta["training_seeds"] if s["seed"] == meta["shipped_seed"])
         same = recorded["final_eval"]["seeds"] == list(args.report_seeds)
         note = f"recorded {recorded['final_eval']['mean_reward']:.1f}" if same else ""
-        print(f"[{name}] {directory}: seed {meta['shipped_seed']} of "
-              f"{[s['seed'] for s in meta['training_seeds']]}; {note}")
+        print(
+            f"[{name}] {directory}: seed {meta['shipped_seed']} of "
+            f"{[s['seed'] for s in meta['training_seeds']]}; {note}"
+        )
     print(f"random scenario, seeds {args.report_seeds}, 200 s episodes:")
-    print(f"{'policy':<16}{'mean return':>14}{'std':>9}{'|pitch err| deg':>17}"
-          f"{'|yaw err| deg':>15}{'terminated':>12}")
+    print(
+        f"{'policy':<16}{'mean return':>14}{'std':>9}{'|pitch err| deg':>17}"
+        f"{'|yaw err| deg':>15}{'terminated':>12}"
+    )
     for name, m in rows.items():
-        print(f"{name:<16}{m['mean_reward']:>14.1f}{m['std_reward']:>9.1f}"
-              f"{m['mean_abs_pitch_error_deg']:>17.2f}{m['mean_abs_yaw_error_deg']:>15.2f}"
-              f"{m['terminated_episodes']:>8d}/{m['episodes']}")
+        print(
+            f"{name:<16}{m['mean_reward']:>14.1f}{m['std_reward']:>9.1f}"
+            f"{m['mean_abs_pitch_error_deg']:>17.2f}{m['mean_abs_yaw_error_deg']:>15.2f}"
+            f"{m['terminated_episodes']:>8d}/{m['episodes']}"
+        )
     return 0
 
 
@@ -500,9 +563,11 @@ def main(argv: list[str] | None = None) -> int:
         if args.train:
             records = train_seeds(args, agent)
             for r in records:
-                print(f"[{agent} seed {r['seed']}] {r['timesteps']} steps, {r['wall_time_s']} s, "
-                      f"held-out return {r['final_eval']['mean_reward']:.1f}, plateau "
-                      f"{r['plateau'].get('relative_improvement')}")
+                print(
+                    f"[{agent} seed {r['seed']}] {r['timesteps']} steps, {r['wall_time_s']} s, "
+                    f"held-out return {r['final_eval']['mean_reward']:.1f}, plateau "
+                    f"{r['plateau'].get('relative_improvement')}"
+                )
         if args.ship_to is not None:
             ship(agent, args.ship_from or args.run_dir / agent, args.ship_to)
         print(f"[{agent}] runs: {(args.ship_from or args.run_dir / agent).resolve()}")

@@ -102,14 +102,21 @@ def test_frame_stack_and_incremental_action_match_the_training_chain(tmp_path):
     venv = VecIncrementalAction(make_vec_env(ENV_ID, n_envs=1, seed=4), max_step=0.1)
     norm = VecNormalize(venv)
     chain = VecFrameStack(norm, 3)
-    model = sb3.PPO("MlpPolicy", chain, device="cpu", seed=0, use_sde=True,
-                    policy_kwargs=dict(squash_output=True))
+    model = sb3.PPO(
+        "MlpPolicy",
+        chain,
+        device="cpu",
+        seed=0,
+        use_sde=True,
+        policy_kwargs=dict(squash_output=True),
+    )
     _randomise(model, 1)
     norm.obs_rms.mean = np.linspace(-0.1, 0.1, 18)
     norm.obs_rms.var = np.linspace(0.05, 1.5, 18)
     norm.training = False
-    export_sb3(model, norm, frame_stack=3, action_transform="incremental",
-               max_step=0.1).save(tmp_path)
+    export_sb3(model, norm, frame_stack=3, action_transform="incremental", max_step=0.1).save(
+        tmp_path
+    )
     policy = load_policy_file(tmp_path)
     reference = SB3Policy(model, norm, frame_stack=3, max_step=0.1)
     stacked = chain.reset()
@@ -163,8 +170,9 @@ bad = [m for m in ("torch", "stable_baselines3") if m in sys.modules]
 assert not bad, bad
 print("ok")
 """
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          cwd=ROOT, timeout=120)
+    proc = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=120
+    )
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert proc.stdout.strip().endswith("ok")
 

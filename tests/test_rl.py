@@ -253,8 +253,15 @@ def test_shipped_agent_files_and_metadata(name):
     directory = _shipped(name)
     meta = load_metadata(directory)
     assert meta["algo"] == AGENT_NAMES[name] and meta["env_id"] == ENV_ID
-    assert {p.name for p in directory.iterdir()} == {"policy.json", "policy.npz", "metadata.json"}
+    assert {p.name for p in directory.iterdir()} == {
+        "policy.json",
+        "policy.npz",
+        "metadata.json",
+        "seeds",
+    }
     seeds = meta["training_seeds"]
+    for entry in seeds:
+        assert (directory / "seeds" / f"seed{entry['seed']}" / "policy.json").is_file()
     assert len(seeds) >= 3 and len({s["seed"] for s in seeds}) == len(seeds)
     for entry in seeds:
         assert entry["timesteps"] > 0 and entry["wall_time_s"] > 0
@@ -264,7 +271,7 @@ def test_shipped_agent_files_and_metadata(name):
     best = max(seeds, key=lambda e: e["final_eval"]["mean_reward"])
     assert meta["shipped_seed"] == best["seed"]
     assert f"--agent {name}" in meta["command"]
-    assert sum(p.stat().st_size for p in directory.iterdir()) < 2e6
+    assert sum(p.stat().st_size for p in directory.rglob("*") if p.is_file()) < 5e6
 
 
 @pytest.mark.parametrize("name", list(AGENT_NAMES))
@@ -354,10 +361,26 @@ def _script():
 def test_script_trains_seeds_ships_the_best_and_checks(tmp_path, vec, capsys):
     script = _script()
     runs, agents = tmp_path / "runs", tmp_path / "agents"
-    common = ["--timesteps", "512", "--n-envs", "2", "--eval-freq", "256", "--checkpoint-freq",
-              "512", "--eval-seeds", "1", "--report-seeds", "2", "3", "--vec", vec]
-    code = script.main(["--train", "--agent", "ppo", "--seeds", "0", "1", "--run-dir",
-                        str(runs), *common])
+    common = [
+        "--timesteps",
+        "512",
+        "--n-envs",
+        "2",
+        "--eval-freq",
+        "256",
+        "--checkpoint-freq",
+        "512",
+        "--eval-seeds",
+        "1",
+        "--report-seeds",
+        "2",
+        "3",
+        "--vec",
+        vec,
+    ]
+    code = script.main(
+        ["--train", "--agent", "ppo", "--seeds", "0", "1", "--run-dir", str(runs), *common]
+    )
     assert code == 0
     assert not agents.exists()  # training never writes outside its run directory
     out = capsys.readouterr().out
@@ -369,13 +392,27 @@ def test_script_trains_seeds_ships_the_best_and_checks(tmp_path, vec, capsys):
         assert [r["timesteps"] for r in record["eval_history"]][:2] == [256, 512]
         assert (run / "best" / "policy.json").is_file() and (run / "checkpoints").is_dir()
         assert any((run / "tb").iterdir())
-    code = script.main(["--ship-from", str(runs / "ppo"), "--agent", "ppo", "--ship-to",
-                        str(agents / "ppo"), "--report-seeds", "2", "3"])
+    code = script.main(
+        [
+            "--ship-from",
+            str(runs / "ppo"),
+            "--agent",
+            "ppo",
+            "--ship-to",
+            str(agents / "ppo"),
+            "--report-seeds",
+            "2",
+            "3",
+        ]
+    )
     assert code == 0
     meta = json.loads((agents / "ppo" / "metadata.json").read_text())
     assert [s["seed"] for s in meta["training_seeds"]] == [0, 1]
     assert {p.name for p in (agents / "ppo").iterdir()} == {
-        "policy.json", "policy.npz", "metadata.json"}
+        "policy.json",
+        "policy.npz",
+        "metadata.json",
+    }
     assert script.main(["--agents", str(agents), "--report-seeds", "2", "3"]) == 0
     assert "recorded" in capsys.readouterr().out
 
