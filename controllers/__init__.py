@@ -19,10 +19,13 @@ from controllers.mrac import (
     MRACPolicy,
     MRACSettings,
     MRACState,
+    NonFiniteError,
     PolicyFileError,
     UltimateBound,
     applied_virtual_fins,
     env_design,
+    noise_aware_settings,
+    noise_dead_zone,
 )
 from controllers.reference_model import MatchingError
 
@@ -34,9 +37,12 @@ __all__ = [
     "MRACSettings",
     "MRACState",
     "MatchingError",
+    "NonFiniteError",
     "PolicyFileError",
     "RKHSMRAC",
     "UltimateBound",
     "applied_virtual_fins",
     "env_design",
+    "noise_aware_settings",
+    "noise_dead_zone",
 ]

@@ -45,7 +45,10 @@ _O_REF = _O_BK + 9  # (6, 12) [A_d, B_d_r, B_d_hedge]
 _O_RATE = _O_REF + 72  # (9,) gain rates M dt
 _O_LO = _O_RATE + 9  # (9, 3) gain box, lower
 _O_HI = _O_LO + 27  # (9, 3) gain box, upper
-_N_CONSTANTS = _O_HI + 27
+_P_GAIN_LEAK = _O_HI + 27  # sigma dt of the sigma-modification of (10), (11)
+_P_COEF_KEEP = _P_GAIN_LEAK + 1  # 1 - sigma dt, the leakage factor of A in (28)
+_O_IDEAL = _P_COEF_KEEP + 1  # (9, 3) the gains the leakage pulls towards (ideal gains (14))
+_N_CONSTANTS = _O_IDEAL + 27
 
 #: Codes returned by :func:`kernel_input`.
 INSIDE_DEAD_ZONE = 1
@@ -54,6 +57,8 @@ OUTSIDE_DEAD_ZONE = 2
 ADAPTED = 1
 GAINS_UPDATED = 2
 COEFFICIENTS_UPDATED = 4
+#: set when an output (action, signals, new gains or coefficients) is not finite
+NON_FINITE = 8
 
 
 def pack_constants(
@@ -71,6 +76,9 @@ def pack_constants(
     gain_rate: np.ndarray | None,
     gain_lo: np.ndarray | None,
     gain_hi: np.ndarray | None,
+    gain_leak: float = 0.0,
+    coef_keep: float = 1.0,
+    ideal_gains: np.ndarray | None = None,
 ) -> np.ndarray:
     """The constant vector :func:`step_one` reads (read-only float64)."""
     out = np.zeros(_N_CONSTANTS)
@@ -94,7 +102,11 @@ def pack_constants(
         out[_O_RATE:_O_LO] = np.asarray(gain_rate, dtype=float).reshape(-1)
     if gain_lo is not None and gain_hi is not None:
         out[_O_LO:_O_HI] = np.asarray(gain_lo, dtype=float).reshape(-1)
-        out[_O_HI:_N_CONSTANTS] = np.asarray(gain_hi, dtype=float).reshape(-1)
+        out[_O_HI:_P_GAIN_LEAK] = np.asarray(gain_hi, dtype=float).reshape(-1)
+    out[_P_GAIN_LEAK] = gain_leak
+    out[_P_COEF_KEEP] = coef_keep
+    if ideal_gains is not None:
+        out[_O_IDEAL:_N_CONSTANTS] = np.asarray(ideal_gains, dtype=float).reshape(-1)
     out.flags.writeable = False
     return out
 
@@ -282,10 +294,13 @@ def step_one(
         if consts[_P_ADAPT_GAINS] != 0.0:  # (10), (11): one Euler step, box projection
             code |= GAINS_UPDATED
             box = consts[_P_GAIN_BOX] != 0.0
+            leak = consts[_P_GAIN_LEAK]
             for i in range(9):
                 step = consts[_O_RATE + i] * xs[i]
                 for j in range(3):
                     g = gains[0, i, j] - step * w[j]
+                    if leak != 0.0:  # sigma-modification towards the ideal gains
+                        g -= leak * (gains[0, i, j] - consts[_O_IDEAL + 3 * i + j])
                     if box:
                         lo = consts[_O_LO + 3 * i + j]
                         hi = consts[_O_HI + 3 * i + j]
@@ -325,6 +340,7 @@ def step_one(
                 proj = ((1.0 + eps) * norm_sq - bound * bound) / (eps * bound * bound)
                 if proj > 0.0:
                     keep = 1.0 - min(proj, 1.0) * inner / norm_sq
+            keep *= consts[_P_COEF_KEEP]  # sigma-modification: A <- (1 - sigma dt) A
             norm_sq = keep * keep * norm_sq + 2.0 * keep * inner + step_sq
             rescale = has_bound and norm_sq > bound * bound  # hard backstop
             scale = 1.0
@@ -355,4 +371,27 @@ def step_one(
     new_signals[0, 9] = norm_sq
     new_counters[0, 0] = counters[0, 0] + 1
     new_counters[0, 1] = counters[0, 1] + (1 if adapt else 0)
+    if not _all_finite(action, new_signals[0], new_gains, new_coef, code):
+        code |= NON_FINITE
     return code
+
+
+@njit(cache=True)
+def _all_finite(action, signals, new_gains, new_coef, code):
+    """Whether the action, the signals and the gains / coefficients written by this step are
+    finite (a sum is finite only if every term is: one test per array in the common case)."""
+    acc = 0.0
+    for i in range(3):
+        acc += action[i] * 0.0
+    for i in range(signals.shape[0]):
+        acc += signals[i] * 0.0
+    if code & GAINS_UPDATED:
+        for i in range(9):
+            for j in range(3):
+                acc += new_gains[0, i, j] * 0.0
+    if code & COEFFICIENTS_UPDATED:
+        out = new_coef[0]
+        for j in range(3):
+            for i in range(out.shape[1]):
+                acc += out[j, i] * 0.0
+    return acc == 0.0

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from typing import Any, ClassVar
 
-from controllers.mrac import MRACPolicy, MRACSettings, env_design
+from controllers.mrac import MRACPolicy, MRACSettings, env_design, noise_aware_settings
 
 __all__ = ["ClassicMRAC", "FixedGain"]
 
@@ -35,6 +35,11 @@ class FixedGain(MRACPolicy):
         opts = MRACSettings.from_dict({**settings, "use_kernel": False, "adapt_gains": False})
         return cls(opts, env_design(env))
 
+    @classmethod
+    def check_kind_settings(cls, settings: MRACSettings) -> None:
+        if settings.use_kernel or settings.adapt_gains:
+            raise ValueError("FixedGain has use_kernel=False and adapt_gains=False")
+
 
 class ClassicMRAC(MRACPolicy):
     """MRAC with Kx, Kr adaptation (10), (11) and the dead zone, without the kernel term."""
@@ -42,13 +47,21 @@ class ClassicMRAC(MRACPolicy):
     kind: ClassVar[str] = "ClassicMRAC"
 
     @classmethod
-    def from_env(cls, env: Any, **settings: Any) -> ClassicMRAC:
+    def from_env(cls, env: Any, sensor_noise: float = 0.0, **settings: Any) -> ClassicMRAC:
         """Build from an env's design model.
 
         :param env: gym env (wrapped or not) or a VecEnv.
+        :param sensor_noise: the env's ``sensor_noise`` to design the dead zone (and leakage)
+            for, as :meth:`controllers.mrac.RKHSMRAC.from_env`.
         :param settings: :class:`MRACSettings` fields (``use_kernel`` is fixed to False).
         """
         if settings.get("use_kernel", False):
             raise ValueError("ClassicMRAC has no kernel term; got use_kernel=True")
+        settings = noise_aware_settings(env, sensor_noise, settings)
         opts = MRACSettings.from_dict({**settings, "use_kernel": False})
         return cls(opts, env_design(env))
+
+    @classmethod
+    def check_kind_settings(cls, settings: MRACSettings) -> None:
+        if settings.use_kernel:
+            raise ValueError("ClassicMRAC has no kernel term (use_kernel=False)")

@@ -117,12 +117,15 @@ __all__ = [
     "MRACPolicy",
     "MRACSettings",
     "MRACState",
+    "NonFiniteError",
     "PolicyFileError",
     "RKHSMRAC",
     "SATURATION_MODES",
     "UltimateBound",
     "applied_virtual_fins",
     "env_design",
+    "noise_aware_settings",
+    "noise_dead_zone",
 ]
 
 Array = NDArray[np.float64]
@@ -150,7 +153,7 @@ KERNEL_INPUT_NAMES = (
     "v",
     "w",
 )
-FILE_FORMAT = "controllers.mrac/1"
+FILE_FORMAT = "controllers.mrac/2"
 
 # cruciform tail (auv_dynamics.md sec 3): physical (top, bottom, port, starboard) = MIX @ virtual
 # (roll, elevator, rudder); UNMIX reconstructs the applied virtual commands from the fins.
@@ -166,6 +169,15 @@ _GAINS_SHAPE = (1, 9, 3)
 _OUTSIDE_DEAD_ZONE = _compiled.OUTSIDE_DEAD_ZONE
 _GAINS_UPDATED = _compiled.GAINS_UPDATED
 _COEFFICIENTS_UPDATED = _compiled.COEFFICIENTS_UPDATED
+_NON_FINITE = _compiled.NON_FINITE
+#: Largest number of kernel centres: the Gram matrix and its inverse take 16 N^2 bytes
+#: (6.4 GB at N = 20,000).
+MAX_CENTRES = 20_000
+#: The kernel law's sampled-data gain dt * adaptation_bandwidth must stay below this (the
+#: explicit Euler step of a mode with that rate is unstable above 2).
+MAX_SAMPLED_GAIN = 2.0
+#: Quantile of ||n|| (chi distribution, 6 degrees of freedom) the noise-aware dead zone covers.
+NOISE_QUANTILE = 0.999
 
 
 def applied_virtual_fins(virtual_rad: ArrayLike, fin_limit_rad: float) -> Array:
@@ -207,6 +219,7 @@ _FLOAT_FIELDS = (
     "normalised_halfwidth",
     "jitter",
     "max_condition",
+    "leakage",
 )
 _OPTIONAL_FLOAT_FIELDS = ("gain_box", "rkhs_norm_bound")
 
@@ -247,6 +260,9 @@ class MRACSettings:
     :param dims_priority: kernel-input axes from most to least important (grid layout).
     :param jitter: Gram jitter relative to k(0).
     :param max_condition: largest accepted cond(Ks).
+    :param leakage: sigma of the sigma-modification, 1/s, >= 0 (0: none; see
+        :class:`RKHSMRAC`): outside the dead zone ``Kx' = -M_x x w^T - sigma (Kx - Kx*)``,
+        ``Kr' = -M_r r w^T - sigma (Kr - Kr*)`` and ``A' = gamma_f u w^T - sigma A``.
 
     Defaults (tuned on paper-exp1 shortened to 300 s, checked on the full paper-exp1,
     paper-exp2 and the random scenario):
@@ -294,6 +310,7 @@ class MRACSettings:
     dims_priority: tuple[int, ...] = (1, 0, 8, 4, 5, 7, 3, 6, 2)
     jitter: float = 1e-10
     max_condition: float = 1e10
+    leakage: float = 0.0
 
     def __post_init__(self) -> None:
         """Normalise scalars to tuples and validate every field."""
@@ -306,6 +323,8 @@ class MRACSettings:
                 value, (int, float, np.integer, np.floating)
             ):
                 raise ValueError(f"{name} must be a real number, got {value!r}")
+            if not math.isfinite(value):
+                raise ValueError(f"{name} must be finite, got {value!r}")
             put(self, name, float(value))
         if self.natural_frequency is not None:
             put(
@@ -336,6 +355,7 @@ class MRACSettings:
             ("usable_fraction", 0.0 < self.usable_fraction <= 1.0, "in (0, 1]"),
             ("gamma_f", math.isfinite(self.gamma_f) and self.gamma_f >= 0.0, ">= 0"),
             ("dead_zone", math.isfinite(self.dead_zone) and self.dead_zone >= 0.0, ">= 0"),
+            ("leakage", self.leakage >= 0.0, ">= 0 (1/s)"),
             ("saturation", self.saturation in SATURATION_MODES, f"one of {SATURATION_MODES}"),
             ("gain_box", self.gain_box is None or self.gain_box > 0.0, "None or > 0"),
             (
@@ -682,6 +702,11 @@ class MRACPolicy:
                 f"design model must be A (6, 6) and B (6, 3) of form (27), got "
                 f"{design.design_a.shape} and {design.design_b.shape}"
             )
+        if settings.leakage * design.control_dt >= 1.0:
+            raise ValueError(
+                f"leakage={settings.leakage!r} 1/s must be below 1/control_dt = "
+                f"{1.0 / design.control_dt:g} 1/s"
+            )
         self.settings = settings
         self.design = design
         self.saved_state: MRACState | None = None
@@ -697,7 +722,19 @@ class MRACPolicy:
         self._build_reference(settings, design)
         self._build_gains(settings)
         self._build_kernel(settings, centres)
+        self._check_sampled_gain()
         self._build_compiled()
+
+    def _check_sampled_gain(self) -> None:
+        gain = self.adaptation_bandwidth * self.design.control_dt
+        if gain >= MAX_SAMPLED_GAIN:
+            limit = self.settings.gamma_f * MAX_SAMPLED_GAIN / gain
+            raise ValueError(
+                f"gamma_f={self.settings.gamma_f!r}: the kernel law's sampled-data gain "
+                f"dt * gamma_f k(0) lambda_max(Bk) ||B^T P B|| = {gain:.3g} must be below "
+                f"{MAX_SAMPLED_GAIN:g} (explicit Euler at the control rate diverges above it); "
+                f"use gamma_f < {limit:.4g} (well below for a margin)"
+            )
 
     # ------------------------------------------------------------------ construction
     def _build_reference(self, s: MRACSettings, d: EnvDesign) -> None:
@@ -733,12 +770,14 @@ class MRACPolicy:
             self._gain_lo, self._gain_hi = ideal - width, ideal + width
         rate = np.concatenate([s.m_x, s.m_r]) * self.design.control_dt
         self._gain_rate = rate if (s.adapt_gains and np.any(rate > 0.0)) else None
+        self._gain_leak = s.leakage * self.design.control_dt if self._gain_rate is not None else 0.0
 
     def _build_kernel(self, s: MRACSettings, centres: ArrayLike | None) -> None:
         self.kernel: SeparableKernel | None = None
         self.basis: KernelBasis | None = None
         self._kinv: Array | None = None
         self._coef_rate = 0.0
+        self._coef_keep = 1.0
         if not s.use_kernel:
             if centres is not None and np.size(centres) > 0:
                 raise ValueError("centres given but use_kernel is False")
@@ -760,6 +799,7 @@ class MRACPolicy:
         self._bk = self.kernel.output_matrix
         self._bk_rows = tuple(tuple(row) for row in self._bk.tolist())
         self._coef_rate = s.gamma_f * self.design.control_dt
+        self._coef_keep = 1.0 - s.leakage * self.design.control_dt
 
     def _build_compiled(self) -> None:
         """Constants of the compiled single-env step (controllers._compiled)."""
@@ -786,6 +826,9 @@ class MRACPolicy:
             gain_rate=self._gain_rate,
             gain_lo=self._gain_lo,
             gain_hi=self._gain_hi,
+            gain_leak=self._gain_leak,
+            coef_keep=self._coef_keep,
+            ideal_gains=self._ideal_gains,
         )
 
     # ------------------------------------------------------------------ properties
@@ -864,7 +907,7 @@ class MRACPolicy:
             )
         if episode_start is None:
             return state
-        start = np.asarray(episode_start, dtype=bool).reshape(-1)
+        start = _episode_start_mask(episode_start)
         if start.shape != (n,):
             raise ValueError(f"episode_start must have shape ({n},), got {np.shape(episode_start)}")
         if not start.any():
@@ -1002,6 +1045,8 @@ class MRACPolicy:
             gains,
             coef,
         )
+        if code & _NON_FINITE:
+            _raise_non_finite(obs, action, signals, gains, coef, code)
         signals.setflags(write=False)
         counters.setflags(write=False)
         if code & _GAINS_UPDATED:
@@ -1056,6 +1101,7 @@ class MRACPolicy:
             )
             if proj > 0.0:
                 keep = 1.0 - min(proj, 1.0) * inner / norm_sq
+        keep *= self._coef_keep  # sigma-modification: A <- (1 - sigma dt) A
         new = np.multiply.outer((c * w0, c * w1, c * w2), card)  # A^T += c w u^T
         if keep == 1.0:
             new += coef
@@ -1102,6 +1148,8 @@ class MRACPolicy:
             w = e @ self.pb
             if self._gain_rate is not None:
                 g = st.gains - np.einsum("ni,nj->nij", self._gain_rate * xs, w)
+                if self._gain_leak != 0.0:  # sigma-modification towards the ideal gains
+                    g -= self._gain_leak * (st.gains - self._ideal_gains)
                 if self._gain_lo is not None:
                     np.clip(g, self._gain_lo, self._gain_hi, out=g)
                 g[~adapt] = st.gains[~adapt]
@@ -1116,6 +1164,10 @@ class MRACPolicy:
                 new_coef = _readonly(coef)
         signals[:, 6], signals[:, 7], signals[:, 8], signals[:, 9] = origin, yaw, cmd, norm_sq
         counters = st.counters + self._count_step[adapt.astype(np.intp)][:, 0]
+        outputs = (action, signals, new_gains, new_coef)
+        if not all(np.isfinite(a.sum()) for a in outputs):
+            code = _NON_FINITE | _GAINS_UPDATED | _COEFFICIENTS_UPDATED
+            _raise_non_finite(obs, action, signals, new_gains, new_coef, code)
         new = MRACState(new_gains, new_coef, _readonly(signals), _readonly(counters))
         return action.astype(np.float32), new
 
@@ -1303,7 +1355,8 @@ class MRACPolicy:
         """Write settings, design, centres and (optionally) a state to one ``.npz`` file.
 
         The file holds the arrays and a JSON metadata record (kind, format, settings, obs
-        names, timing, fin limit and a SHA-256 checksum of every array).
+        names, timing, fin limit, a SHA-256 checksum of every array and one of the metadata
+        itself, so that every byte that matters is checksummed).
 
         :param path: target path (``.npz`` is appended by numpy if missing).
         :param state: state to store (``RKHSMRAC.load(path).saved_state``), or None.
@@ -1331,6 +1384,7 @@ class MRACPolicy:
             "has_state": state is not None,
             "checksums": {k: _checksum(v) for k, v in arrays.items()},
         }
+        meta["metadata_checksum"] = _metadata_checksum(meta)
         path = Path(path)
         np.savez(path, metadata=np.array(json.dumps(meta)), **arrays)
         return path if path.suffix == ".npz" else path.with_name(path.name + ".npz")
@@ -1345,32 +1399,40 @@ class MRACPolicy:
         :raises PolicyFileError: corrupt file, another policy kind, or a mismatch with ``env``.
         """
         meta, arrays = _read_policy_file(Path(path))
-        if meta.get("kind") != cls.kind:
-            raise PolicyFileError(f"{path} holds a {meta.get('kind')!r} policy, not {cls.kind!r}")
-        design = EnvDesign(
-            tuple(meta["obs_names"]),
-            float(meta["control_dt"]),
-            float(meta["fin_limit_rad"]),
-            arrays["design_a"],
-            arrays["design_b"],
-        )
+        if meta["kind"] != cls.kind:
+            raise PolicyFileError(f"{path} holds a {meta['kind']!r} policy, not {cls.kind!r}")
+        for name in ("design_a", "design_b", "centres"):
+            if name not in arrays:
+                raise PolicyFileError(f"{path}: array {name!r} is missing")
+        try:
+            design = EnvDesign(
+                tuple(meta["obs_names"]),
+                float(meta["control_dt"]),
+                float(meta["fin_limit_rad"]),
+                _finite_float_array(arrays["design_a"], "design_a"),
+                _finite_float_array(arrays["design_b"], "design_b"),
+            )
+            settings = MRACSettings.from_dict(meta["settings"])
+            cls.check_kind_settings(settings)
+        except (TypeError, ValueError) as exc:
+            raise PolicyFileError(f"{path}: invalid design or settings: {exc}") from None
         if env is not None:
             _compare_design(design, env_design(env), path)
-        settings = MRACSettings.from_dict(meta["settings"])
-        centres = arrays["centres"] if settings.use_kernel else None
-        policy = cls(settings, design, centres)
-        if meta.get("has_state"):
-            state = MRACState(
-                **{n: _readonly(arrays[f"state.{n}"]) for n in MRACState.ARRAY_FIELDS}
+        try:
+            centres = (
+                _finite_float_array(arrays["centres"], "centres") if settings.use_kernel else None
             )
-            state.validate()
-            if state.coefficients_t.shape[2] != policy.n_centres:
-                raise PolicyFileError(
-                    f"{path}: stored state has N={state.coefficients_t.shape[2]} "
-                    f"coefficients but {policy.n_centres} centres"
-                )
-            policy.saved_state = state
+            policy = cls(settings, design, centres)
+        except (TypeError, ValueError, np.linalg.LinAlgError) as exc:
+            raise PolicyFileError(f"{path}: the stored policy cannot be built: {exc}") from None
+        if meta["has_state"]:
+            policy.saved_state = _stored_state(arrays, policy.n_centres, path)
         return policy
+
+    @classmethod
+    def check_kind_settings(cls, settings: MRACSettings) -> None:
+        """Raise ValueError if ``settings`` do not describe a policy of this kind (subclasses
+        fix some switches, e.g. ClassicMRAC has no kernel term)."""
 
     def __repr__(self) -> str:
         return (
@@ -1383,6 +1445,39 @@ def _wrap_array(angle: Array) -> Array:
     return (angle + math.pi) % _TWO_PI - math.pi
 
 
+class NonFiniteError(FloatingPointError):
+    """A control step would return or store a non-finite action or state."""
+
+
+def _raise_non_finite(obs: Array, action: Any, signals: Any, gains: Any, coef: Any, code: int):
+    """Raise :class:`NonFiniteError` naming the outputs of a step that are not finite."""
+    parts = [("action", action), ("reference state / heading / RKHS norm (signals)", signals)]
+    if code & _GAINS_UPDATED:
+        parts.append(("gains Kx, Kr", gains))
+    if code & _COEFFICIENTS_UPDATED:
+        parts.append(("kernel coefficients A", coef))
+    bad = [name for name, arr in parts if np.size(arr) and not np.all(np.isfinite(arr))]
+    peak = float(np.max(np.abs(obs)))
+    raise NonFiniteError(
+        f"the MRAC step produced non-finite {', '.join(bad) or 'values'} (largest |observation| "
+        f"entry {peak:.3g}); the state was not updated. Too large an observation or adaptation "
+        f"gain (gamma_f, m_x, m_r without gain_box / rkhs_norm_bound) makes the law overflow"
+    )
+
+
+def _episode_start_mask(episode_start: Any) -> np.ndarray:
+    """``episode_start`` as a flat bool array: bools, or numbers that are 0 or 1 (SB3 passes
+    either); strings and other objects are an error (``bool("False")`` would be True)."""
+    arr = np.asarray(episode_start)
+    if arr.dtype == np.bool_:
+        return arr.reshape(-1)
+    if arr.dtype.kind in "iuf" and np.all((arr == 0) | (arr == 1)):
+        return arr.astype(bool).reshape(-1)
+    raise ValueError(
+        f"episode_start must be None or bools (or numbers 0 / 1), got {episode_start!r}"
+    )
+
+
 def _checksum(array: np.ndarray) -> str:
     arr = np.ascontiguousarray(array)
     return hashlib.sha256(
@@ -1390,31 +1485,113 @@ def _checksum(array: np.ndarray) -> str:
     ).hexdigest()
 
 
+def _metadata_checksum(meta: Mapping[str, Any]) -> str:
+    """SHA-256 of the metadata record without its own checksum (canonical JSON)."""
+    body = {k: v for k, v in meta.items() if k != "metadata_checksum"}
+    return hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()
+
+
+#: metadata key -> (accepted types, description), checked before anything is used
+_META_FIELDS: dict[str, tuple[tuple[type, ...], str]] = {
+    "format": ((str,), "a string"),
+    "kind": ((str,), "a string"),
+    "settings": ((dict,), "a mapping"),
+    "obs_names": ((list,), "a list of names"),
+    "control_dt": ((int, float), "a number"),
+    "fin_limit_rad": ((int, float), "a number"),
+    "has_state": ((bool,), "a bool"),
+    "checksums": ((dict,), "a mapping"),
+    "metadata_checksum": ((str,), "a string"),
+}
+
+
 def _read_policy_file(path: Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """Metadata and arrays of a policy file, all checksums verified.
+
+    :raises PolicyFileError: for anything that is not an intact file written by
+        :meth:`MRACPolicy.save` (unreadable, truncated, not an ``.npz`` archive, malformed or
+        edited metadata, an array that does not match its checksum).
+    """
     try:
-        with np.load(path, allow_pickle=False) as data:
-            arrays = {k: data[k] for k in data.files}
-    except (OSError, ValueError, EOFError) as exc:
-        raise PolicyFileError(f"{path} is not a readable policy file: {exc}") from exc
-    if "metadata" not in arrays:
-        raise PolicyFileError(f"{path} has no 'metadata' record; not written by MRACPolicy.save")
-    try:
-        meta = json.loads(str(arrays.pop("metadata")))
-    except json.JSONDecodeError as exc:
-        raise PolicyFileError(f"{path}: metadata is not valid JSON ({exc})") from exc
-    if meta.get("format") != FILE_FORMAT:
-        raise PolicyFileError(f"{path}: format {meta.get('format')!r}, expected {FILE_FORMAT!r}")
-    expected = meta.get("checksums", {})
-    if set(expected) != set(arrays):
+        data = np.load(path, allow_pickle=False)
+    except Exception as exc:  # any failure to open or parse is a bad file (zip, npy, OS errors)
+        raise PolicyFileError(f"{path} is not a readable policy file: {exc!r}") from None
+    if not isinstance(data, np.lib.npyio.NpzFile):
         raise PolicyFileError(
-            f"{path}: arrays {sorted(arrays)} differ from the recorded {sorted(expected)}"
+            f"{path} is not a readable policy file: it holds a single array, not the .npz "
+            f"archive MRACPolicy.save writes"
         )
-    for name, digest in expected.items():
+    try:
+        with data:
+            arrays = {k: data[k] for k in data.files}
+    except Exception as exc:  # truncated or bit-flipped members: zlib, zip, format errors
+        raise PolicyFileError(f"{path} is not a readable policy file: {exc!r}") from None
+    meta = _read_metadata(arrays.pop("metadata", None), path)
+    if set(meta["checksums"]) != set(arrays):
+        raise PolicyFileError(
+            f"{path}: arrays {sorted(arrays)} differ from the recorded {sorted(meta['checksums'])}"
+        )
+    for name, digest in meta["checksums"].items():
         if _checksum(arrays[name]) != digest:
             raise PolicyFileError(
                 f"{path}: array {name!r} does not match its checksum (corrupt file)"
             )
     return meta, arrays
+
+
+def _read_metadata(record: np.ndarray | None, path: Path) -> dict[str, Any]:
+    if record is None:
+        raise PolicyFileError(f"{path} has no 'metadata' record; not written by MRACPolicy.save")
+    if record.shape != () or record.dtype.kind != "U":
+        raise PolicyFileError(f"{path}: the metadata record is not a JSON string")
+    try:
+        meta = json.loads(str(record))
+    except json.JSONDecodeError as exc:
+        raise PolicyFileError(f"{path}: metadata is not valid JSON ({exc})") from None
+    if not isinstance(meta, dict):
+        raise PolicyFileError(
+            f"{path}: metadata must be a JSON object, got a {type(meta).__name__}"
+        )
+    if meta.get("format") != FILE_FORMAT:
+        raise PolicyFileError(f"{path}: format {meta.get('format')!r}, expected {FILE_FORMAT!r}")
+    for key, (types, what) in _META_FIELDS.items():
+        value = meta.get(key)
+        if not isinstance(value, types) or (types == (int, float) and isinstance(value, bool)):
+            raise PolicyFileError(f"{path}: metadata {key!r} must be {what}, got {value!r}")
+    if meta["metadata_checksum"] != _metadata_checksum(meta):
+        raise PolicyFileError(
+            f"{path}: the metadata (settings, kind, design) does not match its checksum "
+            f"(edited or corrupt file)"
+        )
+    return meta
+
+
+def _finite_float_array(array: np.ndarray, name: str) -> Array:
+    if array.dtype.kind != "f" or not np.all(np.isfinite(array)):
+        raise ValueError(f"array {name!r} must be finite floats")
+    return np.asarray(array, dtype=np.float64)
+
+
+def _stored_state(arrays: dict[str, np.ndarray], n_centres: int, path: Any) -> MRACState:
+    """The MRACState of a file, checked: present, of the right dtypes and shapes, finite."""
+    parts = {}
+    for name in MRACState.ARRAY_FIELDS:
+        key = f"state.{name}"
+        if key not in arrays:
+            raise PolicyFileError(f"{path}: the stored state lacks {key!r}")
+        arr = arrays[key]
+        kind = "i" if name == "counters" else "f"
+        if arr.dtype.kind != kind:
+            raise PolicyFileError(f"{path}: stored {key} has dtype {arr.dtype}")
+        if kind == "f" and not np.all(np.isfinite(arr)):
+            raise PolicyFileError(f"{path}: stored {key} has non-finite entries")
+        parts[name] = _readonly(np.array(arr, dtype=np.int64 if kind == "i" else np.float64))
+    state = MRACState(**parts)
+    try:
+        state.validate(n_centres)
+    except ValueError as exc:
+        raise PolicyFileError(f"{path}: {exc}") from None
+    return state
 
 
 def _compare_design(stored: EnvDesign, actual: EnvDesign, path: Any) -> None:
@@ -1439,6 +1616,13 @@ def _centres_for(
 ) -> Array:
     low, high = settings.box()
     if isinstance(kernel_centres, str):
+        if isinstance(n_centers, bool) or not isinstance(n_centers, (int, np.integer)):
+            raise ValueError(f"n_centers must be an int, got {n_centers!r}")
+        if not 1 <= n_centers <= MAX_CENTRES:
+            raise ValueError(
+                f"n_centers must be in [1, {MAX_CENTRES}] (the Gram matrix and its inverse take "
+                f"16 N^2 bytes: {16 * float(n_centers) ** 2 / 1e9:.3g} GB here), got {n_centers!r}"
+            )
         if kernel_centres == "grid":
             return grid_centers(low, high, grid_counts(n_centers, settings.dims_priority))
         if kernel_centres == "p-greedy":
@@ -1456,13 +1640,117 @@ def _centres_for(
             f"centers must be 'grid', 'p-greedy' or an (N, 9) array, got {kernel_centres!r}"
         )
     arr = np.asarray(kernel_centres, dtype=float)
-    if arr.ndim != 2 or arr.shape[1] != 9:
-        raise ValueError(f"centers array must have shape (N, 9), got {arr.shape}")
+    if arr.ndim != 2 or arr.shape[1] != 9 or not 1 <= arr.shape[0] <= MAX_CENTRES:
+        raise ValueError(
+            f"centers array must have shape (N, 9) with 1 <= N <= {MAX_CENTRES}, got {arr.shape}"
+        )
+    if not np.all(np.isfinite(arr)):
+        raise ValueError("centers array must be finite")
     return arr
 
 
+def noise_dead_zone(noise_std: ArrayLike, quantile: float = NOISE_QUANTILE) -> float:
+    """Dead zone that the measurement noise alone crosses with probability ``1 - quantile``.
+
+    The dead zone acts on the measured ``e = x - x_r + n``, n the noise on the six entries of
+    x (the reference state is noise-free). With independent Gaussian n_i of standard deviation
+    s_i, ||n|| <= max(s) chi_6, so ``eps = max(s) sqrt(chi2_6^-1(quantile))`` (4.74 max(s) at
+    0.999). With e = n alone, i.e. once the tracking error itself has converged, the law then
+    adapts on a fraction ``1 - quantile`` of the steps instead of on nearly all of them: the
+    noise-driven parameter drift (the correlation of the noisy regressor with the noisy error)
+    is cut by that factor.
+
+    :param noise_std: (6,) 1-sigma noise of (roll, pitch, yaw, roll rate, pitch rate, yaw rate)
+        in rad and rad/s.
+    :param quantile: in (0, 1).
+    """
+    from scipy.stats import chi2
+
+    std = np.asarray(noise_std, dtype=float)
+    if std.shape != (6,) or not np.all(np.isfinite(std)) or np.any(std < 0.0):
+        raise ValueError(f"noise_std must be 6 finite values >= 0, got {noise_std!r}")
+    if not 0.0 < quantile < 1.0:
+        raise ValueError(f"quantile must be in (0, 1), got {quantile!r}")
+    return float(np.max(std) * math.sqrt(chi2.ppf(quantile, df=6)))
+
+
+def _noise_std_per_unit(env: Any) -> Array:
+    """(6,) 1-sigma noise per unit of the env's ``sensor_noise`` of the states the MRAC reads
+    (the env's public ``noise_std_per_unit``)."""
+    if hasattr(env, "get_attr") and hasattr(env, "env_method"):
+        table = env.get_attr("noise_std_per_unit", indices=[0])[0]
+    else:
+        table = getattr(getattr(env, "unwrapped", env), "noise_std_per_unit", None)
+    if not isinstance(table, Mapping) or any(n not in table for n in STATE_NAMES):
+        raise ValueError(
+            f"sensor_noise needs an env that publishes noise_std_per_unit (the 1-sigma noise of "
+            f"{list(STATE_NAMES)} per unit of sensor_noise); {env!r} does not, so size "
+            f"dead_zone directly (noise_dead_zone)"
+        )
+    return np.array([float(table[n]) for n in STATE_NAMES])
+
+
+def noise_aware_settings(
+    env: Any, sensor_noise: float, settings: Mapping[str, Any]
+) -> dict[str, Any]:
+    """Settings for measurements with the env's noise times ``sensor_noise``.
+
+    * dead zone: ``max(dead_zone, noise_dead_zone(sensor_noise * std))`` (the given or
+      default dead zone is kept when it is larger);
+    * leakage (sigma-modification) :data:`NOISE_LEAKAGE` unless ``leakage`` is given.
+
+    :param env: an env with ``noise_std_per_unit`` (AUVAttitude-v0, its vector env, a VecEnv).
+    :param sensor_noise: the env's ``sensor_noise`` (multiplier of the per-unit noise), >= 0;
+        0 returns ``settings`` unchanged.
+    :param settings: the other MRACSettings fields.
+    """
+    if isinstance(sensor_noise, bool) or not isinstance(sensor_noise, (int, float, np.number)):
+        raise ValueError(f"sensor_noise must be a real number >= 0, got {sensor_noise!r}")
+    if not (math.isfinite(sensor_noise) and sensor_noise >= 0.0):
+        raise ValueError(f"sensor_noise must be a finite number >= 0, got {sensor_noise!r}")
+    out = dict(settings)
+    if sensor_noise == 0.0:
+        return out
+    noise_zone = noise_dead_zone(float(sensor_noise) * _noise_std_per_unit(env))
+    given = out.get("dead_zone", MRACSettings.dead_zone)
+    out["dead_zone"] = max(float(given), noise_zone)
+    out.setdefault("leakage", NOISE_LEAKAGE)
+    return out
+
+
+#: sigma of the sigma-modification that ``from_env(sensor_noise=...)`` adds, 1/s
+NOISE_LEAKAGE = 0.01
+
+
 class RKHSMRAC(MRACPolicy):
-    """The paper's RKHS-MRAC: kernel term f_hat plus Kx, Kr adaptation with the dead zone."""
+    """The paper's RKHS-MRAC: kernel term f_hat plus Kx, Kr adaptation with the dead zone.
+
+    **Noisy measurements** (``from_env(env, sensor_noise=k)``). The dead zone of (10)-(12)
+    acts on the measured error e + n. The paper sizes it by (16) for exact measurements; with
+    noise every step has ||e + n|| above a small dead zone, the law adapts on the noise, and
+    because the regressor (x + n) and the error (e + n) share the noise, E[(x + n) w^T] has the
+    bias E[n n^T] P B: the gains and ||f_hat||_H drift linearly in time (the classic parameter
+    drift, Ioannou & Sun 1996, sec 8.4; Narendra & Annaswamy 1989, ch. 8). ``sensor_noise=k``
+    (the env's unit) sizes the dead zone above the noise (:func:`noise_dead_zone`: the 0.999
+    quantile of ||n||) and may add a sigma-modification (``leakage`` sigma, 1/s; Ioannou &
+    Kokotovic 1983, Ioannou & Sun sec 8.5.2)::
+
+        Kx' = -M_x x w^T - sigma (Kx - Kx*),   Kr' = -M_r r w^T - sigma (Kr - Kr*),
+        A'  = gamma_f u(z) w^T - sigma A       (f_hat' = gamma_f K_N(., z) w - sigma f_hat)
+
+    outside the dead zone (inside, nothing adapts), pulling the gains towards the design
+    model's ideal gains (14) and f_hat towards 0. In the Lyapunov function (18) the leakage adds
+    ``-2 sigma (<dKx, Kx - Kx*>_{M^-1} + ... + <f_tilde, f_hat>_H / gamma_f)
+    <= -sigma ||theta_tilde||^2 + sigma ||theta* - theta_0||^2`` (theta_0 the point the
+    leakage pulls towards), so outside the dead zone
+
+        V' <= -lambda_min(Q) ||e||^2 + 2 ||PB|| C ||e|| - sigma ||theta_tilde||^2 + sigma D^2,
+
+    D = ||theta* - theta_0|| in the metric of (18): the parameters stay bounded without
+    persistent excitation or projection, at the price of a larger ultimate bound on ||e||,
+    ``(||PB|| C + sqrt(||PB||^2 C^2 + lambda_min(Q) sigma D^2)) / lambda_min(Q)``, which is
+    (16) at sigma = 0. The RKHS-norm projection and the gain box stay as backstops.
+    """
 
     kind: ClassVar[str] = "RKHSMRAC"
 
@@ -1473,6 +1761,7 @@ class RKHSMRAC(MRACPolicy):
         n_centers: int = 1458,
         centers: Any = "grid",
         candidates: ArrayLike | None = None,
+        sensor_noise: float = 0.0,
         **settings: Any,
     ) -> RKHSMRAC:
         """Build the controller from an env's design model and observation names.
@@ -1482,9 +1771,17 @@ class RKHSMRAC(MRACPolicy):
             paper: 1458) or ``"p-greedy"``.
         :param centers: ``"grid"``, ``"p-greedy"`` (with ``candidates``) or an (N, 9) array.
         :param candidates: candidate points for P-greedy, (M, 9) kernel-input units.
+        :param sensor_noise: the env's ``sensor_noise`` the controller is designed for (0:
+            exact measurements, the paper's setting); > 0 sizes the dead zone above the noise
+            and adds the leakage (:func:`noise_aware_settings`, class docstring).
         :param settings: :class:`MRACSettings` fields (unknown names are an error).
         """
+        settings = noise_aware_settings(env, sensor_noise, settings)
         opts = MRACSettings.from_dict({"use_kernel": True, **settings})
-        if not opts.use_kernel:
-            raise ValueError("RKHSMRAC needs use_kernel=True; use ClassicMRAC for no kernel term")
+        cls.check_kind_settings(opts)
         return cls(opts, env_design(env), _centres_for(opts, centers, n_centers, candidates))
+
+    @classmethod
+    def check_kind_settings(cls, settings: MRACSettings) -> None:
+        if not settings.use_kernel:
+            raise ValueError("RKHSMRAC needs use_kernel=True; use ClassicMRAC for no kernel term")
