@@ -21,6 +21,16 @@ of a batch; :func:`make_sb3_vec_env` accepts them when every layer also provides
 ``info`` the batched step info), and applies it outside the monitor (as ``make_vec_env`` applies
 ``wrapper_class`` after ``Monitor``), so logged episode returns stay unshaped.
 
+**Wrapper order.** The ``VecMonitor`` is inside the chain, as ``make_vec_env``'s ``Monitor``
+is: wrap the result in ``VecNormalize`` and add no ``VecMonitor`` outside it, since
+``evaluate_policy`` reports the monitor's episode returns, which a monitor outside
+``VecNormalize`` records normalised.
+
+**Worker processes.** Everything here runs in the calling process. Where SB3 makes envs in
+worker processes (``make_vec_env(..., vec_env_cls=SubprocVecEnv)``), pass the id as
+``"auv_env:AUVAttitude-v0"``: a worker that never imported ``auv_env`` does not know the plain
+id, and ``SubprocVecEnv`` then reports only a ``ConnectionResetError``.
+
 This module imports stable-baselines3; ``import auv_env`` never imports it.
 """
 

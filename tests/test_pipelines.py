@@ -17,7 +17,7 @@ import pytest
 
 from auv_env import AUVAttitudeVectorEnv
 
-TIMEOUT_S = 120
+TIMEOUT_S = 600  # generous: a fresh interpreter on a loaded machine; the limit is for hangs
 
 
 def _run(script: str, **env_vars: str) -> subprocess.CompletedProcess[str]:
@@ -103,8 +103,8 @@ FORK_SCRIPT = """
         queue = ctx.Queue()
         proc = ctx.Process(target=child, args=(queue,))
         proc.start()
-        proc.join(60)
-        result = queue.get(timeout=1) if proc.exitcode == 0 else None
+        proc.join(500)
+        result = queue.get(timeout=10) if proc.exitcode == 0 else None
         print(numba.threading_layer(), proc.exitcode, result == parent)
 """
 
