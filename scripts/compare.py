@@ -436,7 +436,10 @@ def run_all(args: Args) -> Results:
     sizes = sweep_sizes(args) if args.sweep else []
     calls = [(ultimate_bound_check, (args,))]
     calls += [(sweep_point, (n, args)) for n in sizes]
-    calls += [(_episode_task, (*episode, args)) for episode in episodes]
+    calls += [
+        (_episode_task, (scen, name, seed, args, tseed, keep))
+        for scen, name, seed, tseed, keep in episodes
+    ]
     results = run_in_order(calls, ray_address=args.ray, warm_up=warm_up)
     bound = _print_bound(next(results))
     sweep = [_print_sweep(next(results)) for _ in sizes]
@@ -654,8 +657,9 @@ def write_table(
             for metric in TABLE_METRICS:
                 cell = _fmt(stats[metric])
                 cells.append(f"**{cell}**" if best.get(metric) == ctrl else cell)
-            label = ctrl + (f" ({stats['n_training_seeds']} seeds)"
-                            if stats.get("n_training_seeds") else "")
+            label = ctrl + (
+                f" ({stats['n_training_seeds']} seeds)" if stats.get("n_training_seeds") else ""
+            )
             lines.append(f"| {label} | " + " | ".join(cells) + " |")
         lines.append("")
     if aggregates:
@@ -714,6 +718,66 @@ def write_table(
             f"{bound['ultimate_bound_empirical']:.4g}",
             "",
         ]
+    path.write_text("\n".join(lines))
+
+
+#: The README's compact columns: (metric, header, digits)
+README_COLUMNS = [
+    ("episode_return", "env return", 0),
+    ("mean_error_norm_ref", "‖e‖ vs ref. model", 4),
+    ("rms_pitch_deg", "RMS pitch (°)", 2),
+    ("rms_yaw_deg", "RMS yaw (°)", 2),
+    ("event_peak_pitch_dev_deg", "event peak (°)", 2),
+    ("event_recovery_s", "recovery (s)", 1),
+    ("mean_fin_rate_dps", "fin rate (°/s)", 1),
+    ("saturated_fraction", "saturated", 3),
+]
+
+
+def write_readme_tables(summary: dict, aggregates: dict, path: Path) -> None:
+    """The README's per-scenario tables (fewer columns than table.md) and the aggregate."""
+    lines = []
+    for scen, ctrls in summary.items():
+        lines += [f"**{scen}** ({SCENARIOS[scen][2]})", ""]
+        lines.append("| controller | " + " | ".join(h for _, h, _ in README_COLUMNS) + " |")
+        lines.append("|---" * (len(README_COLUMNS) + 1) + "|")
+        best = {}
+        for metric, _, _ in README_COLUMNS:
+            vals = {
+                c: s[metric]["mean"] for c, s in ctrls.items() if np.isfinite(s[metric]["mean"])
+            }
+            if vals and metric != "event_recovery_s":
+                pick = max if metric in HIGHER_IS_BETTER else min
+                best[metric] = pick(vals, key=vals.get)
+        for ctrl, stats in ctrls.items():
+            cells = []
+            for metric, _, digits in README_COLUMNS:
+                m, sd = stats[metric]["mean"], stats[metric]["std"]
+                if not np.isfinite(m):
+                    cells.append("–")
+                    continue
+                cell = f"{m:.{digits}f}" + (
+                    f" ± {sd:.{digits}f}" if sd >= 0.5 * 10**-digits else ""
+                )
+                cells.append(f"**{cell}**" if best.get(metric) == ctrl else cell)
+            n = stats.get("n_training_seeds")
+            label = f"{ctrl} ({n} seed{'s' if n > 1 else ''})" if n else ctrl
+            lines.append(f"| {label} | " + " | ".join(cells) + " |")
+        lines.append("")
+    if aggregates:
+        lines += [
+            "**All scenarios** (IQM over runs, 95 % stratified bootstrap CI)",
+            "",
+            "| controller | return per step | ‖e‖ vs ref. model |",
+            "|---|---|---|",
+        ]
+        for ctrl, agg in aggregates.items():
+            r, e = agg["return_per_step"], agg["mean_error_norm_ref"]
+            lines.append(
+                f"| {ctrl} | {r['iqm']:.3f} [{r['low']:.3f}, {r['high']:.3f}] | "
+                f"{e['iqm']:.4f} [{e['low']:.4f}, {e['high']:.4f}] |"
+            )
+        lines.append("")
     path.write_text("\n".join(lines))
 
 
@@ -784,6 +848,7 @@ def main(argv: list[str] | None = None) -> int:
         )
     )
     write_table(summary, args.out / "table.md", training_note(args), sweep, bound, aggregates)
+    write_readme_tables(summary, aggregates, args.out / "readme_tables.md")
     np.savez_compressed(
         args.out / "traces.npz",
         **{

@@ -64,7 +64,8 @@ def _error_figure(traces: dict, scen: str, a_d, b_d, path: Path, span: str = "")
     ax_e.legend(fontsize=7, ncol=3, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
     ax_f.set_ylabel("||f_hat - f|| (rad of fin)")
     ax_f.set_xlabel("time (s)")
-    ax_f.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
+    if ax_f.get_legend_handles_labels()[0]:  # only controllers that estimate f draw here
+        ax_f.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
     for ax in (ax_e, ax_f):
         ax.grid(alpha=0.3)
     fig.tight_layout()

@@ -433,3 +433,44 @@ def test_script_rejects_flags_that_do_not_apply(argv, message, capsys):
     with pytest.raises(SystemExit):
         script.parse_args(argv)
     assert re.search(message, capsys.readouterr().err)
+
+
+@pytest.mark.slow
+def test_script_trains_seeds_in_parallel_on_ray(tmp_path):
+    """--ray runs each seed as a Ray task (a local Ray of 2 CPUs): one run directory per seed,
+    each with its record, and the same records as in-process training would write."""
+    ray = pytest.importorskip("ray")
+    script = _script()
+    runs = tmp_path / "runs"
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    try:
+        code = script.main(
+            [
+                "--train",
+                "--agent",
+                "ppo",
+                "--seeds",
+                "3",
+                "4",
+                "--ray",
+                "--run-dir",
+                str(runs),
+                "--timesteps",
+                "256",
+                "--n-envs",
+                "2",
+                "--eval-freq",
+                "256",
+                "--eval-seeds",
+                "1",
+                "--report-seeds",
+                "2",
+            ]
+        )
+    finally:
+        ray.shutdown()
+    assert code == 0
+    for seed in (3, 4):
+        record = json.loads((runs / "ppo" / f"seed{seed}" / "record.json").read_text())
+        assert record["seed"] == seed and record["timesteps"] >= 256
+        assert record["hardware"]["torch_threads"] == 1
