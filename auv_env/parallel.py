@@ -24,7 +24,7 @@ import sys
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
-__all__ = ["run_in_order", "connect"]
+__all__ = ["run_in_order", "connect", "ship_scripts_by_value"]
 
 Call = tuple[Callable[..., Any], tuple]
 
@@ -85,7 +85,7 @@ def _run_on_ray(calls: list[Call], ray_address: str, warm_up: Callable | None) -
     from ray.util import ActorPool
 
     functions = {id(function): function for function, _ in calls}
-    _ship_script_modules(ray, [*functions.values(), *([warm_up] if warm_up else [])])
+    ship_scripts_by_value(*functions.values(), *([warm_up] if warm_up else []))
     refs = {key: ray.put(function) for key, function in functions.items()}
     cpus = int(ray.cluster_resources().get("CPU", 1))
     worker = ray.remote(num_cpus=1)(_Worker)
@@ -98,7 +98,11 @@ def _run_on_ray(calls: list[Call], ray_address: str, warm_up: Callable | None) -
             ray.kill(actor)
 
 
-def _ship_script_modules(ray: Any, functions: list[Callable]) -> None:
+def ship_scripts_by_value(*functions: Callable) -> None:
+    """Pickle the modules of ``functions`` by value when they are scripts (a module outside any
+    package, imported by name): worker nodes have the package installed, not the scripts."""
+    import ray
+
     for function in functions:
         module = sys.modules.get(getattr(function, "__module__", None) or "")
         if module is None or module.__name__ == "__main__" or module.__package__:
