@@ -1,0 +1,93 @@
+"""The comparison on Ray gives the serial results; auv_env.parallel keeps order and warms up once
+per worker. Uses a local Ray of 2 CPUs."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+ray = pytest.importorskip("ray")
+
+from auv_env.parallel import run_in_order  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+TIMING_COLUMNS = {"wall_s", "compute_us_per_step"}
+
+
+@pytest.fixture(scope="module")
+def local_ray():
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    yield ray
+    ray.shutdown()
+
+
+def _warm_up() -> None:
+    os.environ["TEST_RAY_WARM_UPS"] = str(int(os.environ.get("TEST_RAY_WARM_UPS", "0")) + 1)
+
+
+def _slow_identity(index: int, delay_s: float) -> tuple[int, int, str]:
+    time.sleep(delay_s)
+    return index, os.getpid(), os.environ.get("TEST_RAY_WARM_UPS", "0")
+
+
+def test_run_in_order_keeps_order_and_warms_up_once_per_worker(local_ray):
+    # the early calls are the slow ones, so the later ones finish first on the other worker
+    delays = [0.3, 0.2, 0.0, 0.0, 0.0, 0.0, 0.1, 0.0]
+    calls = [(_slow_identity, (i, d)) for i, d in enumerate(delays)]
+    results = list(run_in_order(calls, ray_address="", warm_up=_warm_up))
+    assert [r[0] for r in results] == list(range(len(delays)))
+    pids = {r[1] for r in results}
+    assert 1 <= len(pids) <= 2 and os.getpid() not in pids
+    assert {r[2] for r in results} == {"1"}  # one warm-up per worker process, not per call
+
+
+def test_run_in_order_in_process_is_the_plain_loop():
+    calls = [(divmod, (7, 2)), (pow, (2, 5))]
+    assert list(run_in_order(calls)) == [(3, 1), 32]
+    with pytest.raises(TypeError, match="calls must be"):
+        run_in_order([(divmod, [7, 2])])
+
+
+def _read_rows(path: Path) -> list[dict]:
+    with open(path, newline="") as handle:
+        return list(csv.DictReader(handle))
+
+
+@pytest.mark.slow
+def test_compare_on_ray_matches_serial(local_ray, tmp_path):
+    sys.path.insert(0, str(ROOT / "scripts"))
+    import compare
+
+    # the MRAC controllers cover the builders, the search result and the compiled step; the RL
+    # agents go through the same run_one (tests/test_compare.py runs them)
+    controllers = ["rkhs-mrac (paper)", "rkhs-mrac (best)", "fixed-gain"]
+    base = ["--quick", "--scenarios", "paper-exp2", "random", "--sweep", "243"]
+    base += ["--controllers", *controllers]
+    assert compare.main([*base, "--out", str(tmp_path / "serial")]) == 0
+    assert compare.main([*base, "--out", str(tmp_path / "ray"), "--ray"]) == 0
+
+    serial = _read_rows(tmp_path / "serial" / "metrics.csv")
+    on_ray = _read_rows(tmp_path / "ray" / "metrics.csv")
+    ran = [c for c in controllers if c != "rkhs-mrac (best)" or compare.SEARCH_RESULT.is_file()]
+    expected = [(s, c) for s in ("paper-exp2", "random") for c in ran]
+    assert [(r["scenario"], r["controller"]) for r in serial] == expected
+    assert list(serial[0]) == list(on_ray[0])
+    for a, b in zip(serial, on_ray, strict=True):
+        assert {k: v for k, v in a.items() if k not in TIMING_COLUMNS} == {
+            k: v for k, v in b.items() if k not in TIMING_COLUMNS
+        }
+    summaries = [
+        json.loads((tmp_path / name / "summary.json").read_text()) for name in ("serial", "ray")
+    ]
+    sweeps = [
+        [{k: v for k, v in p.items() if k not in TIMING_COLUMNS} for p in s["centers_sweep"]]
+        for s in summaries
+    ]
+    assert sweeps[0] == sweeps[1] and len(sweeps[0]) == 1
+    assert summaries[0]["ultimate_bound"] == summaries[1]["ultimate_bound"]
