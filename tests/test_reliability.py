@@ -159,8 +159,10 @@ def test_episode_start_strings_are_rejected():
 def test_episode_time_is_whole_steps():
     assert episode_steps(3250.0, 0.1) == 32_500 and episode_steps(200.05, 0.1) == 2001
     options = {"duration_s": 3250.0, "commands": [[0, 0, 0, 0], [3000.0, 0, 0.05, 0]]}
-    for env in (AUVAttitudeEnv(scenario="paper-exp1"), AUVAttitudeVectorEnv(1, "vt690_rev12",
-                                                                            "paper-exp1")):
+    for env in (
+        AUVAttitudeEnv(scenario="paper-exp1"),
+        AUVAttitudeVectorEnv(1, "vt690_rev12", "paper-exp1"),
+    ):
         env.reset(seed=0, options=options)
         steps, switched_at, done = 0, None, False
         action = np.zeros((1, 3)) if isinstance(env, AUVAttitudeVectorEnv) else np.zeros(3)
@@ -312,7 +314,9 @@ def test_noise_dead_zone_is_the_chi_quantile():
     policy = _small_mrac(env, sensor_noise=2.0)
     assert policy.settings.dead_zone == pytest.approx(noise_dead_zone(2.0 * NOISE_STD[:6]))
     assert policy.settings.leakage > 0 and _small_mrac(env).settings.dead_zone == 0.002
-    assert ClassicMRAC.from_env(env, sensor_noise=2.0).settings.dead_zone == policy.settings.dead_zone
+    assert (
+        ClassicMRAC.from_env(env, sensor_noise=2.0).settings.dead_zone == policy.settings.dead_zone
+    )
 
 
 def test_leakage_step_matches_between_single_and_batched_paths():
@@ -328,24 +332,35 @@ def test_leakage_step_matches_between_single_and_batched_paths():
     assert np.allclose(batch.coefficients[0], single.coefficients[0], atol=1e-12)
 
 
-def _drift_run(policy, env, steps):
+def _drift_run(policy, env, steps, checkpoint):
+    """Gain drift ||Kx - Kx*|| / ||Kx*|| at step ``checkpoint`` and at the end, and the
+    fraction of steps outside the dead zone (adapting)."""
     obs, _ = env.reset(seed=0, options={"duration_s": steps * env.control_dt})
-    state, saturated = None, []
-    for _ in range(steps):
+    state, drifts = None, []
+    for k in range(1, steps + 1):
         action, state = policy.predict(obs, state)
         obs, _, terminated, truncated, info = env.step(action)
-        saturated.append(info["saturated"])
-    drift = np.linalg.norm(state.kx[0] - policy.ideal_kx) / np.linalg.norm(policy.ideal_kx)
-    return drift, state.adapting_steps[0] / state.steps[0]
+        if k in (checkpoint, steps):
+            kx = state.kx[0]
+            drifts.append(np.linalg.norm(kx - policy.ideal_kx) / np.linalg.norm(policy.ideal_kx))
+    return drifts, state.adapting_steps[0] / state.steps[0]
 
 
 def test_noise_aware_mrac_adapts_rarely_and_drifts_less():
-    """Short regression of scripts/check_noise_mrac.py (the full 32,500-step check)."""
+    """Short regression of scripts/check_noise_mrac.py (the full 32,500-step check).
+
+    Parameter drift is a growth: the default dead zone, sized for exact measurements, adapts
+    on noise at every step and its gains walk away at a steady rate, while the noise-aware one
+    adapts rarely. Both start with the same learning transient, so the test compares the
+    growth of the drift between steps 3000 and 8000."""
     env = AUVAttitudeEnv(scenario="paper-exp2", sensor_noise=2.0)
-    drift_default, adapting_default = _drift_run(_small_mrac(env), env, 3000)
-    drift_aware, adapting_aware = _drift_run(_small_mrac(env, sensor_noise=2.0), env, 3000)
+    (d0_default, d1_default), adapting_default = _drift_run(_small_mrac(env), env, 8000, 3000)
+    (d0_aware, d1_aware), adapting_aware = _drift_run(
+        _small_mrac(env, sensor_noise=2.0), env, 8000, 3000
+    )
     assert adapting_default > 0.9 and adapting_aware < 0.2
-    assert drift_aware < 0.5 * drift_default
+    assert d1_default > d0_default  # the default drifts
+    assert (d1_aware - d0_aware) < 0.5 * (d1_default - d0_default)
 
 
 # ----------------------------------------------------------------------------- unchanged numbers
@@ -375,7 +390,12 @@ def _digest(scenario, seed, steps, policy):
 #: counter, the speed-dependent bounds and the exact fin lag (commit 12523e2): default
 #: settings must reproduce them bit for bit (the shipped agents' evaluations depend on it).
 RECORDED = {
-    ("paper-exp2", 0, 13000, "pd"): "4376eaf8be6834f9dc9eafc7c77a87043cbea0e1f8544585486b149244e5cc04",
+    (
+        "paper-exp2",
+        0,
+        13000,
+        "pd",
+    ): "4376eaf8be6834f9dc9eafc7c77a87043cbea0e1f8544585486b149244e5cc04",
     ("random", 3, 6000, "rand"): "f867b9368c226b4048a69761b57d32e750062588bf53c17affdea94a988ce379",
 }
 
