@@ -381,17 +381,25 @@ def make_callbacks(evaluation: PeriodicEvaluation, run_dir: Path, n_envs: int, c
 
 def plateau(history: list[dict[str, Any]], total: int) -> dict[str, Any]:
     """Relative change of the evaluation return over the last 20 % of the budget: the mean of
-    the evaluations in the last 10 % against those in the 10 % before the 80 % mark."""
-    rows = [(r["timesteps"], r["mean_reward"]) for r in history]
-    late = [m for t, m in rows if t >= 0.9 * total]
-    early = [m for t, m in rows if 0.7 * total <= t < 0.8 * total]
-    if not late or not early:
-        return {"relative_improvement": None, "note": "too few evaluations"}
-    improvement = (np.mean(late) - np.mean(early)) / abs(np.mean(early))
+    the evaluations in the last 10 % against those in the 10 % before the 80 % mark (a window
+    that holds no evaluation takes the curve's linear interpolation at its middle)."""
+    if len(history) < 3:
+        return {"relative_improvement": None, "note": "fewer than 3 evaluations"}
+    steps = np.array([r["timesteps"] for r in history], dtype=float)
+    means = np.array([r["mean_reward"] for r in history], dtype=float)
+
+    def window(lo: float, hi: float) -> float:
+        inside = (steps >= lo * total) & (steps <= hi * total)
+        if inside.any():
+            return float(np.mean(means[inside]))
+        return float(np.interp(0.5 * (lo + hi) * total, steps, means))
+
+    early, late = window(0.7, 0.8), window(0.9, 1.0)
+    improvement = (late - early) / abs(early)
     return {
         "relative_improvement": round(float(improvement), 4),
-        "mean_return_70_80pct": round(float(np.mean(early)), 2),
-        "mean_return_90_100pct": round(float(np.mean(late)), 2),
+        "mean_return_70_80pct": round(early, 2),
+        "mean_return_90_100pct": round(late, 2),
         "flat": bool(improvement < 0.02),
     }
 
@@ -462,6 +470,7 @@ def ship(agent: str, source: Path, target: Path) -> dict[str, Any]:
 
 
 def _seed_summary(record: dict[str, Any]) -> dict[str, Any]:
+    record = {**record, "plateau": plateau(record["eval_history"], record["timesteps"])}
     keys = (
         "seed",
         "timesteps",
