@@ -121,10 +121,12 @@ __all__ = [
     "PolicyFileError",
     "RKHSMRAC",
     "SATURATION_MODES",
+    "STRICT_PAPER",
     "UltimateBound",
     "applied_virtual_fins",
     "env_design",
     "noise_aware_settings",
+    "strict_paper_settings",
     "noise_dead_zone",
 ]
 
@@ -1721,6 +1723,30 @@ def noise_aware_settings(
 #: sigma of the sigma-modification that ``from_env(sensor_noise=...)`` adds, 1/s
 NOISE_LEAKAGE = 0.01
 
+#: The settings of the modifications that are not in the paper, switched off: the RKHS-norm
+#: projection, the gain box, saturation hedging and the sigma-modification (leakage).
+STRICT_PAPER = {"rkhs_norm_bound": None, "gain_box": None, "saturation": "none", "leakage": 0.0}
+
+
+def strict_paper_settings(strict_paper: Any, settings: Mapping[str, Any]) -> dict[str, Any]:
+    """``settings`` with :data:`STRICT_PAPER` applied when ``strict_paper`` is True.
+
+    :raises ValueError: ``strict_paper`` is not a bool, or a setting contradicts it
+    """
+    if not isinstance(strict_paper, (bool, np.bool_)):
+        raise ValueError(f"strict_paper must be True or False, got {strict_paper!r}")
+    out = dict(settings)
+    if not strict_paper:
+        return out
+    clash = {k: out[k] for k in STRICT_PAPER if k in out and out[k] != STRICT_PAPER[k]}
+    if clash:
+        raise ValueError(
+            f"strict_paper=True switches off the modifications that are not in the paper "
+            f"({STRICT_PAPER}); it cannot be combined with {clash}"
+        )
+    out.update(STRICT_PAPER)
+    return out
+
 
 class RKHSMRAC(MRACPolicy):
     """The paper's RKHS-MRAC: kernel term f_hat plus Kx, Kr adaptation with the dead zone.
@@ -1762,6 +1788,7 @@ class RKHSMRAC(MRACPolicy):
         centers: Any = "grid",
         candidates: ArrayLike | None = None,
         sensor_noise: float = 0.0,
+        strict_paper: bool = False,
         **settings: Any,
     ) -> RKHSMRAC:
         """Build the controller from an env's design model and observation names.
@@ -1774,8 +1801,12 @@ class RKHSMRAC(MRACPolicy):
         :param sensor_noise: the env's ``sensor_noise`` the controller is designed for (0:
             exact measurements, the paper's setting); > 0 sizes the dead zone above the noise
             and adds the leakage (:func:`noise_aware_settings`, class docstring).
+        :param strict_paper: only what the paper has: no RKHS-norm projection, no gain box,
+            no saturation hedging, no leakage (:data:`STRICT_PAPER`); with ``sensor_noise``
+            only the dead zone grows. Settings that contradict it are an error.
         :param settings: :class:`MRACSettings` fields (unknown names are an error).
         """
+        settings = strict_paper_settings(strict_paper, settings)
         settings = noise_aware_settings(env, sensor_noise, settings)
         opts = MRACSettings.from_dict({"use_kernel": True, **settings})
         cls.check_kind_settings(opts)

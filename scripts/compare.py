@@ -219,7 +219,10 @@ def _searched_mrac(path: Path):
 
 
 CONTROLLERS = {
-    "rkhs-mrac (paper)": _mrac("rkhs", n_centers=1458),
+    # the paper's law only (no projection, gain box, hedging or leakage: strict_paper=True)
+    "rkhs-mrac (paper)": _mrac("rkhs", n_centers=1458, strict_paper=True),
+    # the paper's settings with this package's safeguards on (the RKHSMRAC defaults)
+    "rkhs-mrac (defaults)": _mrac("rkhs", n_centers=1458),
     # best of the Ray Tune/Optuna search of scripts/search.py on held-out seeds and shortened
     # episodes (README, "Tuning"), read from its committed result
     "rkhs-mrac (best)": _searched_mrac(SEARCH_RESULT),
@@ -233,7 +236,7 @@ CONTROLLERS = {
 #: (the RL agents only ever saw vt690_rev12), not from the scenario's true coefficients.
 DESIGN_VEHICLE = {"vt690-avl": "vt690_rev12"}
 #: Controllers whose design takes the env's sensor noise (the noise-aware dead zone).
-NOISE_AWARE = ("rkhs-mrac (paper)", "rkhs-mrac (best)", "classic-mrac")
+NOISE_AWARE = ("rkhs-mrac (paper)", "rkhs-mrac (defaults)", "rkhs-mrac (best)", "classic-mrac")
 
 
 def _function_estimate(policy, state, obs):

@@ -6,6 +6,7 @@ from __future__ import annotations
 import csv
 import json
 import os
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -59,8 +60,23 @@ def _read_rows(path: Path) -> list[dict]:
         return list(csv.DictReader(handle))
 
 
+def _compare(*argv: str) -> None:
+    """``scripts/compare.py`` as a user runs it, with one BLAS thread: the MRAC's numpy
+    products round differently with two threads than with one (Ray workers get one)."""
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+    proc = subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / "compare.py"), *argv],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        env=env,
+        timeout=900,
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+
+
 @pytest.mark.slow
-def test_compare_on_ray_matches_serial(local_ray, tmp_path):
+def test_compare_on_ray_matches_serial(tmp_path):
     sys.path.insert(0, str(ROOT / "scripts"))
     import compare
 
@@ -69,8 +85,8 @@ def test_compare_on_ray_matches_serial(local_ray, tmp_path):
     controllers = ["rkhs-mrac (paper)", "rkhs-mrac (best)", "fixed-gain"]
     base = ["--quick", "--scenarios", "paper-exp2", "random", "--sweep", "243"]
     base += ["--controllers", *controllers]
-    assert compare.main([*base, "--out", str(tmp_path / "serial")]) == 0
-    assert compare.main([*base, "--out", str(tmp_path / "ray"), "--ray"]) == 0
+    _compare(*base, "--out", str(tmp_path / "serial"))
+    _compare(*base, "--out", str(tmp_path / "ray"), "--ray")
 
     serial = _read_rows(tmp_path / "serial" / "metrics.csv")
     on_ray = _read_rows(tmp_path / "ray" / "metrics.csv")
