@@ -19,6 +19,7 @@ from auv_env.fins import mix_and_clip, unmix
 from auv_env.kernel import (
     INFO_DIM,
     INFO_SLICES,
+    announce_compile_once,
     control_step,
     diagnostics,
     pack_reward,
@@ -30,7 +31,6 @@ from auv_env.task.observation import (
     OBS_NAMES,
     measure,
     observation_bounds,
-    velocity_bound,
 )
 from auv_env.task.reward import RewardWeights
 from auv_env.task.scenarios import SCENARIOS, Scenario, make_scenario
@@ -195,6 +195,7 @@ class AUVAttitudeEnv(gym.Env):
         max_attitude_deg: float = 60.0,
         reward_weights: dict[str, float] | None = None,
     ) -> None:
+        announce_compile_once()
         super().__init__()
         if not isinstance(vehicle, (str, VehicleParams)):
             raise ValueError(

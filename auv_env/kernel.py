@@ -385,3 +385,33 @@ def control_step_batch(
             info,
             valid,
         )
+
+
+_ANNOUNCED = []
+
+
+def announce_compile_once() -> None:
+    """Say once per process, on stderr, that numba is compiling when its cache is cold (the
+    first env of a fresh install takes about 15 s before its first step)."""
+    if _ANNOUNCED:
+        return
+    _ANNOUNCED.append(True)
+    import os
+    import sys
+    from pathlib import Path
+
+    import numba
+
+    here = Path(__file__).resolve().parent
+    # numba caches next to the module, or only under NUMBA_CACHE_DIR when that is set
+    places = [Path(numba.config.CACHE_DIR)] if numba.config.CACHE_DIR else [here / "__pycache__"]
+    if any(any(p.rglob("kernel.*.nbi")) for p in places if p.is_dir()):
+        return
+    if os.environ.get("NUMBA_DISABLE_JIT") == "1":
+        return
+    print(
+        "auv_env: compiling the vehicle model with numba (first use: about 15 s; "
+        "cached afterwards)...",
+        file=sys.stderr,
+        flush=True,
+    )

@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import os
+import sys
+import warnings
+
 import numpy as np
 
 __all__ = ["AttitudeRenderer"]
@@ -15,6 +19,12 @@ class AttitudeRenderer:
 
         if mode == "rgb_array":
             matplotlib.use("Agg", force=False)
+        elif _no_display():
+            warnings.warn(
+                "render_mode='human' without a display (DISPLAY and WAYLAND_DISPLAY are unset): "
+                "no window will open; use render_mode='rgb_array' to get frames",
+                stacklevel=3,
+            )
         import matplotlib.pyplot as plt
 
         self._plt = plt
@@ -30,12 +40,15 @@ class AttitudeRenderer:
         for ax in self.axes:
             ax.cla()
         hull = np.array([[-1.0, 1.0], [0.0, 0.0]])
+        # (axes, angle shown in the title, drawing rotation, command rotation, title): the top
+        # view looks down on a heading measured clockwise (NED), so it draws -yaw, while the
+        # title reports the yaw angle itself
         views = (
-            (ax_pitch, attitude[1], command[1], "pitch (side)"),
-            (ax_yaw, -attitude[2], -command[2], "yaw (top)"),
-            (ax_roll, attitude[0], command[0], "roll (rear)"),
+            (ax_pitch, attitude[1], attitude[1], command[1], "pitch (side)"),
+            (ax_yaw, attitude[2], -attitude[2], -command[2], "yaw (top)"),
+            (ax_roll, attitude[0], attitude[0], command[0], "roll (rear)"),
         )
-        for ax, angle, cmd, title in views:
+        for ax, shown, angle, cmd, title in views:
             rot = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
             pts = rot @ hull
             ax.plot(pts[0], pts[1], lw=6, color="tab:blue", solid_capstyle="round")
@@ -46,7 +59,7 @@ class AttitudeRenderer:
             ax.set_aspect("equal")
             ax.set_xticks([])
             ax.set_yticks([])
-            ax.set_title(f"{title}: {np.rad2deg(angle):+.1f} deg", fontsize=9)
+            ax.set_title(f"{title}: {np.rad2deg(shown):+.1f} deg", fontsize=9)
         if history:
             h = np.asarray(history)
             ax_hist.plot(h[:, 0], np.rad2deg(h[:, 2]), color="tab:blue", label="pitch")
@@ -66,3 +79,10 @@ class AttitudeRenderer:
 
     def close(self) -> None:
         self._plt.close(self.fig)
+
+
+def _no_display() -> bool:
+    """True on Linux without an X or Wayland display (a human window cannot open)."""
+    return sys.platform.startswith("linux") and not (
+        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+    )

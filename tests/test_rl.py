@@ -295,7 +295,9 @@ def test_shipped_agent_reproduces_its_recorded_evaluation(name):
 def test_rl_policy_plugs_into_evaluate_policy_on_raw_obs(name):
     directory = _shipped(name)
     policy = RLPolicy.load(load_metadata(directory)["algo"], directory)
-    env = gym.make(ENV_ID, max_episode_steps=50)  # a shortened episode (5 s)
+    from stable_baselines3.common.monitor import Monitor
+
+    env = Monitor(gym.make(ENV_ID, max_episode_steps=50))  # a shortened episode (5 s)
     returns, lengths = evaluate_policy(policy, env, n_eval_episodes=1, return_episode_rewards=True)
     assert lengths == [50]
     assert np.isfinite(returns[0]) and -0.15 * 50 <= returns[0] <= 50
