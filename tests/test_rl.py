@@ -414,7 +414,9 @@ def test_script_trains_seeds_ships_the_best_and_checks(tmp_path, vec, capsys):
         "policy.json",
         "policy.npz",
         "metadata.json",
+        "seeds",
     }
+    assert sorted(p.name for p in (agents / "ppo" / "seeds").iterdir()) == ["seed0", "seed1"]
     assert script.main(["--agents", str(agents), "--report-seeds", "2", "3"]) == 0
     assert "recorded" in capsys.readouterr().out
 
