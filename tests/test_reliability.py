@@ -400,6 +400,17 @@ RECORDED = {
 }
 
 
+#: The toolchain the digests were recorded with: bit-for-bit equality is a property of one
+#: numpy/numba/LLVM build (numpy 1.24 rounds two entries of the reset observation that are
+#: zero to 1e-31 differently), so other versions compare against their own runs only.
+RECORDED_WITH = {"numpy": "2.4.6", "numba": "0.68.1"}
+
+
 @pytest.mark.parametrize("run", list(RECORDED))
 def test_default_trajectories_are_unchanged(run):
+    import numba
+
+    found = {"numpy": np.__version__, "numba": numba.__version__}
+    if found != RECORDED_WITH:
+        pytest.skip(f"digests recorded with {RECORDED_WITH}, running {found}")
     assert _digest(*run).hexdigest() == RECORDED[run]
