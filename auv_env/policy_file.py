@@ -78,6 +78,97 @@ class Layer:
         return y if self.clip is None else np.clip(y, -self.clip, self.clip)
 
 
+class ChainTransforms:
+    """The training chain's transforms around an actor network, on RAW observations: the frozen
+    VecNormalize statistics, the frame stack (SB3's ``VecFrameStack`` outside VecNormalize, the
+    newest observation last, zeros before an episode's first; it is the policy's ``state``)
+    and the action transform.
+
+    :param obs_dim: size of one raw observation
+    :param obs_mean: VecNormalize running mean (obs_dim,), or None (no normalisation)
+    :param obs_var: VecNormalize running variance (obs_dim,)
+    :param clip_obs: VecNormalize ``clip_obs``
+    :param epsilon: VecNormalize ``epsilon``
+    :param frame_stack: number of stacked observations (0 or 1: none)
+    :param max_step: the incremental action transform's largest change per step (None: none)
+    """
+
+    def __init__(
+        self,
+        obs_dim: int,
+        obs_mean: np.ndarray | None = None,
+        obs_var: np.ndarray | None = None,
+        clip_obs: float = 10.0,
+        epsilon: float = 1e-8,
+        frame_stack: int = 0,
+        max_step: float | None = None,
+    ) -> None:
+        if obs_mean is not None and (np.shape(obs_mean) != (obs_dim,) or obs_var is None):
+            raise PolicyFileError(
+                f"obs_mean shape {np.shape(obs_mean)} does not match the observation size "
+                f"{obs_dim} (or obs_var is missing)"
+            )
+        self.obs_dim, self.frame_stack, self.max_step = int(obs_dim), int(frame_stack), max_step
+        self.obs_mean, self.obs_var = obs_mean, obs_var
+        self.clip_obs, self.epsilon = float(clip_obs), float(epsilon)
+        self._obs_std = None if obs_var is None else np.sqrt(obs_var + self.epsilon)
+        self.input_dim = self.obs_dim * max(self.frame_stack, 1)
+
+    def normalize(self, observation: np.ndarray) -> np.ndarray:
+        """Raw observations (n, obs_dim) as the network saw them (before stacking)."""
+        if self.obs_mean is None:
+            return observation
+        scaled = (observation - self.obs_mean) / self._obs_std
+        return np.clip(scaled, -self.clip_obs, self.clip_obs)
+
+    def inputs(
+        self, observation: Any, state: Any, episode_start: Any
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, bool]:
+        """(raw obs (n, obs_dim), network input, new state, whether one observation came in).
+
+        :raises ValueError: wrong shape or a non-finite observation
+        """
+        obs = np.asarray(observation, dtype=np.float64)
+        single = obs.ndim == 1
+        obs = obs[None, :] if single else obs
+        if obs.ndim != 2 or obs.shape[1] != self.obs_dim:
+            raise ValueError(
+                f"observation must have shape ({self.obs_dim},) or (n, {self.obs_dim}), "
+                f"got {np.shape(observation)}"
+            )
+        if not np.all(np.isfinite(obs)):
+            raise ValueError("observation holds NaN or inf; the policy needs finite observations")
+        x = self.normalize(obs)
+        if self.frame_stack > 1:
+            state = x = self._stack(x, state, episode_start)
+        else:
+            state = None
+        return obs, x, state, single
+
+    def actions(self, obs: np.ndarray, action: np.ndarray, single: bool) -> np.ndarray:
+        """The agent's actions (n, 3) through the action transform, float32."""
+        if self.max_step is not None:
+            from auv_env.rl import incremental_action
+
+            action = incremental_action(obs, action, self.max_step)
+        action = np.asarray(action, dtype=np.float32)
+        return action[0] if single else action
+
+    def _stack(self, x: np.ndarray, state: Any, episode_start: Any) -> np.ndarray:
+        n, width = x.shape[0], self.input_dim
+        starts = np.zeros(n, dtype=bool) if episode_start is None else _bools(episode_start, n)
+        if state is None:
+            stack, starts = np.zeros((n, width)), np.ones(n, dtype=bool)
+        else:
+            stack = np.asarray(state, dtype=np.float64)
+            if stack.shape != (n, width):
+                raise ValueError(f"state must have shape ({n}, {width}), got {stack.shape}")
+            stack = np.roll(stack, -self.obs_dim, axis=1)
+        stack[starts] = 0.0
+        stack[:, -self.obs_dim :] = x
+        return stack
+
+
 class NumpyPolicy:
     """A trained actor as numpy arrays, with the SB3 ``predict`` interface on RAW observations.
 
@@ -125,20 +216,12 @@ class NumpyPolicy:
                 f"network input {self.input_dim} is not frame_stack={self.frame_stack} times "
                 "an observation size"
             )
-        if obs_mean is not None and (obs_mean.shape != (self.obs_dim,) or obs_var is None):
-            raise PolicyFileError(
-                f"obs_mean shape {obs_mean.shape} does not match the observation size "
-                f"{self.obs_dim} (or obs_var is missing)"
-            )
-        self._obs_std = None if obs_var is None else np.sqrt(obs_var + self.epsilon)
+        transform_step = max_step if action_transform == "incremental" else None
+        self.chain = ChainTransforms(
+            self.obs_dim, obs_mean, obs_var, clip_obs, epsilon, frame_stack, transform_step
+        )
 
     # ------------------------------------------------------------------ forward pass
-    def normalize(self, observation: np.ndarray) -> np.ndarray:
-        """Raw observations (n, obs_dim) as the network saw them (before stacking)."""
-        if self.obs_mean is None:
-            return observation
-        scaled = (observation - self.obs_mean) / self._obs_std
-        return np.clip(scaled, -self.clip_obs, self.clip_obs)
 
     def network(self, x: np.ndarray) -> np.ndarray:
         """The deterministic action in the agent's own space (before the action transform)."""
@@ -164,41 +247,8 @@ class NumpyPolicy:
             raise ValueError(
                 "deterministic=False: a policy file holds only the deterministic actor"
             )
-        obs = np.asarray(observation, dtype=np.float64)
-        single = obs.ndim == 1
-        obs = obs[None, :] if single else obs
-        if obs.ndim != 2 or obs.shape[1] != self.obs_dim:
-            raise ValueError(
-                f"observation must have shape ({self.obs_dim},) or (n, {self.obs_dim}), "
-                f"got {np.shape(observation)}"
-            )
-        if not np.all(np.isfinite(obs)):
-            raise ValueError("observation holds NaN or inf; the policy needs finite observations")
-        x = self.normalize(obs)
-        if self.frame_stack > 1:
-            state = self._stack(x, state, episode_start)
-            x = state
-        action = self.network(x)
-        if self.action_transform == "incremental":
-            from auv_env.rl import incremental_action
-
-            action = incremental_action(obs, action, self.max_step)
-        action = action.astype(np.float32)
-        return (action[0] if single else action), (state if self.frame_stack > 1 else None)
-
-    def _stack(self, x: np.ndarray, state: Any, episode_start: Any) -> np.ndarray:
-        n, width = x.shape[0], self.input_dim
-        starts = np.zeros(n, dtype=bool) if episode_start is None else _bools(episode_start, n)
-        if state is None:
-            stack, starts = np.zeros((n, width)), np.ones(n, dtype=bool)
-        else:
-            stack = np.asarray(state, dtype=np.float64)
-            if stack.shape != (n, width):
-                raise ValueError(f"state must have shape ({n}, {width}), got {stack.shape}")
-            stack = np.roll(stack, -self.obs_dim, axis=1)
-        stack[starts] = 0.0
-        stack[:, -self.obs_dim :] = x
-        return stack
+        obs, x, state, single = self.chain.inputs(observation, state, episode_start)
+        return self.chain.actions(obs, self.network(x), single), state
 
     # ------------------------------------------------------------------ files
     def save(self, directory: str | Path) -> Path:

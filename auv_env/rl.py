@@ -31,7 +31,7 @@ from typing import Any, Protocol
 import gymnasium as gym
 import numpy as np
 
-from auv_env.policy_file import NumpyPolicy, load_policy_file
+from auv_env.policy_file import ChainTransforms, NumpyPolicy, load_policy_file
 
 __all__ = [
     "ALGOS",
@@ -566,14 +566,17 @@ class SB3Policy:
         frame_stack: int = 0,
         max_step: float | None = None,
     ) -> None:
-        self.model, self.frame_stack, self.max_step = model, int(frame_stack), max_step
-        self.normalize_obs = vec_normalize is not None and bool(vec_normalize.norm_obs)
-        if self.normalize_obs:
-            self.obs_mean = np.array(vec_normalize.obs_rms.mean, dtype=np.float64)
-            self.obs_std = np.sqrt(
-                np.array(vec_normalize.obs_rms.var, dtype=np.float64) + vec_normalize.epsilon
-            )
-            self.clip_obs = float(vec_normalize.clip_obs)
+        self.model = model
+        stats = {}
+        if vec_normalize is not None and vec_normalize.norm_obs:
+            stats = {
+                "obs_mean": np.array(vec_normalize.obs_rms.mean, dtype=np.float64),
+                "obs_var": np.array(vec_normalize.obs_rms.var, dtype=np.float64),
+                "clip_obs": float(vec_normalize.clip_obs),
+                "epsilon": float(vec_normalize.epsilon),
+            }
+        obs_dim = int(model.observation_space.shape[-1]) // max(int(frame_stack), 1)
+        self.chain = ChainTransforms(obs_dim, frame_stack=frame_stack, max_step=max_step, **stats)
 
     def predict(
         self,
@@ -582,30 +585,9 @@ class SB3Policy:
         episode_start: Any = None,
         deterministic: bool = True,
     ) -> tuple[np.ndarray, Any]:
-        obs = np.asarray(observation, dtype=np.float64)
-        single = obs.ndim == 1
-        obs = obs[None, :] if single else obs
-        x = obs
-        if self.normalize_obs:
-            x = np.clip((obs - self.obs_mean) / self.obs_std, -self.clip_obs, self.clip_obs)
-        x = x.astype(np.float32)
-        if self.frame_stack > 1:
-            width = x.shape[1] * self.frame_stack
-            starts = np.ones(len(x), bool) if state is None or episode_start is None else None
-            if starts is None:
-                starts = np.broadcast_to(np.asarray(episode_start, bool).reshape(-1), (len(x),))
-            stack = (
-                np.zeros((len(x), width), np.float32)
-                if state is None
-                else np.roll(np.asarray(state, np.float32), -x.shape[1], axis=1)
-            )
-            stack[starts] = 0.0
-            stack[:, -x.shape[1] :] = x
-            x = state = stack
-        action, _ = self.model.predict(x, deterministic=deterministic)
-        if self.max_step is not None:
-            action = incremental_action(obs, action, self.max_step)
-        return (action[0] if single else action), (state if self.frame_stack > 1 else None)
+        obs, x, state, single = self.chain.inputs(observation, state, episode_start)
+        action, _ = self.model.predict(x.astype(np.float32), deterministic=deterministic)
+        return self.chain.actions(obs, action, single), state
 
 
 # ---------------------------------------------------------------------- evaluation

@@ -674,18 +674,8 @@ def write_table(
             "better). Computed as rliable's IQM and stratified bootstrap "
             "(`auv_env.stats.iqm_interval`).",
             "",
-            "| controller | runs per scenario | IQM return per step [95 % CI] | "
-            "IQM mean ‖e‖ [95 % CI] |",
-            "|---|---|---|---|",
         ]
-        for ctrl, agg in aggregates.items():
-            r, e = agg["return_per_step"], agg["mean_error_norm_ref"]
-            lines.append(
-                f"| {ctrl} | {agg['runs_per_scenario']} | {r['iqm']:.4f} "
-                f"[{r['low']:.4f}, {r['high']:.4f}] | {e['iqm']:.4f} "
-                f"[{e['low']:.4f}, {e['high']:.4f}] |"
-            )
-        lines.append("")
+        lines += _aggregate_lines(aggregates, return_digits=4, with_runs=True)
     if sweep:
         lines += [
             "## Error against the number of kernel centres (paper-exp1, Fig. 1)",
@@ -737,6 +727,24 @@ README_COLUMNS = [
 ]
 
 
+def _aggregate_lines(aggregates: dict, return_digits: int, with_runs: bool) -> list[str]:
+    """The aggregate as a markdown table: IQM [95 % CI] of the return per step and of ‖e‖."""
+    runs = " runs per scenario |" if with_runs else ""
+    lines = [
+        f"| controller |{runs} IQM return per step [95 % CI] | IQM mean ‖e‖ [95 % CI] |",
+        "|---|---|---|" + ("---|" if with_runs else ""),
+    ]
+    d = return_digits
+    for ctrl, agg in aggregates.items():
+        r, e = agg["return_per_step"], agg["mean_error_norm_ref"]
+        count = f" {agg['runs_per_scenario']} |" if with_runs else ""
+        lines.append(
+            f"| {ctrl} |{count} {r['iqm']:.{d}f} [{r['low']:.{d}f}, {r['high']:.{d}f}] | "
+            f"{e['iqm']:.4f} [{e['low']:.4f}, {e['high']:.4f}] |"
+        )
+    return lines + [""]
+
+
 def write_readme_tables(summary: dict, aggregates: dict, path: Path) -> None:
     """The README's per-scenario tables (fewer columns than table.md) and the aggregate."""
     lines = []
@@ -768,19 +776,8 @@ def write_readme_tables(summary: dict, aggregates: dict, path: Path) -> None:
             lines.append(f"| {label} | " + " | ".join(cells) + " |")
         lines.append("")
     if aggregates:
-        lines += [
-            "**All scenarios** (IQM over runs, 95 % stratified bootstrap CI)",
-            "",
-            "| controller | return per step | ‖e‖ vs ref. model |",
-            "|---|---|---|",
-        ]
-        for ctrl, agg in aggregates.items():
-            r, e = agg["return_per_step"], agg["mean_error_norm_ref"]
-            lines.append(
-                f"| {ctrl} | {r['iqm']:.3f} [{r['low']:.3f}, {r['high']:.3f}] | "
-                f"{e['iqm']:.4f} [{e['low']:.4f}, {e['high']:.4f}] |"
-            )
-        lines.append("")
+        lines += ["**All scenarios** (IQM over runs, 95 % stratified bootstrap CI)", ""]
+        lines += _aggregate_lines(aggregates, return_digits=3, with_runs=False)
     path.write_text("\n".join(lines))
 
 
