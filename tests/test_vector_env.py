@@ -56,7 +56,21 @@ def sync_reference(
 
 
 def assert_same(batched, reference, what: str) -> None:
-    assert data_equivalence(batched, reference, exact=True), f"{what} differs"
+    assert data_equivalence(batched, reference, exact=True), (
+        f"{what} differs: {_first_difference(batched, reference)}"
+    )
+
+
+def _first_difference(a, b, path: str = "") -> str:
+    """Where two nested structures first differ (for the failure message)."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        if set(a) != set(b):
+            return f"{path}: keys {sorted(set(a) ^ set(b))} in one only"
+        for key in a:
+            if not data_equivalence(a[key], b[key], exact=True):
+                return _first_difference(a[key], b[key], f"{path}[{key!r}]")
+        return path
+    return f"{path}: {a!r} != {b!r}"
 
 
 # ---------------------------------------------------------------------------- construction

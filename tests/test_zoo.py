@@ -3,6 +3,7 @@ and its log folder exports to the safe policy format that RLPolicy.load reads.""
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
 import subprocess
@@ -12,9 +13,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytest.importorskip("rl_zoo3")
+from auv_env.rl import RLPolicy, evaluate_tracking
 
-from auv_env.rl import RLPolicy, evaluate_tracking  # noqa: E402
+# only look for the zoo: importing rl_zoo3 replaces gymnasium's TimeLimit process-wide
+# (rl_zoo3.gym_patches adds "TimeLimit.truncated" to infos), which would change every later test
+if importlib.util.find_spec("rl_zoo3") is None:
+    pytest.skip("rl_zoo3 is not installed (extra [zoo])", allow_module_level=True)
 
 ROOT = Path(__file__).resolve().parents[1]
 
