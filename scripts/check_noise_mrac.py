@@ -32,7 +32,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import auv_env  # noqa: E402,F401
 from auv_env.env import AUVAttitudeEnv  # noqa: E402
 from auv_env.evaluation import episode_metrics, run_episode  # noqa: E402
-from controllers import FixedGain, RKHSMRAC  # noqa: E402
+from controllers import RKHSMRAC, FixedGain  # noqa: E402
 
 GAIN_DRIFT_MAX = 0.2
 SATURATED_MAX = 0.05
@@ -48,8 +48,9 @@ def run(policy, env, seed: int, duration: float) -> dict[str, float]:
         return np.zeros(3)
 
     start = time.perf_counter()
-    trace = run_episode(env, policy, seed=seed, options={"duration_s": duration},
-                        function_estimate=keep_state)
+    trace = run_episode(
+        env, policy, seed=seed, options={"duration_s": duration}, function_estimate=keep_state
+    )
     wall = time.perf_counter() - start
     reference = FixedGain.from_env(env).discrete_reference
     metrics = episode_metrics(trace, reference.a_d, reference.b_d_r)
@@ -80,23 +81,34 @@ def main() -> int:
     print(f"paper-exp2, sensor_noise={args.noise}, {args.duration:g} s, seed {args.seed}")
     print(f"default:     {default!r}")
     print(f"noise-aware: {aware!r}")
-    rows = {"default": run(default, env, args.seed, args.duration),
-            "noise-aware": run(aware, env, args.seed, args.duration)}
+    rows = {
+        "default": run(default, env, args.seed, args.duration),
+        "noise-aware": run(aware, env, args.seed, args.duration),
+    }
     names = list(rows["default"])
     print(f"{'':22s}" + "".join(f"{k:>14s}" for k in rows))
     for name in names:
         print(f"{name:22s}" + "".join(f"{rows[k][name]:14.4g}" for k in rows))
     new, old = rows["noise-aware"], rows["default"]
     checks = [
-        (f"gain drift {new['gain_drift']:.3f} <= {GAIN_DRIFT_MAX}",
-         new["gain_drift"] <= GAIN_DRIFT_MAX),
-        (f"saturated fraction (last {LAST_STEPS}) {new['saturated_last_1000']:.3f} <= "
-         f"{SATURATED_MAX}", new["saturated_last_1000"] <= SATURATED_MAX),
-        (f"||f_hat||_H {new['f_hat_norm']:.3f} < bound / 2 = {0.5 * bound:.3g}",
-         new["f_hat_norm"] < 0.5 * bound),
-        (f"mean_error_norm_ref {new['mean_error_norm_ref']:.5f} <= default's "
-         f"{old['mean_error_norm_ref']:.5f}",
-         new["mean_error_norm_ref"] <= old["mean_error_norm_ref"]),
+        (
+            f"gain drift {new['gain_drift']:.3f} <= {GAIN_DRIFT_MAX}",
+            new["gain_drift"] <= GAIN_DRIFT_MAX,
+        ),
+        (
+            f"saturated fraction (last {LAST_STEPS}) {new['saturated_last_1000']:.3f} <= "
+            f"{SATURATED_MAX}",
+            new["saturated_last_1000"] <= SATURATED_MAX,
+        ),
+        (
+            f"||f_hat||_H {new['f_hat_norm']:.3f} < bound / 2 = {0.5 * bound:.3g}",
+            new["f_hat_norm"] < 0.5 * bound,
+        ),
+        (
+            f"mean_error_norm_ref {new['mean_error_norm_ref']:.5f} <= default's "
+            f"{old['mean_error_norm_ref']:.5f}",
+            new["mean_error_norm_ref"] <= old["mean_error_norm_ref"],
+        ),
         ("no termination", new["terminated"] == 0.0),
     ]
     for text, ok in checks:

@@ -72,8 +72,10 @@ def main() -> int:
     args = parser.parse_args()
     combos = list(itertools.product(VEHICLE_PRESETS, SCENARIOS, CONFIGS))
     share = args.steps // len(combos)
-    print(f"{args.steps:,} env steps over {len(combos)} combinations ({share:,} each), "
-          f"{args.envs} sub-envs, patterns {PATTERNS}")
+    print(
+        f"{args.steps:,} env steps over {len(combos)} combinations ({share:,} each), "
+        f"{args.envs} sub-envs, patterns {PATTERNS}"
+    )
     header = f"{'vehicle':18s} {'scenario':12s} {'config':16s}"
     fields = ("steps", "non_finite", "numerical_failure", "envelope", "truncated")
     print(header + "".join(f"{f:>18s}" for f in fields))
@@ -83,8 +85,11 @@ def main() -> int:
         counts = soak_one(vehicle, scenario, CONFIGS[config], share, args.envs, args.seed)
         for f in fields:
             total[f] += counts[f]
-        print(f"{vehicle:18s} {scenario:12s} {config:16s}"
-              + "".join(f"{counts[f]:>18,}" for f in fields), flush=True)
+        print(
+            f"{vehicle:18s} {scenario:12s} {config:16s}"
+            + "".join(f"{counts[f]:>18,}" for f in fields),
+            flush=True,
+        )
     wall = time.perf_counter() - start
     print(f"{'total':48s}" + "".join(f"{total[f]:>18,}" for f in fields))
     print(f"{wall:.0f} s, {total['steps'] / wall:,.0f} env steps/s")

@@ -39,6 +39,8 @@ def test_sb3_env_checker(vehicle, scenario):
         sb3_env_checker.check_env(env, warn=True)
 
 
+# the checker also opens the "human" mode, which warns on this headless machine by design
+@pytest.mark.filterwarnings("ignore:render_mode='human' without a display")
 def test_render_modes_pass_checker_and_return_images():
     env = make(render_mode="rgb_array", scenario="paper-exp1")
     gym_check_env(env.unwrapped)

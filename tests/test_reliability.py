@@ -18,10 +18,10 @@ from auv_env.env import AUVAttitudeEnv, episode_steps
 from auv_env.task.observation import NOISE_STD
 from auv_env.vector_env import AUVAttitudeVectorEnv
 from controllers import (
+    RKHSMRAC,
     ClassicMRAC,
     NonFiniteError,
     PolicyFileError,
-    RKHSMRAC,
     noise_dead_zone,
 )
 from controllers.mrac import _metadata_checksum
@@ -92,6 +92,7 @@ def _small_mrac(env, **settings):
     return RKHSMRAC.from_env(env, n_centers=27, **settings)
 
 
+@pytest.mark.filterwarnings("ignore:invalid value encountered:RuntimeWarning")  # the overflow
 def test_mrac_rejects_an_overflowing_step_and_keeps_working():
     env = AUVAttitudeEnv(scenario="paper-exp2")
     policy = _small_mrac(env)

@@ -123,6 +123,8 @@ def test_zoo_to_sb3_normalize_forms_and_errors():
 
 
 # ---------------------------------------------------------------------- yml files
+# tiny runs: 2 envs x 256 steps is less than ppo.yml's batch of 1024, which SB3 says aloud
+@pytest.mark.filterwarnings("ignore:You have specified a mini-batch size")
 @pytest.mark.parametrize("name", list(AGENT_NAMES))
 def test_yml_parses_and_builds_the_training_chain(name):
     """Each shipped agent's file builds its model on the training script's chain, whose
@@ -359,6 +361,8 @@ def _script():
     return module
 
 
+# tiny runs: 2 envs x 256 steps is less than ppo.yml's batch of 1024, which SB3 says aloud
+@pytest.mark.filterwarnings("ignore:You have specified a mini-batch size")
 @pytest.mark.parametrize("vec", ["dummy", "batched"])
 def test_script_trains_seeds_ships_the_best_and_checks(tmp_path, vec, capsys):
     script = _script()

@@ -133,7 +133,9 @@ class VehicleParams:
             if f.type not in ("float", float):
                 continue
             value = getattr(self, f.name)
-            if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+            if isinstance(value, bool) or not isinstance(
+                value, (int, float, np.integer, np.floating)
+            ):
                 raise ValueError(
                     f"VehicleParams.{f.name} must be a real number ({f.metadata.get('doc', '')}), "
                     f"got {value!r}"

@@ -156,7 +156,10 @@ def make_scenario(name: str, rng: np.random.Generator, options: dict | None = No
         base = paper_scenario(name)
     elif name == "random-2pct":
         base = random_scenario(
-            rng, buoyancy_limit=WIDE_BUOYANCY_LIMIT, event_rate_per_s=WIDE_EVENT_RATE_PER_S, name=name
+            rng,
+            buoyancy_limit=WIDE_BUOYANCY_LIMIT,
+            event_rate_per_s=WIDE_EVENT_RATE_PER_S,
+            name=name,
         )
     else:
         base = random_scenario(rng)
