@@ -387,6 +387,69 @@ def control_step_batch(
         )
 
 
+@njit(cache=True)
+def control_step_batch_serial(
+    states,
+    pvs,
+    betas,
+    thrusts,
+    actions,
+    limits,
+    fin_taus,
+    dt,
+    n_sub,
+    max_att,
+    commands,
+    noises,
+    prev_actions,
+    rw,
+    design_bs,
+    obs_low,
+    obs_high,
+    meas,
+    obs,
+    info,
+    valid,
+):
+    """:func:`control_step_batch` on the calling thread alone, block after block: the same
+    arithmetic for every vehicle, without a launch of numba's thread pool (the fork-safe
+    workqueue layer costs about 0.2 ms per launch, more than a step of 256 vehicles gains)."""
+    n_total = states.shape[0]
+    for start in range(0, n_total, LANES):
+        _control_block(
+            start,
+            min(LANES, n_total - start),
+            states,
+            pvs,
+            betas,
+            thrusts,
+            actions,
+            limits,
+            fin_taus,
+            dt,
+            n_sub,
+            max_att,
+            commands,
+            noises,
+            prev_actions,
+            rw,
+            design_bs,
+            obs_low,
+            obs_high,
+            meas,
+            obs,
+            info,
+            valid,
+        )
+
+
+@njit(cache=True, parallel=True)
+def probe_threading_layer(out):
+    """A trivial parallel loop: after it, ``numba.threading_layer()`` names the layer in use."""
+    for i in prange(out.shape[0]):
+        out[i] = i
+
+
 _ANNOUNCED = []
 
 

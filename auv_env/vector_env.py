@@ -26,7 +26,15 @@ from gymnasium.vector.utils import batch_space
 from auv_env.dynamics.model import STATE_DIM
 from auv_env.env import AUVAttitudeEnv, advance_schedule, check_seed, episode_steps, step_info
 from auv_env.fins import unmix
-from auv_env.kernel import INFO_DIM, INFO_SLICES, control_step_batch, diagnostics, write_observation
+from auv_env.kernel import (
+    INFO_DIM,
+    INFO_SLICES,
+    control_step_batch,
+    control_step_batch_serial,
+    diagnostics,
+    probe_threading_layer,
+    write_observation,
+)
 from auv_env.task.observation import NOISE_STD, OBS_DIM, measure
 from auv_env.task.scenarios import Scenario
 
@@ -542,9 +550,36 @@ class AUVAttitudeVectorEnv(VectorEnv):
         return info
 
 
+#: Batches of at least this many vehicles step on numba's threads, when there are several and
+#: the layer is not workqueue; the others step on the calling thread. A launch of workqueue's
+#: thread pool costs about 0.2 ms, and on 2 cores its parallel step was never faster than the
+#: serial one (64-4096 vehicles), while GNU OpenMP's was (1.3x at 64, 1.8x at 1024).
+PARALLEL_MIN_ENVS = 32
+_LAYER: list[str] = []
+
+
+def _threading_layer() -> str:
+    """The numba threading layer this process runs parallel code on (probed once)."""
+    if not _LAYER:
+        with _KERNEL_LOCK:  # a launch, so one thread at a time (workqueue aborts otherwise)
+            if not _LAYER:
+                probe_threading_layer(np.zeros(2))
+                _LAYER.append(numba.threading_layer())
+    return _LAYER[0]
+
+
 def _step_kernel(*args: Any) -> None:
-    """:func:`auv_env.kernel.control_step_batch`, one launch at a time, refused in a child forked
-    after GNU OpenMP."""
+    """:func:`auv_env.kernel.control_step_batch` (one launch at a time, refused in a child
+    forked after GNU OpenMP) for batches of at least :data:`PARALLEL_MIN_ENVS` vehicles with
+    several numba threads on a layer other than workqueue; otherwise
+    :func:`auv_env.kernel.control_step_batch_serial`, the same arithmetic on this thread."""
+    if (
+        args[0].shape[0] < PARALLEL_MIN_ENVS
+        or numba.get_num_threads() == 1
+        or _threading_layer() == "workqueue"
+    ):
+        control_step_batch_serial(*args)
+        return
     if _FORKED_AFTER_GNU_OMP:
         raise RuntimeError(
             "this process was forked from one that ran numba's parallel code on GNU OpenMP "
