@@ -203,17 +203,14 @@ class NumpyPolicy:
             )
         if action_transform == "incremental" and not (max_step and max_step > 0):
             raise PolicyFileError(f"the incremental transform needs max_step > 0, got {max_step!r}")
-        self.layers = list(layers)
-        self.obs_mean, self.obs_var = obs_mean, obs_var
-        self.clip_obs, self.epsilon, self.squash = float(clip_obs), float(epsilon), bool(squash)
-        self.frame_stack = int(frame_stack)
+        self.layers, self.squash = list(layers), bool(squash)
         self.action_transform, self.max_step, self.algo = action_transform, max_step, algo
-        self.input_dim = int(self.layers[0].weight.shape[1])
-        self.obs_dim = self.input_dim // max(self.frame_stack, 1)
+        input_dim = int(self.layers[0].weight.shape[1])
+        self.obs_dim = input_dim // max(int(frame_stack), 1)
         self.action_dim = int(self.layers[-1].weight.shape[0])
-        if self.obs_dim * max(self.frame_stack, 1) != self.input_dim:
+        if self.obs_dim * max(int(frame_stack), 1) != input_dim:
             raise PolicyFileError(
-                f"network input {self.input_dim} is not frame_stack={self.frame_stack} times "
+                f"network input {input_dim} is not frame_stack={frame_stack} times "
                 "an observation size"
             )
         transform_step = max_step if action_transform == "incremental" else None
@@ -261,8 +258,9 @@ class NumpyPolicy:
             arrays[f"layer{i}_weight"] = np.asarray(layer.weight, dtype=np.float32)
             arrays[f"layer{i}_bias"] = np.asarray(layer.bias, dtype=np.float32)
             layers.append({"activation": layer.activation, "clip": layer.clip})
-        if self.obs_mean is not None:
-            arrays["obs_mean"], arrays["obs_var"] = self.obs_mean, self.obs_var
+        chain = self.chain  # the observation statistics, clipping and frame stack live there
+        if chain.obs_mean is not None:
+            arrays["obs_mean"], arrays["obs_var"] = chain.obs_mean, chain.obs_var
         weights_path = directory / WEIGHTS_FILE
         with open(weights_path, "wb") as stream:
             np.savez(stream, **arrays)
@@ -272,10 +270,10 @@ class NumpyPolicy:
             "algo": self.algo,
             "layers": layers,
             "squash": self.squash,
-            "normalize_obs": self.obs_mean is not None,
-            "clip_obs": self.clip_obs,
-            "epsilon": self.epsilon,
-            "frame_stack": self.frame_stack,
+            "normalize_obs": chain.obs_mean is not None,
+            "clip_obs": chain.clip_obs,
+            "epsilon": chain.epsilon,
+            "frame_stack": chain.frame_stack,
             "action_transform": self.action_transform,
             "max_step": self.max_step,
             "weights_sha256": _sha256(weights_path),

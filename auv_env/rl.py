@@ -46,6 +46,7 @@ __all__ = [
     "evaluate_returns_batched",
     "evaluate_tracking",
     "incremental_action",
+    "incremental_max_step",
     "load_hyperparams",
     "load_metadata",
     "load_sb3_files_unsafe",
@@ -59,6 +60,8 @@ ALGOS = ("ppo", "sac")
 MODEL_FILE, VECNORMALIZE_FILE, METADATA_FILE = "model.zip", "vecnormalize.pkl", "metadata.json"
 #: Observation entries 15-17: the previous applied (roll, elevator, rudder), normalised.
 PREV_ACTION_SLICE = slice(15, 18)
+#: VecIncrementalAction's default largest change of a normalised command per step (20 deg/s).
+DEFAULT_MAX_STEP = 0.1
 
 #: Keys of a zoo entry that configure the experiment rather than the algorithm's constructor.
 _ZOO_EXPERIMENT_KEYS = (
@@ -395,6 +398,15 @@ def _vec_wrapper_items(spec: Any) -> list[tuple[str, dict[str, Any]]]:
                 f"vec_env_wrapper {name!r} is not allowed; allowed: {list(_ALLOWED_VEC_WRAPPERS)}"
             )
     return [(name, dict(kwargs or {})) for name, kwargs in out]
+
+
+def incremental_max_step(spec: Any) -> float | None:
+    """The ``max_step`` of the ``VecIncrementalAction`` in a zoo ``vec_env_wrapper`` spec (the
+    rate-command transform a shipped policy must repeat), or None when the spec has none."""
+    for name, kwargs in _vec_wrapper_items(spec):
+        if name.endswith("VecIncrementalAction"):
+            return float(kwargs.get("max_step", DEFAULT_MAX_STEP))
+    return None
 
 
 def make_vec_env_wrapper(spec: Any):

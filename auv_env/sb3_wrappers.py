@@ -21,7 +21,7 @@ import numpy as np
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 
-from auv_env.rl import PREV_ACTION_SLICE, incremental_action
+from auv_env.rl import DEFAULT_MAX_STEP, PREV_ACTION_SLICE, incremental_action
 
 __all__ = ["VecIncrementalAction"]
 
@@ -33,7 +33,7 @@ class VecIncrementalAction(VecEnvWrapper):
     :param max_step: largest change of a normalised command per control step, in (0, 2]
     """
 
-    def __init__(self, venv: VecEnv, max_step: float = 0.1) -> None:
+    def __init__(self, venv: VecEnv, max_step: float = DEFAULT_MAX_STEP) -> None:
         if not (np.isfinite(max_step) and 0.0 < max_step <= 2.0):
             raise ValueError(f"max_step must be a number in (0, 2], got {max_step!r}")
         shape = venv.observation_space.shape

@@ -66,13 +66,10 @@ def export(
     algo: str, model_path: Path, stats_path: Path | None, entry: dict[str, Any], out: Path
 ) -> Path:
     from auv_env.policy_file import export_sb3
-    from auv_env.rl import _vec_wrapper_items, load_sb3_files_unsafe
+    from auv_env.rl import incremental_max_step, load_sb3_files_unsafe
 
     model, vec_normalize = load_sb3_files_unsafe(algo, model_path, stats_path)
-    max_step = None
-    for name, kwargs in _vec_wrapper_items(entry.get("vec_env_wrapper")):
-        if name.endswith("VecIncrementalAction"):
-            max_step = float(kwargs.get("max_step", 0.1))
+    max_step = incremental_max_step(entry.get("vec_env_wrapper"))
     policy = export_sb3(
         model,
         vec_normalize,

@@ -282,12 +282,9 @@ def make_train_env(config, n_envs: int, seed: int, vec: str):
 
 def max_step_of(config) -> float | None:
     """The VecIncrementalAction max_step of a zoo config (None without the transform)."""
-    from auv_env.rl import _vec_wrapper_items
+    from auv_env.rl import incremental_max_step
 
-    for name, kwargs in _vec_wrapper_items(config.vec_env_wrapper):
-        if name.endswith("VecIncrementalAction"):
-            return float(kwargs.get("max_step", 0.1))
-    return None
+    return incremental_max_step(config.vec_env_wrapper)
 
 
 def sb3_policy(model, vec_normalize, config):
