@@ -3,7 +3,7 @@
 # agents/sac/metadata.json (every training seed).
 AUVAttitude-v0:
   n_envs: 8
-  n_timesteps: !!float 3e5
+  n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   normalize: "{'norm_obs': True, 'norm_reward': True}"
   env_wrapper:
