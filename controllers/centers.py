@@ -28,6 +28,7 @@ from scipy.spatial.distance import cdist
 
 from controllers.kernels import FloatArray, ScalarKernel, SeparableKernel, as_points
 
+_FLOAT64 = np.dtype(np.float64)
 #: Above this many centres the condition number is estimated by Lanczos instead of eigvalsh.
 EXACT_CONDITION_LIMIT: int = 2500
 #: Suggested minimum centre spacing in units of the length scale (mrac_notes.md sec 4.4).
@@ -378,6 +379,7 @@ class KernelBasis:
         self._centers = centres
         self._centers_scaled = np.ascontiguousarray(self._scalar.scale(centres))
         self._centers_scaled.flags.writeable = False
+        self._point_shape = (int(centres.shape[1]),)
         self._k0 = self._scalar.diag_value
         self._jitter = float(jitter)
         self._jitter_abs = self._jitter * self._k0
@@ -504,6 +506,12 @@ class KernelBasis:
         :return: as float array.
         :raises ValueError: on a wrong shape or non-finite entries.
         """
+        if type(x) is np.ndarray and x.dtype is _FLOAT64 and x.shape == self._point_shape:
+            acc = 0.0  # finite iff every entry is (x * 0 is nan for inf and nan); hot path
+            for value in x.tolist():
+                acc += value * 0.0
+            if acc == 0.0:
+                return x
         arr = np.asarray(x, dtype=float)
         if arr.shape != (self.input_dim,) or not np.isfinite(arr).all():
             raise ValueError(
@@ -537,6 +545,15 @@ class KernelBasis:
         """
         kx = self.kernel_vector(x)
         return kx, np.dot(self._inverse, kx)
+
+    def kernel_matrix(self, points: ArrayLike) -> FloatArray:
+        """[k(x_m, xi_i)]_{m i} for many points (``kernel.scalar(points, centers)``).
+
+        :param points: points (M, d).
+        :return: shape (M, N) (M N memory: chunk large M).
+        """
+        pts = as_points(points, "points", self.input_dim)
+        return self._scalar._profile(cdist(self._scalar.scale(pts), self._centers_scaled))
 
     def power_sq_from(self, kx: FloatArray, u: FloatArray) -> float:
         """P_s(x)^2 = k(0) - k(x)^T u(x) from vectors already computed (O(N)), clipped at 0.

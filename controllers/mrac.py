@@ -92,6 +92,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from controllers import _compiled
+from controllers.basis import KernelBasisLike
 from controllers.centers import KernelBasis, grid_centers, grid_counts, p_greedy
 from controllers.kernels import (
     PAPER_OUTPUT_MATRIX,
@@ -175,6 +176,10 @@ _NON_FINITE = _compiled.NON_FINITE
 #: Largest number of kernel centres: the Gram matrix and its inverse take 16 N^2 bytes
 #: (6.4 GB at N = 20,000).
 MAX_CENTRES = 20_000
+#: The least-squares comparison of :meth:`MRACPolicy.ultimate_bound` solves an N x N system.
+MAX_LEAST_SQUARES_CENTRES = MAX_CENTRES
+#: Entries of one chunk of a kernel matrix (M, N) for f_hat and the bounds (32 MB).
+_KERNEL_MATRIX_ENTRIES = 1 << 22
 #: The kernel law's sampled-data gain dt * adaptation_bandwidth must stay below this (the
 #: explicit Euler step of a mode with that rate is unstable above 2).
 MAX_SAMPLED_GAIN = 2.0
@@ -776,8 +781,7 @@ class MRACPolicy:
 
     def _build_kernel(self, s: MRACSettings, centres: ArrayLike | None) -> None:
         self.kernel: SeparableKernel | None = None
-        self.basis: KernelBasis | None = None
-        self._kinv: Array | None = None
+        self.basis: KernelBasisLike | None = None
         self._coef_rate = 0.0
         self._coef_keep = 1.0
         if not s.use_kernel:
@@ -790,14 +794,13 @@ class MRACPolicy:
         scalar = KERNEL_FAMILIES[s.kernel](
             amplitude=s.amplitude, length_scale=s.length_scale, input_scale=s.input_scale()
         )
-        self.kernel = SeparableKernel(scalar=scalar, output_matrix=np.array(s.output_matrix))
-        self.basis = KernelBasis(
-            self.kernel, centres, jitter=s.jitter, max_condition=s.max_condition
-        )
+        kernel = SeparableKernel(scalar=scalar, output_matrix=np.array(s.output_matrix))
+        self.basis = KernelBasis(kernel, centres, jitter=s.jitter, max_condition=s.max_condition)
+        self.kernel = self.basis.kernel
         self.centres = self.basis.centers
-        self._centres_scaled = self.basis.centers_scaled
-        self._vector = scalar.vector  # hot path: k(z) = [k(xi_i, z)]_i
-        self._kinv = self.basis.gram_inverse  # explicit Ks^{-1}: u(z) is one gemv
+        # hot path (controllers.basis): k(z), and (k(z), u(z) = Ks^{-1} k(z)) while adapting
+        self._kernel_vector = self.basis.kernel_vector
+        self._kernel_vector_and_cardinal = self.basis.kernel_vector_and_cardinal
         self._bk = self.kernel.output_matrix
         self._bk_rows = tuple(tuple(row) for row in self._bk.tolist())
         self._coef_rate = s.gamma_f * self.design.control_dt
@@ -821,9 +824,9 @@ class MRACPolicy:
             coef_rate=self._coef_rate,
             norm_bound=self._norm_bound,
             proj_eps=self._proj_eps,
-            has_kernel=self._kinv is not None,
+            has_kernel=self.basis is not None,
             pbt=self._pbt,
-            bk=self._bk if self._kinv is not None else None,
+            bk=self._bk if self.basis is not None else None,
             ref_matrix=self._ref_matrix,
             gain_rate=self._gain_rate,
             gain_lo=self._gain_lo,
@@ -1007,19 +1010,19 @@ class MRACPolicy:
     def _step_compiled(
         self, obs: Array, st: MRACState, z: Array, outside: int
     ) -> tuple[np.ndarray, MRACState]:
-        """k(z) and u(z) = Ks^{-1} k(z) with numpy, then the rest of the step compiled.
+        """k(z) and u(z) = Ks^{-1} k(z) from the basis, then the rest of the step compiled.
 
         :param obs: (n_obs,) validated observation.
         :param st: state of one env (shapes checked).
         :param z: kernel input.
         :param outside: dead-zone code of ``_compiled.kernel_input``.
         """
-        if self._kinv is not None:
-            kvec = self._vector(self._centres_scaled, z)
+        if self.basis is not None:
             if outside == _OUTSIDE_DEAD_ZONE and self._coef_rate > 0.0:
-                card = np.dot(self._kinv, kvec)  # u(z); unused if "freeze" stops the step
+                # u(z) = Ks^{-1} k(z); unused if "freeze" stops the step
+                kvec, card = self._kernel_vector_and_cardinal(z)
             else:
-                card = self._no_kvec
+                kvec, card = self._kernel_vector(z), self._no_kvec
         else:
             kvec = card = self._no_kvec
         action = np.empty(3, np.float32)
@@ -1129,9 +1132,9 @@ class MRACPolicy:
         e = v[:, :6] - xr
         e[:, 2] += cmd
         u_cmd = np.einsum("ni,nij->nj", xs, st.gains)
-        if self._kinv is not None:
+        if self.basis is not None:
             z = v[:, self._kernel_gather]
-            kvecs = np.stack([self._vector(self._centres_scaled, zi) for zi in z])
+            kvecs = np.stack([self._kernel_vector(zi) for zi in z])
             ka = np.einsum("nji,ni->nj", st.coefficients_t, kvecs)
             u_cmd -= ka @ self._bk
         lim = self.design.fin_limit_rad
@@ -1159,7 +1162,7 @@ class MRACPolicy:
             if self._coef_rate > 0.0:
                 coef = np.array(st.coefficients_t)
                 for i in np.nonzero(adapt)[0]:
-                    card = self._kinv @ kvecs[i]
+                    card = self.basis.cardinal(z[i])
                     coef[i], norm_sq[i] = self._coefficient_step(
                         st.coefficients_t[i], card, kvecs[i], ka[i], w[i], float(norm_sq[i])
                     )
@@ -1203,7 +1206,7 @@ class MRACPolicy:
         z[:, 2] = _wrap_array(g[:, 2] - g[:, 8])
         return z[0] if np.ndim(observation) == 1 else z
 
-    def _require_kernel(self) -> KernelBasis:
+    def _require_kernel(self) -> KernelBasisLike:
         if self.basis is None:
             raise ValueError(f"{self.kind} has no kernel term (use_kernel=False)")
         return self.basis
@@ -1219,8 +1222,7 @@ class MRACPolicy:
         basis = self._require_kernel()
         coef = state.select(env_index).coefficients[0]
         points = np.atleast_2d(np.asarray(z, dtype=float))
-        kmat = basis.kernel.scalar(points, basis.centers)  # (M, N)
-        out = (kmat @ coef) @ basis.kernel.output_matrix
+        out = _kernel_expansion(basis, points, coef) @ basis.kernel.output_matrix
         return out[0] if np.ndim(z) == 1 else out
 
     def power_function(
@@ -1314,7 +1316,7 @@ class MRACPolicy:
 
     @staticmethod
     def _empirical_c(
-        basis: KernelBasis, pts: Array, f_samples: Any, ridge: float
+        basis: KernelBasisLike, pts: Array, f_samples: Any, ridge: float
     ) -> tuple[float | None, str | None, float | None]:
         if f_samples is None:
             return None, None, None
@@ -1330,12 +1332,19 @@ class MRACPolicy:
                 raise ValueError(
                     f"f_samples must have shape ({pts.shape[0]}, 3), got {values_s.shape}"
                 )
-            kmat = basis.kernel.scalar(pts, basis.centers)  # (M, N)
+            n = basis.n_centers
+            if n > MAX_LEAST_SQUARES_CENTRES:
+                raise ValueError(
+                    f"the least-squares comparison (f_samples an array) solves an N x N system: "
+                    f"it is limited to N <= {MAX_LEAST_SQUARES_CENTRES}, the basis has N = {n}; "
+                    f"pass f_samples as a callable (the interpolant Pi_N f, O(N) memory)"
+                )
+            kmat = basis.kernel_matrix(pts)  # (M, N)
             k0 = basis.kernel.scalar.diag_value
-            gram = kmat.T @ kmat + ridge * k0 * basis.scalar_gram()
+            gram = kmat.T @ kmat + ridge * k0 * basis.kernel_matrix(basis.centers)  # + ridge Ks
             coef = np.linalg.solve(gram, kmat.T @ values_s) @ np.linalg.inv(bk)
             comparison = "least-squares"
-        fit = (basis.kernel.scalar(pts, basis.centers) @ coef) @ bk
+        fit = _kernel_expansion(basis, pts, coef) @ bk
         c_emp = float(np.max(np.linalg.norm(values_s - fit, axis=1)))
         return c_emp, comparison, math.sqrt(basis.rkhs_norm_sq(coef))
 
@@ -1441,6 +1450,21 @@ class MRACPolicy:
             f"{type(self).__name__}(N={self.n_centres}, gamma_f={self.settings.gamma_f}, "
             f"dead_zone={self.settings.dead_zone}, saturation={self.settings.saturation!r})"
         )
+
+
+def _kernel_expansion(basis: KernelBasisLike, points: Array, coef: Array) -> Array:
+    """A^T k(x) at M points, (M, m), in chunks of the (M, N) kernel matrix (bounded memory).
+
+    :param basis: the basis.
+    :param points: (M, d).
+    :param coef: A, (N, m).
+    """
+    rows = max(1, _KERNEL_MATRIX_ENTRIES // max(basis.n_centers, 1))
+    if points.shape[0] <= rows:
+        return basis.kernel_matrix(points) @ coef
+    return np.concatenate(
+        [basis.kernel_matrix(points[i : i + rows]) @ coef for i in range(0, points.shape[0], rows)]
+    )
 
 
 def _wrap_array(angle: Array) -> Array:
