@@ -1,15 +1,17 @@
-"""Compiled (numba) single-env control step of :class:`controllers.mrac.MRACPolicy`.
+"""The control step of :class:`controllers.mrac.MRACPolicy`, compiled (numba): the one source of
+the law.
 
-:func:`kernel_input` and :func:`step_one` do, for a batch of one, what ``MRACPolicy._step_batch``
-does with numpy: the heading unwrapping, the control law (8), the env's saturation pipeline and
-the hedge, the exact reference-model step, the dead zone, the Kx, Kr step (10), (11) with the
-box, and the coefficient step (28) with the RKHS-norm projection and the hard backstop (the
-arithmetic of ``MRACPolicy._coefficient_step``, in the same order). The kernel vector k(z) is
-computed outside (numpy) between the two calls.
+:func:`kernel_input` and :func:`step_one` are one control step of one env: the heading
+unwrapping, the control law (8), the env's saturation pipeline and the hedge, the exact
+reference-model step, the dead zone, the Kx, Kr step (10), (11) with the box, and the
+coefficient step (28) with the RKHS-norm projection and the hard backstop. The kernel vector
+k(z) and the cardinal vector u(z) come from the policy's basis (:mod:`controllers.basis`)
+between the two calls. A batch runs the same two functions env after env
+(:func:`kernel_inputs`, :func:`step_batch`), as the physics steps its block of one, so a batch
+of n gives bit for bit the results of n single-env steps.
 
 The small constant matrices of a policy are packed into one float vector
-(:func:`pack_constants`, offsets ``_O_*``) so that a call passes few arguments. No fastmath:
-the results agree with the numpy path to rounding.
+(:func:`pack_constants`, offsets ``_O_*``) so that a call passes few arguments. No fastmath.
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["kernel_input", "pack_constants", "step_one"]
+__all__ = ["kernel_input", "kernel_inputs", "pack_constants", "step_batch", "step_one"]
 
 _TWO_PI = 2.0 * math.pi
 #: |observation| entries up to this bound cannot make the validation sum overflow.
@@ -182,7 +184,7 @@ def step_one(
     new_gains,
     new_coef,
 ):
-    """One control step of one env (the mathematics of ``MRACPolicy._step_batch``).
+    """One control step of one env (the law (8), (10)-(12), (28); module docstring).
 
     :param obs: (n_obs,) observation (validated).
     :param gather: (12,) indices of [x(6), r(3), u, v, w].
@@ -395,3 +397,83 @@ def _all_finite(action, signals, new_gains, new_coef, code):
             for i in range(out.shape[1]):
                 acc += out[j, i] * 0.0
     return acc == 0.0
+
+
+@njit(cache=True)
+def kernel_inputs(obs, gather, signals, consts, z, codes):
+    """:func:`kernel_input` for each env of a batch (observations already validated).
+
+    :param obs: (n, n_obs) observations.
+    :param gather: (12,) indices of [x(6), r(3), u, v, w].
+    :param signals: (n, 10) signals of the state.
+    :param consts: packed constants (:func:`pack_constants`).
+    :param z: (n, 9) output, the kernel inputs.
+    :param codes: (n,) int64 output, OUTSIDE_DEAD_ZONE or INSIDE_DEAD_ZONE per env.
+    """
+    for i in range(obs.shape[0]):
+        codes[i] = kernel_input(obs[i], gather, signals[i : i + 1], consts, z[i], False)
+
+
+@njit(cache=True)
+def step_batch(
+    obs,
+    gather,
+    signals,
+    counters,
+    gains,
+    coef_t,
+    kvecs,
+    cards,
+    outside,
+    consts,
+    action,
+    new_signals,
+    new_counters,
+    new_gains,
+    new_coef,
+    codes,
+):
+    """:func:`step_one` for each env of a batch; returns the bitwise or of the env codes.
+
+    The parameter outputs are either full ((n, 9, 3), (n, 3, N)) or empty (no env can
+    adapt them); a full output gets the old row of every env whose step did not update it,
+    so that it is the new state of the whole batch.
+
+    :param obs: (n, n_obs) validated observations.
+    :param signals: (n, 10), counters (n, 2), gains (n, 9, 3), coef_t (n, 3, N): the state.
+    :param kvecs: (n, N) k(z) per env ((n, 0) without the kernel term).
+    :param cards: (n, N) u(z) per env, read only for envs outside the dead zone ((n, 0) when
+        no env needs it).
+    :param outside: (n,) codes of :func:`kernel_inputs`.
+    :param action: (n, 3) float32, new_signals (n, 10), new_counters (n, 2): outputs.
+    :param new_gains: (n, 9, 3) or (0, 9, 3); new_coef: (n, 3, N) or (0, 3, N): outputs.
+    :param codes: (n,) int64 output, the code of each env's step.
+    """
+    code = 0
+    full_gains = new_gains.shape[0] != 0
+    full_coef = new_coef.shape[0] != 0
+    for i in range(obs.shape[0]):
+        c = step_one(
+            obs[i],
+            gather,
+            signals[i : i + 1],
+            counters[i : i + 1],
+            gains[i : i + 1],
+            coef_t[i : i + 1],
+            kvecs[i],
+            cards[i],
+            outside[i],
+            consts,
+            action[i],
+            new_signals[i : i + 1],
+            new_counters[i : i + 1],
+            new_gains[i : i + 1],
+            new_coef[i : i + 1],
+        )
+        if full_gains and not c & GAINS_UPDATED:
+            new_gains[i] = gains[i]
+        if full_coef and not c & COEFFICIENTS_UPDATED:
+            new_coef[i] = coef_t[i]
+        codes[i] = c
+        code |= c
+    return code

@@ -718,14 +718,11 @@ class MRACPolicy:
         self.design = design
         self.saved_state: MRACState | None = None
         self._layout = _layout(design.obs_names)
-        self._kernel_gather = np.array([0, 1, 2, 3, 4, 5, 9, 10, 11], dtype=np.intp)
         self._dead_zone = settings.dead_zone
         self._hedge = settings.saturation == "hedge"
         self._freeze = settings.saturation == "freeze"
         self._norm_bound = settings.rkhs_norm_bound
         self._proj_eps = settings.projection_tolerance
-        # counters increment: row 0 outside adaptation, row 1 when adapting
-        self._count_step = _readonly(np.array([[[1, 0]], [[1, 1]]], dtype=np.int64))
         self._build_reference(settings, design)
         self._build_gains(settings)
         self._build_kernel(settings, centres)
@@ -802,7 +799,6 @@ class MRACPolicy:
         self._kernel_vector = self.basis.kernel_vector
         self._kernel_vector_and_cardinal = self.basis.kernel_vector_and_cardinal
         self._bk = self.kernel.output_matrix
-        self._bk_rows = tuple(tuple(row) for row in self._bk.tolist())
         self._coef_rate = s.gamma_f * self.design.control_dt
         self._coef_keep = 1.0 - s.leakage * self.design.control_dt
 
@@ -994,7 +990,7 @@ class MRACPolicy:
         )
 
     def _step_one(self, obs: Array, st: MRACState) -> tuple[np.ndarray, MRACState]:
-        """Step for a batch of one (the mathematics of :meth:`_step_batch`, compiled).
+        """Step for a batch of one (the compiled law, controllers._compiled).
 
         :param obs: (n_obs,) validated observation.
         :param st: state of one env.
@@ -1070,111 +1066,67 @@ class MRACPolicy:
         fields_["counters"] = counters
         return action, new
 
-    def _coefficient_step(
-        self, coef: Array, card: Array, kvec: Array, ka: Array, w: Array, norm_sq: float
-    ) -> tuple[Array, float]:
-        """One Euler step of (28), A' = gamma_f u(z) w^T, with the RKHS-norm projection.
-
-        S is propagated exactly (mrac_notes.md sec 3.6): with dA = c u w^T and c = gamma_f dt,
-        <f_hat, df_hat>_H = c w^T f_hat(z) = c (Bk w)^T (A^T k) and
-        ||df_hat||_H^2 = c^2 (k^T u) (w^T Bk w).
-
-        :param coef: (3, N) current A^T.
-        :param card: u(z) = Ks^{-1} k(z).
-        :param kvec: k(z).
-        :param ka: A^T k(z).
-        :param w: B^T P e.
-        :param norm_sq: current S.
-        :return: (new read-only A^T, new S).
-        """
-        c = self._coef_rate
-        w0, w1, w2 = w.tolist()
-        (b00, b01, b02), (b10, b11, b12), (b20, b21, b22) = self._bk_rows
-        bkw = (
-            b00 * w0 + b01 * w1 + b02 * w2,
-            b10 * w0 + b11 * w1 + b12 * w2,
-            b20 * w0 + b21 * w1 + b22 * w2,
-        )  # Bk w (3-vectors on floats: cheaper than numpy)
-        k0, k1, k2 = ka.tolist()
-        inner = c * (bkw[0] * k0 + bkw[1] * k1 + bkw[2] * k2)  # c w^T f_hat(z)
-        step_sq = c * c * float(kvec @ card) * (w0 * bkw[0] + w1 * bkw[1] + w2 * bkw[2])
-        keep = 1.0
-        bound = self._norm_bound
-        if bound is not None and norm_sq > 0.0 and inner > 0.0:  # Lavretsky-Gibson, Gamma-weighted
-            proj = ((1.0 + self._proj_eps) * norm_sq - bound * bound) / (
-                self._proj_eps * bound * bound
-            )
-            if proj > 0.0:
-                keep = 1.0 - min(proj, 1.0) * inner / norm_sq
-        keep *= self._coef_keep  # sigma-modification: A <- (1 - sigma dt) A
-        new = np.multiply.outer((c * w0, c * w1, c * w2), card)  # A^T += c w u^T
-        if keep == 1.0:
-            new += coef
-        else:
-            new += keep * coef
-        norm_sq = keep * keep * norm_sq + 2.0 * keep * inner + step_sq
-        if bound is not None and norm_sq > bound * bound:  # hard backstop (notes sec 5.2)
-            new *= bound / math.sqrt(norm_sq)
-            norm_sq = bound * bound
-        return _readonly(new), max(norm_sq, 0.0)
-
     def _step_batch(self, obs: Array, st: MRACState) -> tuple[np.ndarray, MRACState]:
-        """Batched step: the mathematics of :meth:`_step_one`, vectorised over envs."""
-        v = obs[:, self._layout.gather]
-        sig = st.signals
-        origin, yaw, cmd, norm_sq = sig[:, 6], sig[:, 7], sig[:, 8], sig[:, 9]
-        yaw = yaw + _wrap_array(v[:, 2] - origin - yaw)
-        cmd = cmd + _wrap_array(v[:, 8] - origin - cmd)
-        r_abs = np.column_stack([v[:, 6], v[:, 7], cmd])
-        v[:, 2], v[:, 8] = yaw - cmd, 0.0
-        xs = v[:, :9]
-        xr = sig[:, :6]
-        e = v[:, :6] - xr
-        e[:, 2] += cmd
-        u_cmd = np.einsum("ni,nij->nj", xs, st.gains)
+        """Step for a batch of n > 1 envs: the compiled law of :meth:`_step_one`, env after env.
+
+        k(z) (and u(z) for envs outside the dead zone whose coefficients adapt) come from the
+        basis for each env, as in the single-env step; then one compiled call steps every env
+        (``_compiled.step_batch``). A new parameter array is made only if some env updated it
+        (the rows of the others are copied); otherwise the state's array is shared.
+
+        :param obs: (n, n_obs) validated observations.
+        :param st: state of the n envs (n and N checked).
+        """
+        st.validate(self.n_centres)
+        n = obs.shape[0]
+        obs = np.ascontiguousarray(obs)
+        z = np.empty((n, 9))
+        outside = np.empty(n, np.int64)
+        _compiled.kernel_inputs(obs, self._layout.gather, st.signals, self._consts, z, outside)
+        any_outside = bool(np.any(outside == _OUTSIDE_DEAD_ZONE))
+        adapt_coef = self._coef_rate > 0.0
+        n_centres = self._n
         if self.basis is not None:
-            z = v[:, self._kernel_gather]
-            kvecs = np.stack([self._kernel_vector(zi) for zi in z])
-            ka = np.einsum("nji,ni->nj", st.coefficients_t, kvecs)
-            u_cmd -= ka @ self._bk
-        lim = self.design.fin_limit_rad
-        action = np.clip(u_cmd / lim, -1.0, 1.0)
-        hedge = (np.clip(action @ _MIX.T, -1.0, 1.0) @ _UNMIX.T) * lim - u_cmd
-        saturated = np.max(np.abs(hedge), axis=1) > 1e-12 * lim
-        if not self._hedge:
-            hedge = np.zeros_like(hedge)
-        signals = np.empty_like(sig)
-        signals[:, :6] = np.concatenate([xr, r_abs, hedge], axis=1) @ self._ref_matrix.T
-        adapt = np.sqrt(np.einsum("ni,ni->n", e, e)) >= self._dead_zone
-        if self._freeze:
-            adapt &= ~saturated
-        new_gains, new_coef, norm_sq = st.gains, st.coefficients_t, np.array(norm_sq)
-        if adapt.any():
-            w = e @ self.pb
-            if self._gain_rate is not None:
-                g = st.gains - np.einsum("ni,nj->nij", self._gain_rate * xs, w)
-                if self._gain_leak != 0.0:  # sigma-modification towards the ideal gains
-                    g -= self._gain_leak * (st.gains - self._ideal_gains)
-                if self._gain_lo is not None:
-                    np.clip(g, self._gain_lo, self._gain_hi, out=g)
-                g[~adapt] = st.gains[~adapt]
-                new_gains = _readonly(g)
-            if self._coef_rate > 0.0:
-                coef = np.array(st.coefficients_t)
-                for i in np.nonzero(adapt)[0]:
-                    card = self.basis.cardinal(z[i])
-                    coef[i], norm_sq[i] = self._coefficient_step(
-                        st.coefficients_t[i], card, kvecs[i], ka[i], w[i], float(norm_sq[i])
-                    )
-                new_coef = _readonly(coef)
-        signals[:, 6], signals[:, 7], signals[:, 8], signals[:, 9] = origin, yaw, cmd, norm_sq
-        counters = st.counters + self._count_step[adapt.astype(np.intp)][:, 0]
-        outputs = (action, signals, new_gains, new_coef)
-        if not all(np.isfinite(a.sum()) for a in outputs):
-            code = _NON_FINITE | _GAINS_UPDATED | _COEFFICIENTS_UPDATED
-            _raise_non_finite(obs, action, signals, new_gains, new_coef, code)
-        new = MRACState(new_gains, new_coef, _readonly(signals), _readonly(counters))
-        return action.astype(np.float32), new
+            kvecs = np.empty((n, n_centres))
+            need_card = outside == _OUTSIDE_DEAD_ZONE if adapt_coef else np.zeros(n, bool)
+            cards = np.empty((n, n_centres if need_card.any() else 0))
+            for i in range(n):
+                if need_card[i]:
+                    kvecs[i], cards[i] = self._kernel_vector_and_cardinal(z[i])
+                else:
+                    kvecs[i] = self._kernel_vector(z[i])
+        else:
+            kvecs = cards = np.empty((n, 0))
+        action = np.empty((n, 3), np.float32)
+        signals = np.empty((n, 10))
+        counters = np.empty((n, 2), np.int64)
+        adapt_gains = any_outside and self._gain_rate is not None
+        gains = np.empty((n if adapt_gains else 0, 9, 3))
+        coef = np.empty((n if any_outside and adapt_coef else 0, 3, n_centres))
+        codes = np.empty(n, np.int64)
+        code = _compiled.step_batch(
+            obs,
+            self._layout.gather,
+            st.signals,
+            st.counters,
+            st.gains,
+            st.coefficients_t,
+            kvecs,
+            cards,
+            outside,
+            self._consts,
+            action,
+            signals,
+            counters,
+            gains,
+            coef,
+            codes,
+        )
+        if code & _NON_FINITE:
+            _raise_non_finite(obs, action, signals, gains, coef, code)
+        gains = _readonly(gains) if code & _GAINS_UPDATED else st.gains
+        coef = _readonly(coef) if code & _COEFFICIENTS_UPDATED else st.coefficients_t
+        return action, MRACState(gains, coef, _readonly(signals), _readonly(counters))
 
     def tracking_error(self, state: MRACState, observation: ArrayLike) -> Array:
         """e = x - x_r (9) for observations taken after the step that produced ``state``.

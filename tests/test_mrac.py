@@ -369,12 +369,58 @@ def test_episode_start_resets_and_batched_equals_per_env() -> None:
                 obs_b[i : i + 1], single[i], episode_start=start[i : i + 1]
             )
             assert act_i.shape == (1, 3)
-            assert np.allclose(act_b[i], act_i[0], rtol=1e-6, atol=1e-7)
+            assert np.array_equal(act_b[i], act_i[0])  # the same compiled law, env by env
     for i in range(2):
         for name in MRACState.ARRAY_FIELDS:
-            assert np.allclose(
-                getattr(batch, name)[i], getattr(single[i], name)[0], rtol=1e-9, atol=1e-12
+            assert np.array_equal(getattr(batch, name)[i], getattr(single[i], name)[0])
+
+
+@pytest.mark.parametrize(
+    "settings",
+    [
+        {"dead_zone": 0.003},
+        {"dead_zone": 0.003, "saturation": "freeze", "leakage": 0.3, "rkhs_norm_bound": 0.05},
+        {"use_kernel": False, "dead_zone": 0.003},
+    ],
+)
+def test_batch_of_n_equals_n_single_env_runs(settings) -> None:
+    """A batch of n envs gives bit for bit what n single-env predicts give, while some envs
+    adapt and others sit in the dead zone, with resets; envs that do not adapt keep their
+    parameter rows, and a step in which no env adapts shares the parameter arrays."""
+    cls = RKHSMRAC if settings.get("use_kernel", True) else ClassicMRAC
+    settings = {k: v for k, v in settings.items() if k != "use_kernel"}
+    policy = (
+        small_policy(n_centers=81, **settings)
+        if cls is RKHSMRAC
+        else ClassicMRAC.from_env(DesignOnlyEnv(), **settings)
+    )
+    n, steps = 4, 40
+    seqs = [_few_steps(policy, steps, seed)[1] for seed in range(n)]
+    single, batch = [None] * n, None
+    mixed = 0
+    for k in range(steps):
+        obs_b = np.stack([seqs[i][k] for i in range(n)])
+        start = np.array([k == 0, k == 0, k in (0, 17), k in (0, 30)])
+        before = batch
+        act_b, batch = policy.predict(obs_b, batch, episode_start=start)
+        adapted = []
+        for i in range(n):
+            act_i, single[i] = policy.predict(seqs[i][k], single[i], episode_start=start[i : i + 1])
+            assert np.array_equal(act_b[i], act_i)
+            for name in MRACState.ARRAY_FIELDS:
+                assert np.array_equal(getattr(batch, name)[i], getattr(single[i], name)[0])
+            adapted.append(
+                k > 0 and not start[i] and batch.adapting_steps[i] > before.adapting_steps[i]
             )
+            if k > 0 and not start.any() and not adapted[i]:  # a frozen env keeps its row
+                assert np.array_equal(batch.gains[i], before.gains[i])
+                assert np.array_equal(batch.coefficients_t[i], before.coefficients_t[i])
+        mixed += any(adapted) and not all(adapted)
+        assert not any(getattr(batch, name).flags.writeable for name in MRACState.ARRAY_FIELDS)
+    assert mixed > 0  # some steps had adapting and non-adapting envs side by side
+    frozen = policy.with_dead_zone(1e9)  # nothing adapts: the parameter arrays are shared
+    _, again = frozen.predict(np.stack([seqs[i][-1] for i in range(n)]), batch)
+    assert again.gains is batch.gains and again.coefficients_t is batch.coefficients_t
 
 
 def test_save_load_round_trip_and_errors(tmp_path) -> None:

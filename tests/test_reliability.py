@@ -20,6 +20,7 @@ from auv_env.vector_env import AUVAttitudeVectorEnv
 from controllers import (
     RKHSMRAC,
     ClassicMRAC,
+    MRACState,
     NonFiniteError,
     PolicyFileError,
     noise_dead_zone,
@@ -106,6 +107,14 @@ def test_mrac_rejects_an_overflowing_step_and_keeps_working():
     assert np.all(np.isfinite(action)) and np.all(np.isfinite(state.gains))
     with pytest.raises(NonFiniteError):  # the batched path checks the same
         policy.predict(np.stack([huge, huge]))
+    _, batch = policy.predict(np.stack([obs, obs, obs]))
+    before = batch.copy()
+    with pytest.raises(NonFiniteError, match="non-finite action"):  # one bad env of three
+        policy.predict(np.stack([obs, huge, obs]), batch)
+    for name in MRACState.ARRAY_FIELDS:  # the state passed in is untouched
+        assert np.array_equal(getattr(batch, name), getattr(before, name))
+    action, batch = policy.predict(np.stack([obs, obs, obs]), batch)
+    assert np.all(np.isfinite(action)) and np.all(np.isfinite(batch.coefficients))
 
 
 def test_mrac_gain_limits():
@@ -329,8 +338,10 @@ def test_leakage_step_matches_between_single_and_batched_paths():
         a1, single = policy.predict(obs, single)
         a2, batch = policy.predict(np.stack([obs, obs]), batch)
         obs, *_ = env.step(a1)
-    assert np.allclose(a2[0], a1) and np.allclose(batch.gains[1], single.gains[0], atol=1e-12)
-    assert np.allclose(batch.coefficients[0], single.coefficients[0], atol=1e-12)
+    for i in range(2):  # the batch runs the single-env law env by env: bit for bit equal
+        assert np.array_equal(a2[i], a1)
+        for name in MRACState.ARRAY_FIELDS:
+            assert np.array_equal(getattr(batch, name)[i], getattr(single, name)[0])
 
 
 def _drift_run(policy, env, steps, checkpoint):
