@@ -4,8 +4,10 @@
   uncertainty (eqs. (7)-(13), (28), (29));
 * :class:`FixedGain` and :class:`ClassicMRAC`: baselines sharing the same implementation;
 * kernels, centres and the power function live in :mod:`controllers.kernels` and
-  :mod:`controllers.centers`; the reference model, (13) and (14) in
-  :mod:`controllers.reference_model`.
+  :mod:`controllers.centers`; the interface through which the policy uses a kernel basis in
+  :mod:`controllers.basis`; the reference model, (13) and (14) in
+  :mod:`controllers.reference_model`; the controller itself in the package
+  :mod:`controllers.mrac` (settings, state, the compiled law, bounds, files).
 
 All policies follow the stable-baselines3 ``predict(observation, state, episode_start,
 deterministic) -> (action, state)`` protocol and carry their adaptive state in

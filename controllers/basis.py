@@ -26,7 +26,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["KernelBasisLike", "OutputKernelLike", "ScalarPartLike"]
+__all__ = ["KernelBasisLike", "OutputKernelLike", "ScalarPartLike", "kernel_expansion"]
 
 FloatArray = NDArray[np.float64]
 
@@ -136,3 +136,23 @@ class KernelBasisLike(Protocol):
     def rkhs_norm_sq(self, coefficients: ArrayLike) -> float:
         """||f_hat||_H^2 = trace(Bk A^T Ks A) with the jitter-free Ks (the native-space norm)."""
         ...
+
+
+#: Entries of one chunk of a kernel matrix (M, N) in :func:`kernel_expansion` (32 MB).
+KERNEL_MATRIX_CHUNK = 1 << 22
+
+
+def kernel_expansion(basis: KernelBasisLike, points: FloatArray, coef: FloatArray) -> FloatArray:
+    """A^T k(x) at M points, (M, m), from chunks of the kernel matrix (memory bounded by
+    :data:`KERNEL_MATRIX_CHUNK` entries whatever M and N); ``f_hat = (A^T k) Bk``.
+
+    :param basis: the basis.
+    :param points: (M, d) kernel inputs.
+    :param coef: A, (N, m).
+    """
+    rows = max(1, KERNEL_MATRIX_CHUNK // max(basis.n_centers, 1))
+    if points.shape[0] <= rows:
+        return basis.kernel_matrix(points) @ coef
+    return np.concatenate(
+        [basis.kernel_matrix(points[i : i + rows]) @ coef for i in range(0, points.shape[0], rows)]
+    )

@@ -1,0 +1,259 @@
+"""RKHS-MRAC with an operator-valued kernel (paper secs II-IV) as a stable-baselines3-style policy.
+
+One implementation serves three controllers (the kernel term and the gain adaptation are
+optional): :class:`RKHSMRAC` (the paper's controller), and in :mod:`controllers.baselines`
+``FixedGain`` (ideal matching-condition gains, no adaptation) and ``ClassicMRAC`` (Kx, Kr
+adaptation with the dead zone, no kernel term).
+
+Plant and law. The design model is the paper's form (27), ``x_dot = A x + B (delta + f)``,
+``x = [phi, theta, psi, phi_dot, theta_dot, psi_dot]`` and ``delta = [roll, elevator, rudder]``
+(rad). With the reference model (7) ``x_r_dot = A_r x_r + B_r r`` and ``e = x - x_r`` (9):
+
+* control (8): ``u = Kx^T x + Kr^T r - f_hat(z)``;
+* dead-zone laws (10)-(12): when ``||e|| >= dead_zone``,
+  ``Kx' = -M_x x w^T``, ``Kr' = -M_r r w^T`` and the Gram-weighted coefficient law (28) in its
+  Kronecker-reduced form ``A' = gamma_f u(z) w^T`` with ``u(z) = Ks^{-1} k(z)`` and
+  ``w = B^T P e`` (mrac_notes.md sec 3.1); otherwise nothing adapts;
+* ``f_hat(z) = Bk A^T k(z)`` (eq. (3) with the separable kernel (29)), A in R^{N x 3}.
+
+Kernel input. ``z = [phi, theta, psi - psi_cmd, phi_dot, theta_dot, psi_dot, u, v, w]`` (paper
+sec IV-A's 9-vector; velocities in m/s, angles in rad, rates in rad/s). The heading enters
+relative to the command (wrapped): the dynamics (22)-(27) do not depend on the absolute heading,
+and a relative coordinate keeps z in the centre box whatever the initial heading (a function of
+z is still a function of the state and the command, so the theory is unchanged). Each axis is
+divided by ``box_halfwidth / normalised_halfwidth`` before the kernel's length scale l = 0.3, so
+the centre box maps to ``[-0.15, 0.15]`` per axis by default: neighbouring centres of a
+3-point axis are l/2 apart (cond(Ks) = 1.8e5 for the 1458-centre grid, inside the
+well-conditioned range h >= l/3 of mrac_notes.md sec 4.4). The default box, the operating
+envelope of the paper's manoeuvres around the cruise point, is roll +-10 deg, pitch +-20 deg
+(the command limit of sec IV-B), heading error +-180 deg (the heading axis gets a single centre
+and a wide scale: f does not depend on it), roll rate +-3 deg/s, pitch and yaw rates +-5 deg/s,
+u = 1.5 +- 0.2 m/s, v and w +-0.1 m/s. The grid layout (``grid_counts``) fills the axes in
+the order pitch, roll, w, pitch rate, yaw rate, v, roll rate, u, heading (the paper's 1458 =
+2 * 3^6 centres give 3 points on the first six axes, 2 on the roll rate, 1 on u and heading).
+
+Heading frame. The observation's heading (wrapped to [-pi, pi)) and heading command are
+unwrapped inside the state by accumulating wrapped differences, relative to the heading at the
+episode start, so ``e = x - x_r`` has no 2 pi jumps. The law (8) and the regressors of (10),
+(11) use the heading *relative to the current command* (``x_psi = psi - psi_cmd``,
+``r_psi = 0``). This is exact for the ideal gains, because (27) and (7) are invariant to a
+common heading offset (``A c e_psi = 0``, ``A_r c e_psi + B_r c e_psi = 0``), and it keeps the
+regressors bounded: with the absolute heading in x, Kx would adapt on the heading itself, and
+after a few large turns the sampled-data gain ``dt M_x ||x||^2 ||B^T P B||`` exceeds 1.
+
+Sampled-data implementation (mrac_notes.md sec 5.1). One ``predict`` call is one control
+period ``dt`` (0.1 s): measure ``x_k``, form ``e_k = x_k - x_r[k]``, compute ``u_k`` with the
+current parameters and hold it (ZOH; the env integrates the plant); propagate the reference
+model exactly, ``x_r[k+1] = expm(A_r dt) x_r[k] + ...`` (Van Loan, computed once); then update
+the parameters by one explicit Euler step of (10)-(12) from ``(x_k, e_k)``. The adaptation
+bandwidth ``gamma_f k(0) lambda_max(Bk) ||B^T P B||`` must stay well below ``1/dt``
+(:attr:`MRACPolicy.adaptation_bandwidth`).
+
+Fin saturation. The +-20 deg limits are hard. The controller reproduces the env's action
+pipeline (clip the normalised action to [-1, 1], mix to the four fins, clip each fin, and
+reconstruct the applied virtual commands; the cruciform geometry and the limit are public design
+knowledge, not hydrodynamic parameters) and so knows ``u_applied``. ``saturation`` selects:
+
+* ``"hedge"`` (default): pseudo-control hedging of the reference model,
+  ``x_r_dot = A_r x_r + B_r r + B (u_applied - u_cmd)``; the saturation deficit then cancels in
+  the error dynamics (15), so the adaptation does not wind up on errors the fins cannot remove;
+* ``"freeze"``: no adaptation on steps where any fin saturates;
+* ``"none"``: the saturation is ignored (classic MRAC; parameters may wind up).
+
+Parameter bounds. Optional RKHS-norm projection of f_hat (mrac_notes.md secs 3.6, 5.2): the
+squared norm ``S = ||f_hat||_H^2 = trace(Bk A^T Ks A)`` (with the factorised Ks) is tracked
+exactly in O(1), the Lavretsky-Gibson projection (Gamma-weighted, i.e. radial in the RKHS norm)
+acts in the annulus ``S > rkhs_norm_bound^2 / (1 + eps)``, and a hard backstop rescales A
+after each step if ``S > rkhs_norm_bound^2``. Kx and Kr are clipped element-wise to a box
+around the ideal gains (``gain_box`` times the largest ideal gain of each control channel);
+since the adaptation rates M_x, M_r are diagonal, element-wise clipping is the projection in the
+``M^{-1}`` metric of the Lyapunov function (18), which keeps its Lyapunov property.
+
+State and purity. The adaptive state is the frozen :class:`MRACState` (batched over envs),
+carried through ``predict``'s ``state``; predict is a pure function ``(obs, state) ->
+(action, new_state)``. It never writes into the passed state: the arrays of a state are
+read-only and shared copy-on-write (an array that does not change during a step, e.g. A inside
+the dead zone, is reused by the new state; a changed one is a new array), so no N x 3 array is
+copied beyond the one new coefficient matrix an adaptation step creates. The controller uses the
+observation only, never the env's true parameters, buoyancy or ``info``.
+
+Modules. :mod:`~controllers.mrac.settings` (:class:`MRACSettings`, the constants, noise-aware
+and strict-paper settings), :mod:`~controllers.mrac.design` (what the controller may know of an
+env, the fin mixing), :mod:`~controllers.mrac.state` (:class:`MRACState`),
+:mod:`~controllers.mrac.law` (the law above, compiled: one env, and a batch env after env),
+:mod:`~controllers.mrac.step` (one ``predict`` step around it: k(z) and u(z) from the basis,
+copy-on-write state, :class:`NonFiniteError`), :mod:`~controllers.mrac.kernel_space` (centres
+and basis from the settings; the basis interface is :mod:`controllers.basis`),
+:mod:`~controllers.mrac.bounds` (:class:`UltimateBound`, (16), the ultimate bound),
+:mod:`~controllers.mrac.files` (save / load, checksums) and :mod:`~controllers.mrac.policy`
+(:class:`MRACPolicy`, :class:`RKHSMRAC`).
+"""
+
+from controllers.centers import KernelBasis, grid_centers, grid_counts, p_greedy
+from controllers.kernels import (
+    PAPER_OUTPUT_MATRIX,
+    Gaussian,
+    Matern12,
+    Matern32,
+    Matern52,
+    ScalarKernel,
+    SeparableKernel,
+)
+from controllers.mrac import law as _compiled
+from controllers.mrac.bounds import UltimateBound
+from controllers.mrac.design import (
+    _MIX,
+    _UNMIX,
+    EnvDesign,
+    _Layout,
+    _layout,
+    applied_virtual_fins,
+    env_design,
+)
+from controllers.mrac.files import (
+    _META_FIELDS,
+    FILE_FORMAT,
+    PolicyFileError,
+    _checksum,
+    _compare_design,
+    _finite_float_array,
+    _metadata_checksum,
+    _read_metadata,
+    _read_policy_file,
+    _stored_state,
+)
+from controllers.mrac.kernel_space import centres_for as _centres_for
+from controllers.mrac.policy import _TWO_PI, RKHSMRAC, MRACPolicy, _episode_start_mask, _wrap_array
+from controllers.mrac.settings import (
+    _FLOAT_FIELDS,
+    _OPTIONAL_FLOAT_FIELDS,
+    COMMAND_NAMES,
+    KERNEL_FAMILIES,
+    KERNEL_INPUT_NAMES,
+    MAX_CENTRES,
+    MAX_SAMPLED_GAIN,
+    NOISE_LEAKAGE,
+    NOISE_QUANTILE,
+    SATURATION_MODES,
+    STATE_NAMES,
+    STRICT_PAPER,
+    VELOCITY_NAMES,
+    Array,
+    MRACSettings,
+    _default_halfwidth,
+    _noise_std_per_unit,
+    _tuple_of,
+    noise_aware_settings,
+    noise_dead_zone,
+    strict_paper_settings,
+)
+from controllers.mrac.state import SIGNAL_COLUMNS, MRACState, _readonly
+from controllers.mrac.step import (
+    _COEFFICIENTS_UPDATED,
+    _COUNTERS_SHAPE,
+    _FLOAT32,
+    _FLOAT64,
+    _GAINS_SHAPE,
+    _GAINS_UPDATED,
+    _NON_FINITE,
+    _OUTSIDE_DEAD_ZONE,
+    _SIGNALS_SHAPE,
+    NonFiniteError,
+    _new_object,
+    _raise_non_finite,
+)
+from controllers.reference_model import (
+    DiscreteReferenceModel,
+    ReferenceModel,
+    discretise_reference_model,
+    ideal_gains,
+    lyapunov_matrix,
+    natural_frequency_for_fin_authority,
+    second_order_reference_model,
+)
+
+__all__ = [
+    "KERNEL_INPUT_NAMES",
+    "MRACPolicy",
+    "MRACSettings",
+    "MRACState",
+    "NonFiniteError",
+    "PolicyFileError",
+    "RKHSMRAC",
+    "SATURATION_MODES",
+    "STRICT_PAPER",
+    "UltimateBound",
+    "applied_virtual_fins",
+    "env_design",
+    "noise_aware_settings",
+    "strict_paper_settings",
+    "noise_dead_zone",
+]
+
+#: Names of the former single module ``controllers.mrac``, still importable from here.
+_FORMER_MODULE_NAMES = (
+    COMMAND_NAMES,
+    DiscreteReferenceModel,
+    EnvDesign,
+    FILE_FORMAT,
+    Gaussian,
+    KERNEL_FAMILIES,
+    KernelBasis,
+    MAX_CENTRES,
+    MAX_SAMPLED_GAIN,
+    Matern12,
+    Matern32,
+    Matern52,
+    NOISE_LEAKAGE,
+    NOISE_QUANTILE,
+    PAPER_OUTPUT_MATRIX,
+    ReferenceModel,
+    SIGNAL_COLUMNS,
+    STATE_NAMES,
+    ScalarKernel,
+    SeparableKernel,
+    VELOCITY_NAMES,
+    Array,
+    discretise_reference_model,
+    grid_centers,
+    grid_counts,
+    ideal_gains,
+    lyapunov_matrix,
+    natural_frequency_for_fin_authority,
+    p_greedy,
+    second_order_reference_model,
+    _COEFFICIENTS_UPDATED,
+    _COUNTERS_SHAPE,
+    _FLOAT32,
+    _FLOAT64,
+    _FLOAT_FIELDS,
+    _GAINS_SHAPE,
+    _GAINS_UPDATED,
+    _META_FIELDS,
+    _MIX,
+    _NON_FINITE,
+    _OPTIONAL_FLOAT_FIELDS,
+    _OUTSIDE_DEAD_ZONE,
+    _SIGNALS_SHAPE,
+    _TWO_PI,
+    _UNMIX,
+    _Layout,
+    _centres_for,
+    _checksum,
+    _compare_design,
+    _compiled,
+    _default_halfwidth,
+    _episode_start_mask,
+    _finite_float_array,
+    _layout,
+    _metadata_checksum,
+    _new_object,
+    _noise_std_per_unit,
+    _raise_non_finite,
+    _read_metadata,
+    _read_policy_file,
+    _readonly,
+    _stored_state,
+    _tuple_of,
+    _wrap_array,
+)
