@@ -1015,6 +1015,18 @@ class TensorProductBasis:
             raise ValueError("k_out and u_out must not share memory")
         return self._fill(x, k_out, u_out)
 
+    def kernel_matrix(self, points: ArrayLike) -> FloatArray:
+        """[k(x_m, xi_i)]_{m i} for many points: row m is :meth:`kernel_vector` of point m.
+
+        :param points: points (M, D).
+        :return: shape (M, N) (M N memory: chunk large M).
+        """
+        pts = as_points(points, "points", self.input_dim)
+        out = np.empty((pts.shape[0], self._n))
+        for row, x in enumerate(pts):
+            self._fill(x, out[row], self._empty)
+        return out
+
     def power_sq_from(self, kx: FloatArray, u: FloatArray) -> float:
         """P_s(x)^2 = k(0) - k(x)^T u(x) from vectors already computed (O(N)), clipped at 0.
 

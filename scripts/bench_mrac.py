@@ -9,8 +9,11 @@ layout from ``grid_counts``) and times, in the same process and with the same ar
   Ks^{-1} k(z) (mrac_notes.md sec 3.4), the two operations no implementation of the
   Gram-weighted law can avoid.
 
-The ratio predict / floor is printed (target: <= 1.5). Then the wall time of a whole paper-exp2
-episode (13000 steps) with N = 1458 is printed, split into controller and env time.
+The ratio predict / floor is printed (target: <= 1.5). Then the tensor-product kernel
+(``kernel="product"``, O(N) per step on a full tensor grid) is timed in the same run: ``predict``
+at N = 10^5 against the dense kernel at the paper's N = 1458 (ratio printed, target <= 3), and
+at N = 10^6 against the 100 ms control period. Then the wall time of a whole paper-exp2 episode
+(13000 steps) with N = 1458 is printed, split into controller and env time.
 
 Usage: ``python scripts/bench_mrac.py [--quick] [--repeats R] [--json PATH]``.
 """
@@ -31,13 +34,16 @@ from controllers import RKHSMRAC
 
 FULL_SIZES = (243, 729, 1458, 4374, 10000)
 QUICK_SIZES = (243, 729)
+#: (N of the product kernel, N of the dense kernel it is compared with)
+PRODUCT_VS_DENSE = (100_000, 1458)
+PRODUCT_LARGE = 1_000_000
 
 
 @dataclass(frozen=True)
 class Args:
     """Command-line arguments.
 
-    :param quick: small N only (243, 729) and no paper-exp2 run.
+    :param quick: small N only (243, 729), no N = 10^6 product kernel and no paper-exp2 run.
     :param repeats: timing repeats per N (the minimum over repeats is reported).
     :param json_path: optional path of a JSON file receiving the results.
     """
@@ -110,6 +116,44 @@ def time_predict(env: gym.Env, n_centres: int, repeats: int) -> Timing:
     return Timing(n_centres, predict_us, floor_us, predict_us / floor_us)
 
 
+def _adapting_policy(env: gym.Env, **kwargs: object) -> tuple[RKHSMRAC, np.ndarray, object]:
+    """A policy with dead zone 0 and an observation / state 20 steps into paper-exp1."""
+    policy = RKHSMRAC.from_env(env, dead_zone=0.0, **kwargs)
+    obs, _ = env.reset(seed=0)
+    action, state = policy.predict(obs)
+    for _ in range(20):
+        obs, *_ = env.step(action)
+        action, state = policy.predict(obs, state)
+    return policy, obs, state
+
+
+def time_product(env: gym.Env, repeats: int, quick: bool) -> dict[str, float]:
+    """``predict`` with the product kernel at N = 10^5 against the dense kernel at N = 1458
+    (alternately, minimum over repeats), and at N = 10^6 (unless ``quick``), microseconds."""
+    n_product, n_dense = PRODUCT_VS_DENSE
+    product, obs_p, state_p = _adapting_policy(env, n_centers=n_product, kernel="product")
+    dense, obs_d, state_d = _adapting_policy(env, n_centers=n_dense)
+    products, denses = [], []
+    for _ in range(repeats):
+        products.append(_time_per_call(lambda: product.predict(obs_p, state_p), 40))
+        denses.append(_time_per_call(lambda: dense.predict(obs_d, state_d), 40))
+    out = {
+        "product_n_centres": product.n_centres,
+        "product_predict_us": min(products),
+        "dense_n_centres": dense.n_centres,
+        "dense_predict_us": min(denses),
+    }
+    out["ratio"] = out["product_predict_us"] / out["dense_predict_us"]
+    if not quick:
+        del product, state_p
+        large, obs_l, state_l = _adapting_policy(env, n_centers=PRODUCT_LARGE, kernel="product")
+        out["large_n_centres"] = large.n_centres
+        out["large_predict_us"] = min(
+            _time_per_call(lambda: large.predict(obs_l, state_l), 5) for _ in range(repeats)
+        )
+    return out
+
+
 def time_paper_exp2(n_centres: int = 1458) -> dict[str, float]:
     """Wall time of one whole paper-exp2 episode (13000 steps)."""
     env = gym.make("AUVAttitude-v0", scenario="paper-exp2")
@@ -150,6 +194,21 @@ def main() -> None:
             flush=True,
         )
     result: dict = {"predict": [asdict(r) for r in rows]}
+    prod = time_product(env, args.repeats, args.quick)
+    result["product_kernel"] = prod
+    print(
+        f"product kernel, N = {prod['product_n_centres']}: {prod['product_predict_us']:.1f} us; "
+        f"dense, N = {prod['dense_n_centres']}: {prod['dense_predict_us']:.1f} us; "
+        f"ratio {prod['ratio']:.2f} (target <= 3)",
+        flush=True,
+    )
+    if "large_predict_us" in prod:
+        print(
+            f"product kernel, N = {prod['large_n_centres']}: "
+            f"{prod['large_predict_us'] / 1e3:.1f} ms per predict "
+            f"({prod['large_predict_us'] / 1e5:.0%} of the 100 ms control period)",
+            flush=True,
+        )
     if not args.quick:
         run = time_paper_exp2()
         result["paper_exp2"] = run

@@ -9,6 +9,7 @@ gain box and the kernel space, and delegates: the control step to :mod:`controll
 
 from __future__ import annotations
 
+import inspect
 import math
 from dataclasses import replace
 from pathlib import Path
@@ -22,15 +23,17 @@ from controllers.mrac import law as _law
 from controllers.mrac.bounds import UltimateBound, dead_zone_lower_bound, ultimate_bound
 from controllers.mrac.design import EnvDesign, _layout, env_design
 from controllers.mrac.files import load_policy, save_policy
-from controllers.mrac.kernel_space import build_basis, centres_for
+from controllers.mrac.kernel_space import basis_for, build_basis
 from controllers.mrac.settings import (
     MAX_SAMPLED_GAIN,
+    PRODUCT_KERNEL,
     MRACSettings,
     noise_aware_settings,
     strict_paper_settings,
 )
 from controllers.mrac.state import MRACState, _readonly
 from controllers.mrac.step import LawStep
+from controllers.product_basis import ProductMatern52
 from controllers.reference_model import (
     DiscreteReferenceModel,
     ReferenceModel,
@@ -45,6 +48,11 @@ __all__ = ["MRACPolicy", "RKHSMRAC"]
 
 Array = NDArray[np.float64]
 _TWO_PI = 2.0 * math.pi
+_NO_CENTRES = _readonly(np.zeros((0, 9)))
+_MISSING = object()
+_BASIS_MEMBERS = tuple(
+    name for name in vars(KernelBasisLike) if not name.startswith("_") and name != "__init__"
+)
 
 
 class MRACPolicy:
@@ -54,14 +62,23 @@ class MRACPolicy:
 
     :param settings: design settings.
     :param design: env design information (:func:`env_design`).
-    :param centres: (N, 9) kernel centres in kernel-input units (required iff use_kernel).
+    :param centres: (N, 9) kernel centres in kernel-input units (required iff use_kernel,
+        unless ``basis`` is given); a full tensor grid for ``kernel="product"``.
+    :param basis: the kernel basis itself (:mod:`controllers.basis`) instead of ``centres``,
+        e.g. that of another policy with the same kernel settings; it must have the settings'
+        kernel (product or not, amplitude, Bk).
     """
 
     #: Name stored in saved files; subclasses override.
     kind: ClassVar[str] = "MRACPolicy"
 
     def __init__(
-        self, settings: MRACSettings, design: EnvDesign, centres: ArrayLike | None = None
+        self,
+        settings: MRACSettings,
+        design: EnvDesign,
+        centres: ArrayLike | None = None,
+        *,
+        basis: KernelBasisLike | None = None,
     ) -> None:
         if not isinstance(settings, MRACSettings):
             raise ValueError(f"settings must be MRACSettings, got {type(settings).__name__}")
@@ -88,7 +105,7 @@ class MRACPolicy:
         self._proj_eps = settings.projection_tolerance
         self._build_reference(settings, design)
         self._build_gains(settings)
-        self._build_kernel(settings, centres)
+        self._build_kernel(settings, centres, basis)
         self._check_sampled_gain()
         self._build_step()
 
@@ -139,21 +156,27 @@ class MRACPolicy:
         self._gain_rate = rate if (s.adapt_gains and np.any(rate > 0.0)) else None
         self._gain_leak = s.leakage * self.design.control_dt if self._gain_rate is not None else 0.0
 
-    def _build_kernel(self, s: MRACSettings, centres: ArrayLike | None) -> None:
+    def _build_kernel(
+        self, s: MRACSettings, centres: ArrayLike | None, basis: KernelBasisLike | None
+    ) -> None:
         self.kernel: OutputKernelLike | None = None
         self.basis: KernelBasisLike | None = None
         self._coef_rate = 0.0
         self._coef_keep = 1.0
         if not s.use_kernel:
-            if centres is not None and np.size(centres) > 0:
-                raise ValueError("centres given but use_kernel is False")
-            self.centres = _readonly(np.zeros((0, 9)))
+            if (centres is not None and np.size(centres) > 0) or basis is not None:
+                raise ValueError("centres or a basis given but use_kernel is False")
             return
-        if centres is None:
-            raise ValueError("use_kernel=True needs centres (N, 9) in kernel-input units")
-        self.basis = build_basis(s, centres)
-        self.kernel = self.basis.kernel
-        self.centres = self.basis.centers
+        if basis is None:
+            if centres is None:
+                raise ValueError("use_kernel=True needs centres (N, 9) in kernel-input units")
+            basis = build_basis(s, centres)
+        else:
+            if centres is not None:
+                raise ValueError("give centres or a basis, not both")
+            _check_basis(basis, s)
+        self.basis = basis
+        self.kernel = basis.kernel
         self._bk = self.kernel.output_matrix
         self._coef_rate = s.gamma_f * self.design.control_dt
         self._coef_keep = 1.0 - s.leakage * self.design.control_dt
@@ -192,7 +215,12 @@ class MRACPolicy:
     @property
     def n_centres(self) -> int:
         """Number of kernel centres N (0 without kernel term)."""
-        return int(self.centres.shape[0])
+        return 0 if self.basis is None else int(self.basis.n_centers)
+
+    @property
+    def centres(self) -> np.ndarray:
+        """(N, 9) kernel centres in kernel-input units, read-only ((0, 9) without the kernel)."""
+        return _NO_CENTRES if self.basis is None else self.basis.centers
 
     @property
     def ideal_gains(self) -> np.ndarray:
@@ -446,9 +474,7 @@ class MRACPolicy:
         :param dead_zone: >= 0.
         """
         return type(self)(
-            replace(self.settings, dead_zone=float(dead_zone)),
-            self.design,
-            self.centres if self.settings.use_kernel else None,
+            replace(self.settings, dead_zone=float(dead_zone)), self.design, basis=self.basis
         )
 
     # ------------------------------------------------------------------ save / load
@@ -484,6 +510,31 @@ class MRACPolicy:
         return (
             f"{type(self).__name__}(N={self.n_centres}, gamma_f={self.settings.gamma_f}, "
             f"dead_zone={self.settings.dead_zone}, saturation={self.settings.saturation!r})"
+        )
+
+
+def _static(obj: Any, name: str) -> Any:
+    return inspect.getattr_static(obj, name, _MISSING)
+
+
+def _check_basis(basis: Any, settings: MRACSettings) -> None:
+    """Raise ValueError unless ``basis`` is a basis of the settings' kernel."""
+    missing = [name for name in _BASIS_MEMBERS if _static(basis, name) is _MISSING]
+    if missing:  # without calling properties: a lazy one (product-basis centres) is not built
+        raise ValueError(
+            f"basis must implement controllers.basis.KernelBasisLike; "
+            f"{type(basis).__name__} lacks {missing}"
+        )
+    product = isinstance(basis.kernel.scalar, ProductMatern52)
+    same = (
+        product == (settings.kernel == PRODUCT_KERNEL)
+        and basis.kernel.scalar.diag_value == settings.amplitude
+        and np.array_equal(basis.kernel.output_matrix, np.array(settings.output_matrix))
+    )
+    if not same:
+        raise ValueError(
+            f"basis {type(basis).__name__} does not have the kernel of the settings "
+            f"(kernel={settings.kernel!r}, amplitude={settings.amplitude!r}, output_matrix)"
         )
 
 
@@ -551,8 +602,11 @@ class RKHSMRAC(MRACPolicy):
 
         :param env: gym env (wrapped or not) or a VecEnv.
         :param n_centers: number of centres for ``centers="grid"`` (layout from grid_counts;
-            paper: 1458) or ``"p-greedy"``.
-        :param centers: ``"grid"``, ``"p-greedy"`` (with ``candidates``) or an (N, 9) array.
+            paper: 1458) or ``"p-greedy"``: at most :data:`MAX_CENTRES` for the dense radial
+            kernels, :data:`MAX_PRODUCT_CENTRES` for ``kernel="product"`` (the tensor-product
+            Matern-5/2 on the same grid, O(N) per step; :class:`MRACSettings`).
+        :param centers: ``"grid"``, ``"p-greedy"`` (with ``candidates``) or an (N, 9) array
+            (for ``kernel="product"``: ``"grid"`` or a full tensor grid).
         :param candidates: candidate points for P-greedy, (M, 9) kernel-input units.
         :param sensor_noise: the env's ``sensor_noise`` the controller is designed for (0:
             exact measurements, the paper's setting); > 0 sizes the dead zone above the noise
@@ -566,7 +620,7 @@ class RKHSMRAC(MRACPolicy):
         settings = noise_aware_settings(env, sensor_noise, settings)
         opts = MRACSettings.from_dict({"use_kernel": True, **settings})
         cls.check_kind_settings(opts)
-        return cls(opts, env_design(env), centres_for(opts, centers, n_centers, candidates))
+        return cls(opts, env_design(env), basis=basis_for(opts, centers, n_centers, candidates))
 
     @classmethod
     def check_kind_settings(cls, settings: MRACSettings) -> None:

@@ -34,7 +34,10 @@ __all__ = [
     "COMMAND_NAMES",
     "KERNEL_FAMILIES",
     "KERNEL_INPUT_NAMES",
+    "KERNEL_CHOICES",
     "MAX_CENTRES",
+    "MAX_PRODUCT_CENTRES",
+    "PRODUCT_KERNEL",
     "MAX_SAMPLED_GAIN",
     "MRACSettings",
     "NOISE_LEAKAGE",
@@ -57,6 +60,9 @@ KERNEL_FAMILIES: dict[str, type[ScalarKernel]] = {
     "matern52": Matern52,
     "gaussian": Gaussian,
 }
+#: Values of the ``kernel`` setting: the radial families and the tensor-product Matern-5/2.
+PRODUCT_KERNEL = "product"
+KERNEL_CHOICES = (*KERNEL_FAMILIES, PRODUCT_KERNEL)
 #: Observation names the controller reads (auv_env's layout; any order is accepted).
 STATE_NAMES = ("roll", "pitch", "yaw", "roll_rate", "pitch_rate", "yaw_rate")
 COMMAND_NAMES = ("roll_cmd", "pitch_cmd", "yaw_cmd")
@@ -77,6 +83,10 @@ KERNEL_INPUT_NAMES = (
 #: Largest number of kernel centres: the Gram matrix and its inverse take 16 N^2 bytes
 #: (6.4 GB at N = 20,000).
 MAX_CENTRES = 20_000
+#: Largest number of centres of the tensor-product kernel (``kernel="product"``): nothing is
+#: N x N, but a state holds 3 N coefficients per env (24 MB at N = 10^6) and an adapting step
+#: writes a new copy.
+MAX_PRODUCT_CENTRES = 1_000_000
 #: The least-squares comparison of :meth:`MRACPolicy.ultimate_bound` solves an N x N system.
 MAX_LEAST_SQUARES_CENTRES = MAX_CENTRES
 #: The kernel law's sampled-data gain dt * adaptation_bandwidth must stay below this (the
@@ -140,7 +150,12 @@ class MRACSettings:
         largest ideal gain of each control channel; None for no bound.
     :param rkhs_norm_bound: theta_max of the RKHS-norm projection; None for no projection.
     :param projection_tolerance: eps of the Lavretsky-Gibson projection function, > 0.
-    :param kernel: scalar kernel family (``matern12``, ``matern32``, ``matern52``, ``gaussian``).
+    :param kernel: scalar kernel: a radial family (``matern12``, ``matern32``, ``matern52``,
+        ``gaussian``; dense basis, any centres, N <= :data:`MAX_CENTRES`) or ``"product"``, the
+        tensor product of 1-D Matern-5/2 kernels (:mod:`controllers.product_basis`; centres on a
+        full tensor grid, k(z) and u(z) exact in O(N), N <= :data:`MAX_PRODUCT_CENTRES`). The
+        product kernel spans another function class than the isotropic Matern-5/2 of the paper
+        (a deviation from it, not an acceleration).
     :param amplitude: k(x, x) of the scalar kernel (paper: 0.1).
     :param length_scale: length scale in normalised coordinates (paper: 0.3).
     :param output_matrix: Bk of the separable kernel (29).
@@ -254,7 +269,7 @@ class MRACSettings:
                 "None or > 0",
             ),
             ("projection_tolerance", self.projection_tolerance > 0.0, "> 0"),
-            ("kernel", self.kernel in KERNEL_FAMILIES, f"one of {tuple(KERNEL_FAMILIES)}"),
+            ("kernel", self.kernel in KERNEL_CHOICES, f"one of {KERNEL_CHOICES}"),
             ("amplitude", self.amplitude > 0.0, "> 0"),
             ("length_scale", self.length_scale > 0.0, "> 0"),
             ("normalised_halfwidth", self.normalised_halfwidth > 0.0, "> 0"),
