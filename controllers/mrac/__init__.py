@@ -128,12 +128,15 @@ from controllers.mrac.settings import (
     _FLOAT_FIELDS,
     _OPTIONAL_FLOAT_FIELDS,
     COMMAND_NAMES,
+    KERNEL_CHOICES,
     KERNEL_FAMILIES,
     KERNEL_INPUT_NAMES,
     MAX_CENTRES,
+    MAX_PRODUCT_CENTRES,
     MAX_SAMPLED_GAIN,
     NOISE_LEAKAGE,
     NOISE_QUANTILE,
+    PRODUCT_KERNEL,
     SATURATION_MODES,
     STATE_NAMES,
     STRICT_PAPER,
@@ -190,8 +193,12 @@ __all__ = [
     "noise_dead_zone",
 ]
 
-#: Names of the former single module ``controllers.mrac``, still importable from here.
+#: Names of the former single module ``controllers.mrac`` (still importable from here) and
+#: the limits of the kernel choices.
 _FORMER_MODULE_NAMES = (
+    KERNEL_CHOICES,
+    MAX_PRODUCT_CENTRES,
+    PRODUCT_KERNEL,
     COMMAND_NAMES,
     DiscreteReferenceModel,
     EnvDesign,
