@@ -506,12 +506,13 @@ class KernelBasis:
         :return: as float array.
         :raises ValueError: on a wrong shape or non-finite entries.
         """
-        if type(x) is np.ndarray and x.dtype is _FLOAT64 and x.shape == self._point_shape:
-            acc = 0.0  # finite iff every entry is (x * 0 is nan for inf and nan); hot path
-            for value in x.tolist():
-                acc += value * 0.0
-            if acc == 0.0:
-                return x
+        if (
+            type(x) is np.ndarray
+            and x.dtype is _FLOAT64
+            and x.shape == self._point_shape
+            and math.isfinite(sum(x.tolist()))
+        ):  # hot path: a finite sum has finite terms (an overflowing one goes to the full check)
+            return x
         arr = np.asarray(x, dtype=float)
         if arr.shape != (self.input_dim,) or not np.isfinite(arr).all():
             raise ValueError(
