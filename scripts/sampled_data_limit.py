@@ -35,7 +35,7 @@ replaced by I. The script prints:
 
     python scripts/sampled_data_limit.py [--quick]
 
-The validation of the controller (``controllers.mrac.MAX_SAMPLED_GAIN``) is raised to infinity
+The validation of the controller (``controllers.mrac.settings.MAX_SAMPLED_GAIN``) is raised to infinity
 while the script runs, so that gains above it can be measured; :data:`VALIDATION_CONSTANT` names
 it.
 """
@@ -64,7 +64,7 @@ from auv_env.task.scenarios import SCENARIOS  # noqa: E402
 from controllers.mrac import RKHSMRAC, MRACState, NonFiniteError  # noqa: E402
 
 #: The validation constant the script lifts (module path and name, one string).
-VALIDATION_CONSTANT = "controllers.mrac.MAX_SAMPLED_GAIN"
+VALIDATION_CONSTANT = "controllers.mrac.settings.MAX_SAMPLED_GAIN"
 DEG = math.pi / 180.0
 #: Physical fin rate (deg/s, mean over the four fins and the last half of a run) above which a
 #: run counts as chattering.

@@ -34,7 +34,7 @@ import sampled_data_limit as sdl  # noqa: E402
 from auv_env.env import AUVAttitudeEnv  # noqa: E402
 
 #: The controller's validation of dt * adaptation_bandwidth, lifted to measure above it.
-VALIDATION_CONSTANT = "controllers.mrac.MAX_SAMPLED_GAIN"
+VALIDATION_CONSTANT = "controllers.mrac.settings.MAX_SAMPLED_GAIN"
 #: Centres of the small-signal runs (the limit depends on N only through k^T u).
 SMALL_SIGNAL_CENTRES = 243
 #: The paper's grid, on which the issue measured paper-exp2.

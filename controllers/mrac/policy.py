@@ -20,12 +20,12 @@ from numpy.typing import ArrayLike, NDArray
 
 from controllers.basis import KernelBasisLike, OutputKernelLike, kernel_expansion
 from controllers.mrac import law as _law
+from controllers.mrac import settings as _settings
 from controllers.mrac.bounds import UltimateBound, dead_zone_lower_bound, ultimate_bound
 from controllers.mrac.design import EnvDesign, _layout, env_design
 from controllers.mrac.files import load_policy, save_policy
 from controllers.mrac.kernel_space import basis_for, build_basis
 from controllers.mrac.settings import (
-    MAX_SAMPLED_GAIN,
     PRODUCT_KERNEL,
     MRACSettings,
     noise_aware_settings,
@@ -111,12 +111,13 @@ class MRACPolicy:
 
     def _check_sampled_gain(self) -> None:
         gain = self.adaptation_bandwidth * self.design.control_dt
-        if gain >= MAX_SAMPLED_GAIN:
-            limit = self.settings.gamma_f * MAX_SAMPLED_GAIN / gain
+        max_gain = _settings.MAX_SAMPLED_GAIN  # read where it is defined (a study may lift it)
+        if gain >= max_gain:
+            limit = self.settings.gamma_f * max_gain / gain
             raise ValueError(
                 f"gamma_f={self.settings.gamma_f!r}: the kernel law's sampled-data gain "
                 f"dt * gamma_f k(0) lambda_max(Bk) ||B^T P B|| = {gain:.3g} must be below "
-                f"{MAX_SAMPLED_GAIN:g} (explicit Euler at the control rate diverges above it); "
+                f"{max_gain:g} (explicit Euler at the control rate diverges above it); "
                 f"use gamma_f < {limit:.4g} (well below for a margin)"
             )
 
