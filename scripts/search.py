@@ -143,7 +143,11 @@ def score_mrac(config: dict, settings: dict) -> dict:
     start = time.perf_counter()
     for _, env_kwargs, options, seed in episodes.runs():
         env = gym.make("AUVAttitude-v0", **env_kwargs)
-        policy = controllers.RKHSMRAC.from_env(env, **kwargs)
+        try:
+            policy = controllers.RKHSMRAC.from_env(env, **kwargs)
+        except ValueError as err:  # e.g. gamma_f above the sampled-data limit
+            env.close()
+            return _rejected(settings, str(err), time.perf_counter() - start)
         trace = run_episode(env, policy, seed=seed, options=options)
         env.close()
         m = episode_metrics(trace, reference.a_d, reference.b_d_r)
@@ -162,6 +166,20 @@ def score_mrac(config: dict, settings: dict) -> dict:
         + settings["saturation_weight"] * out["saturated_fraction"]
         + settings["termination_weight"] * out["terminated_fraction"]
     )
+    return out
+
+
+def _rejected(settings: dict, reason: str, wall_s: float) -> dict:
+    """The score of a configuration the controller refuses to build: the worst possible (every
+    episode failed), with the reason, so the search learns to avoid it."""
+    out = {
+        "mean_error_norm_ref": 1.0,
+        "saturated_fraction": 1.0,
+        "terminated_fraction": 1.0,
+        "episode_wall_s": wall_s,
+        "rejected": reason,
+    }
+    out["score"] = 1.0 + settings["saturation_weight"] + settings["termination_weight"]
     return out
 
 

@@ -580,3 +580,25 @@ def test_env_evaluate_policy_dummy_vec_env(gym_env_module) -> None:
         FixedGain.from_env(wrapped), wrapped, n_eval_episodes=1, warn=False
     )
     assert np.isfinite(mean)
+
+
+def test_kernel_input_heading_is_wrapped_when_the_command_runs_ahead() -> None:
+    """Two +150 deg heading steps before the vehicle turns: the unwrapped command is 300 deg
+    ahead of a vehicle at 16 deg. The control path's kernel input must be the wrapped -284 deg
+    = +76 deg (inside the centre box), the value of the stateless diagnostic ``kernel_input``;
+    the unwrapped -284 deg would lie far outside the box, where k(z) ~ 0."""
+    from controllers.mrac import law
+
+    policy = small_policy()
+    obs = np.zeros(18, dtype=np.float64)
+    gather = policy._layout.gather
+    obs[gather[2]] = math.radians(16.0)  # heading
+    obs[gather[8]] = wrap(math.radians(300.0))  # heading command, observed wrapped (-60 deg)
+    signals = np.zeros((1, 10))
+    signals[0, 7] = math.radians(10.0)  # unwrapped heading of the previous step
+    signals[0, 8] = math.radians(300.0)  # unwrapped command: two +150 deg steps
+    z = np.empty(9)
+    code = law.kernel_input(obs, gather, signals, policy._step.consts, z, True)
+    assert code in (law.INSIDE_DEAD_ZONE, law.OUTSIDE_DEAD_ZONE)
+    assert z[2] == pytest.approx(math.radians(76.0), abs=1e-12)
+    assert z[2] == pytest.approx(policy.kernel_input(obs)[2], abs=1e-12)

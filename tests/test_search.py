@@ -99,3 +99,19 @@ def test_ppo_search_trains_and_scores_on_held_out_seeds(local_ray, tmp_path):
             trial["mean_abs_pitch_error_deg"] + trial["mean_abs_yaw_error_deg"]
         )
     assert report["best"]["score"] == min(t["score"] for t in report["trials"])
+
+
+def test_a_setting_the_controller_rejects_scores_as_the_worst_trial():
+    """gamma_f = 300 is above the sampled-data limit (controllers.mrac.MAX_SAMPLED_GAIN): the
+    trial is not an error that stops the search but the worst score, with the reason."""
+    from dataclasses import asdict
+
+    config = dict(search.MRAC_POINTS[1], gamma_f=300.0)
+    settings = {"episodes": asdict(search.Episodes()), "saturation_weight": 0.05,
+                "termination_weight": 1.0}  # fmt: skip
+    out = search.score_mrac(config, settings)
+    assert "gamma_f=300.0" in out["rejected"]
+    assert out["score"] == pytest.approx(2.05)
+    good = search.score_mrac(search.MRAC_POINTS[1], dict(settings, episodes=asdict(
+        search.Episodes(seeds=[100], exp2_duration_s=60.0, random_duration_s=30.0))))  # fmt: skip
+    assert "rejected" not in good and good["score"] < out["score"]

@@ -18,9 +18,16 @@ Plant and law. The design model is the paper's form (27), ``x_dot = A x + B (del
 
 Kernel input. ``z = [phi, theta, psi - psi_cmd, phi_dot, theta_dot, psi_dot, u, v, w]`` (paper
 sec IV-A's 9-vector; velocities in m/s, angles in rad, rates in rad/s). The heading enters
-relative to the command (wrapped): the dynamics (22)-(27) do not depend on the absolute heading,
-and a relative coordinate keeps z in the centre box whatever the initial heading (a function of
-z is still a function of the state and the command, so the theory is unchanged). Each axis is
+relative to the command, wrapped to [-pi, pi): ``z_psi = wrap(psi_unwrapped -
+psi_cmd_unwrapped)`` (the law (8) and the regressors of (10), (11) use the unwrapped difference;
+see Heading frame), to rounding the value the stateless diagnostic :meth:`MRACPolicy.kernel_input`
+computes from one observation. The dynamics (22)-(27) do not depend on the absolute heading;
+the wrapped coordinate keeps z in the centre box whatever the initial heading and however far
+the accumulated command runs ahead of the vehicle (unwrapped, two +150 deg steps 3 s apart
+give -284 deg, outside the box, where k(z) ~ 0 switches the kernel term off); with the single
+centre of the default heading axis k(z) is even in z_psi, so the wrap is continuous (a layout
+with several heading centres would need a periodic kernel on that axis). A function of z is
+still a function of the state and the command, so the theory is unchanged. Each axis is
 divided by ``box_halfwidth / normalised_halfwidth`` before the kernel's length scale l = 0.3, so
 the centre box maps to ``[-0.15, 0.15]`` per axis by default: neighbouring centres of a
 3-point axis are l/2 apart (cond(Ks) = 1.8e5 for the 1458-centre grid, inside the
@@ -45,9 +52,31 @@ Sampled-data implementation (mrac_notes.md sec 5.1). One ``predict`` call is one
 period ``dt`` (0.1 s): measure ``x_k``, form ``e_k = x_k - x_r[k]``, compute ``u_k`` with the
 current parameters and hold it (ZOH; the env integrates the plant); propagate the reference
 model exactly, ``x_r[k+1] = expm(A_r dt) x_r[k] + ...`` (Van Loan, computed once); then update
-the parameters by one explicit Euler step of (10)-(12) from ``(x_k, e_k)``. The adaptation
-bandwidth ``gamma_f k(0) lambda_max(Bk) ||B^T P B||`` must stay well below ``1/dt``
-(:attr:`MRACPolicy.adaptation_bandwidth`).
+the parameters by one explicit Euler step of (10)-(12) from ``(x_k, e_k)``.
+
+Sampled-data stability limit (measured: scripts/sampled_data_limit.py, located by
+tests/test_sampled_data_limit.py). The loop has a limit that the continuous-time argument
+(18)-(21) does not see. Linearised around a kernel input z, one step moves f_hat(z) by
+``dt gamma_f (k^T u) Bk B^T P e_k`` (``k^T u = k(z)^T Ks^{-1} k(z) <= k(0)``), and e responds
+only through the held control of the next period. For the VT 690 at 1.5 m/s and a fresh
+controller (f_hat = 0), a roll-yaw mode (coupled by the off-diagonal entries of Bk) loses
+stability at gamma_f = 119 with k^T u = k(0), i.e. ``dt * adaptation_bandwidth = 1.745`` (1.94
+at the k^T u = 0.9 k(0) of the default grid's operating point); measured growth factors agree
+with the linearisation to 5e-4. Settings at or above :data:`MAX_SAMPLED_GAIN` (1.74) are
+rejected; stay well below it (gamma_f = 80, at 1.18, has spectral radius 0.981). This is not the
+explicit-Euler bound ``dt lambda < 2`` of a first-order mode, which this loop does not have, and
+it is not universal: it comes from the vehicle's own damping (the undamped design model (27)
+gives 0.45; the VT 690 about 0.7 at 0.75 m/s and 3.9 at 3 m/s). Larger gains can look stable
+in manoeuvre-rich runs (paper-exp2 chatters only from ``dt * adaptation_bandwidth`` ~ 7)
+because the gradient that f_hat learns in the first seconds damps the mode. Nothing guarantees
+that gradient: at gamma_f = 320 the start of paper-exp2 has a 9 deg roll-fin burst (1.2 deg at
+gamma_f = 80), and a pitch-only mission, which never excites the lateral channel, grows the mode
+from round-off to a 9.6 deg burst after 262 s. The Kx, Kr laws (10), (11) enter the same loop
+with Bk replaced by I and the rate ``phi^T M phi``
+(:meth:`MRACPolicy.gain_adaptation_bandwidth`): with the kernel law in the loop they are
+unstable from ``phi^T M phi`` = 14 1/s at gamma_f = 20, i.e. a heading error relative to the
+command of about 124 deg with M_x = 3, so larger heading steps make the gain law chatter while
+the error is large.
 
 Fin saturation. The +-20 deg limits are hard. The controller reproduces the env's action
 pipeline (clip the normalised action to [-1, 1], mix to the four fins, clip each fin, and

@@ -94,6 +94,25 @@ def ultimate_bound(
 ) -> UltimateBound:
     """Dead-zone lower bounds (16) over a sample set Omega and the resulting ultimate bounds.
 
+    Where this departs from the paper. Proposition 1 assumes a dead zone satisfying (16),
+    ``eps >= 2 ||PB|| C / lambda_min(Q)`` with ``C = sup_Omega ||E_x(f - Pi_N f)||``, and states
+    (17): ``||e(t)|| <= eps`` for t >= T, the error ultimately inside the dead-zone ball
+    (Corollary 1: C = R sup_Omega sqrt(||K(x, x) - K_N(x, x)||) for the class B_R). The proof
+    shows only that the Lyapunov function (18), ``V = e^T P e + gamma_f^-1 ||f_tilde||_H^2 +
+    tr(Kx~^T M_x^-1 Kx~) + tr(Kr~^T M_r^-1 Kr~)``, does not increase while ``||e|| >= eps``
+    ((20), (21)). A function that decreases outside a ball does not make the ball invariant:
+    its level sets in e are the ellipsoids ``e^T P e = c``, so at the edge of the ball e can move
+    outwards along a direction in which e^T P e falls while ||e|| grows. What the argument gives
+    is the smallest sub-level set containing the ball (Khalil, *Nonlinear Systems*, Thm 4.18:
+    the ultimate bound alpha_1^-1(alpha_2(mu))). With ``lambda_min(P) ||e||^2 <= e^T P e <=
+    lambda_max(P) ||e||^2`` that set is ``{e^T P e <= lambda_max(P) eps^2}``, whose largest ||e||
+    is ``sqrt(lambda_max(P) / lambda_min(P)) eps``. The ``ultimate_bound_*`` fields therefore
+    report ``max(dead_zone, (16)) * level_set_factor``, the factor 3.83 for the default design
+    (eig(P) from 0.365 to 5.37): the bound the Lyapunov argument supports, conservative (it
+    covers the worst direction of e) and equal to (17) only when P = c I. Like (17) it assumes
+    that the parameter part of V does not grow (frozen inside the dead zone, bounded by the
+    projection and the gain box). It is sufficient, not a prediction of the measured ||e||.
+
     :param basis: the space H_N of the controller.
     :param p: P of the Lyapunov equation (13); ``pb`` = P B; ``q`` = Q.
     :param dead_zone: the controller's dead zone.

@@ -150,7 +150,7 @@ def kernel_input(obs, gather, signals, consts, z, check):
     cmd += _wrap(obs[gather[8]] - origin - cmd)
     z[0] = obs[gather[0]]
     z[1] = obs[gather[1]]
-    z[2] = yaw - cmd
+    z[2] = _wrap(yaw - cmd)  # kernel input: wrapped (module docstring, Kernel input)
     z[3] = obs[gather[3]]
     z[4] = obs[gather[4]]
     z[5] = obs[gather[5]]

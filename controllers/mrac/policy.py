@@ -117,8 +117,9 @@ class MRACPolicy:
             raise ValueError(
                 f"gamma_f={self.settings.gamma_f!r}: the kernel law's sampled-data gain "
                 f"dt * gamma_f k(0) lambda_max(Bk) ||B^T P B|| = {gain:.3g} must be below "
-                f"{max_gain:g} (explicit Euler at the control rate diverges above it); "
-                f"use gamma_f < {limit:.4g} (well below for a margin)"
+                f"{max_gain:g} (the linearised sampled-data loop of a fresh controller is "
+                f"unstable above it for the VT 690 at 1.5 m/s, controllers.mrac.MAX_SAMPLED_GAIN); "
+                f"use gamma_f < {limit:.4g} (well below for a margin: gamma_f = 80 is at 1.18)"
             )
 
     # ------------------------------------------------------------------ construction
@@ -232,8 +233,10 @@ class MRACPolicy:
     def adaptation_bandwidth(self) -> float:
         """Kernel-law bandwidth gamma_f k(0) lambda_max(Bk) ||B^T P B||, 1/s (notes sec 5.1).
 
-        An upper bound (the function update is gamma_f K_N(z, z) w with K_N <= k(0) Bk); keep it
-        well below 1/dt.
+        An upper bound (the function update is gamma_f K_N(z, z) w with K_N <= k(0) Bk). The
+        sampled-data loop of a fresh controller is unstable from ``dt`` times this = 1.745 on
+        the VT 690 at 1.5 m/s (:data:`~controllers.mrac.MAX_SAMPLED_GAIN`, module docstring);
+        settings at or above the constant are rejected. Keep well below it.
         """
         if self.kernel is None:
             return 0.0
@@ -245,7 +248,12 @@ class MRACPolicy:
     ) -> tuple[float, float]:
         """Bandwidths ``max(M) ||phi||^2 ||B^T P B||`` (1/s) of the Kx and Kr laws (10), (11).
 
-        The sampled-data step is stable only while ``dt`` times these stays well below 1.
+        Measured limit (scripts/sampled_data_limit.py): alone, the Kx law's sampled-data loop is
+        unstable from ``dt`` times the Kx bandwidth = 1.56; with the kernel law in the loop, from
+        ``phi^T M phi`` = 14 1/s at gamma_f = 20 (5.9 at 80). With M_x = 3 that is a heading
+        error relative to the command of about 124 deg (80 deg at gamma_f = 80): larger heading
+        steps make the gain law chatter while the error is large (measured: 100 and 110 deg
+        steps run clean, 150 and 160 deg chatter).
 
         :param state_norm: ||x|| in the command frame (heading minus heading command).
         :param command_norm: ||r|| in the command frame (roll and pitch commands).
@@ -445,6 +453,10 @@ class MRACPolicy:
         ridge: float = 1e-8,
     ) -> UltimateBound:
         """Dead-zone lower bounds (16) over a sample set Omega and the resulting ultimate bounds.
+
+        The ultimate bounds multiply the dead zone by sqrt(lambda_max(P) / lambda_min(P)): the
+        sub-level set of the Lyapunov function that contains the dead-zone ball, not the
+        paper's (17) ``||e|| <= eps`` (why: :func:`controllers.mrac.bounds.ultimate_bound`).
 
         :param samples: (M, 9) kernel inputs standing for the set Omega of Prop. 1.
         :param f_samples: the true f, either a callable ``f(z (M, 9)) -> (M, 3)`` (then

@@ -89,9 +89,15 @@ MAX_CENTRES = 20_000
 MAX_PRODUCT_CENTRES = 1_000_000
 #: The least-squares comparison of :meth:`MRACPolicy.ultimate_bound` solves an N x N system.
 MAX_LEAST_SQUARES_CENTRES = MAX_CENTRES
-#: The kernel law's sampled-data gain dt * adaptation_bandwidth must stay below this (the
-#: explicit Euler step of a mode with that rate is unstable above 2).
-MAX_SAMPLED_GAIN = 2.0
+#: Largest accepted sampled-data gain dt * adaptation_bandwidth of the kernel law: where the
+#: linearised loop of a fresh controller (f_hat = 0; ZOH plant, one explicit Euler step of (28)
+#: per period, k^T u = k(0)) reaches spectral radius 1, 1.745 for the VT 690 at 1.5 m/s and
+#: +1 % buoyancy (1.81 at -1 %), rounded down. Measured growth factors agree with the
+#: linearisation to 5e-4 (scripts/sampled_data_limit.py, tests/test_sampled_data_limit.py). The
+#: limit comes from the vehicle's own damping, not from the Euler bound dt * rate < 2 of a
+#: first-order mode (this loop has none): about 0.7 at 0.75 m/s, 2.3 at 2 m/s, 3.9 at 3 m/s and
+#: 0.45 for the undamped design model (27); rerun the script for another vehicle or speed.
+MAX_SAMPLED_GAIN = 1.74
 #: Quantile of ||n|| (chi distribution, 6 degrees of freedom) the noise-aware dead zone covers.
 NOISE_QUANTILE = 0.999
 
