@@ -179,6 +179,49 @@ def empirical_c(policy, z: np.ndarray, f: np.ndarray, folds: int = CV_FOLDS) -> 
 
 
 # ----------------------------------------------------------------------------- one point
+def coverage(policy, z: np.ndarray) -> dict:
+    """Where the power function is large: the samples' position relative to the centre box and,
+    for the product kernel, each axis's share at the sample of sup P_s.
+
+    For the product kernel P_s^2 = a (1 - prod_d (1 - p_d^2)) with p_d^2 = 1 - k_d^T K_d^{-1} k_d
+    the relative 1-D power function of axis d, so p_d^2 at the argmax says which axes set sup P.
+
+    :param policy: the RKHS-MRAC.
+    :param z: samples (M, 9).
+    :return: dict (KERNEL_INPUT_NAMES order for the per-axis lists).
+    """
+    from controllers.product_basis import TensorProductBasis, matern52_factor
+
+    center = np.asarray(policy.settings.box_center)
+    half = np.asarray(policy.settings.box_halfwidth)
+    excess = np.abs(z - center) / half  # <= 1 inside the box
+    power = policy.basis.power_function_many(z)
+    top = int(np.argmax(power))
+    out = {
+        "fraction_outside_box": float(np.mean(np.any(excess > 1.0, axis=1))),
+        "box_excess_max": [float(v) for v in excess.max(axis=0)],
+        "mean_power_function": float(np.mean(power)),
+        "sup_power_sample": top,
+        "sup_power_box_excess": [float(v) for v in excess[top]],
+    }
+    basis = policy.basis
+    if isinstance(basis, TensorProductBasis):
+        divisors = basis.kernel.scalar.divisors(basis.input_dim)
+        shares = []
+        for axis, (points, factor) in enumerate(
+            zip(basis.axis_points, basis.axis_cholesky_factors, strict=True)
+        ):
+            k_axis = matern52_factor(np.abs(points - z[top, axis]) / divisors[axis])
+            v = solve_triangular(factor, k_axis, lower=True, check_finite=False)
+            shares.append(float(max(1.0 - v @ v, 0.0)))
+        out["sup_power_axis_p2"] = shares
+        out["axis_spacing_over_l"] = [
+            float(np.min(np.diff(a)) / d) if a.size > 1 else None
+            for a, d in zip(basis.axis_points, divisors, strict=True)
+        ]
+    return out
+
+
 def reference_matrices():
     """(A_d, B_d) of the common reference model (as compare.py's Fig. 1 sweep)."""
     import controllers
@@ -223,6 +266,7 @@ def sweep_point(kind: str, n_centers: int, duration_s: float | None) -> dict:
     samples, f_samples = z[::SAMPLE_STRIDE], f[::SAMPLE_STRIDE]
     apriori = policy.ultimate_bound(samples)
     emp = empirical_c(policy, samples, f_samples)
+    cover = coverage(policy, samples)
     analysis_s = time.perf_counter() - t0
     level = apriori.level_set_factor
     dz = policy.settings.dead_zone
@@ -249,6 +293,7 @@ def sweep_point(kind: str, n_centers: int, duration_s: float | None) -> dict:
         "dead_zone_apriori": apriori.dead_zone_apriori,
         "ultimate_bound_apriori": apriori.ultimate_bound_apriori,
         **emp,
+        **cover,
         "dead_zone": dz,
         "pb_norm": apriori.pb_norm,
         "lambda_min_q": apriori.lambda_min_q,
