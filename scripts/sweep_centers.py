@@ -417,6 +417,50 @@ def plot(points: list[dict], path: Path) -> None:
     plt.close(fig)
 
 
+def markdown_tables(points: list[dict]) -> str:
+    """The README's two tables (errors and cost; power function and bounds) from the points."""
+    order = sorted(points, key=lambda p: (p["n_centers"], p["kernel"] != "dense"))
+
+    def counts(p):
+        from controllers.centers import grid_counts
+        from controllers.mrac import MRACSettings
+
+        layout = p.get("counts") or grid_counts(p["n_centers"], MRACSettings().dims_priority)
+        return "x".join(str(c) for c in layout)
+
+    def mean_op(p):  # mean of the operator power function sqrt(lambda_max(Bk)) P_s
+        return p["mean_power_function"] * p["sup_operator_power_function"] / p["sup_power_function"]
+
+    lines = [
+        "| kernel | N | points per axis | mean ‖e‖ (ref.) | mean ‖x − x_r‖ | max ‖e‖, 2nd half "
+        "| mean ‖f̂ − f‖ | µs per predict | episode wall s |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for p in order:
+        lines.append(
+            f"| {p['kernel']} | {p['n_centers']} | {counts(p)} | {p['mean_error_norm_ref']:.5f} "
+            f"| {p['mean_error_norm_ctrl']:.5f} | {p['steady_max_error']:.4f} "
+            f"| {p['mean_function_error']:.5f} | {p['compute_us_per_step']:.0f} "
+            f"| {p['episode_s']:.0f} |"
+        )
+    lines += [
+        "",
+        "| kernel | N | sup P^a (mean) | C in-sample | C_cv | C_cv, 2nd half "
+        "| bound from C_cv (÷ max ‖e‖) | from C_cv, 2nd half (÷) | a-priori, R = 10 (÷) |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for p in order:
+        lines.append(
+            f"| {p['kernel']} | {p['n_centers']} | {p['sup_operator_power_function']:.4f} "
+            f"({mean_op(p):.4f}) | {p['c_in_sample']:.4f} | {p['c_cv']:.4f} "
+            f"| {p['c_cv_second_half']:.4f} | {p['ultimate_bound_cv']:.3f} "
+            f"({p['bound_ratio_cv']:.0f}×) | {p['ultimate_bound_cv_second_half']:.3f} "
+            f"({p['bound_ratio_cv_second_half']:.1f}×) | {p['ultimate_bound_apriori']:.1f} "
+            f"({p['bound_ratio_apriori']:.0f}×) |"
+        )
+    return "\n".join(lines)
+
+
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true", help="short runs, small N only")
@@ -426,6 +470,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--json", type=Path, help="results file (merged into)")
     parser.add_argument("--out", type=Path, help="figure file")
     parser.add_argument("--plot-only", action="store_true", help="only redraw the figure")
+    parser.add_argument("--table", action="store_true", help="print the README tables")
     args = parser.parse_args(argv)
     suffix = "_quick" if args.quick else ""
     if args.json is None:
@@ -466,6 +511,8 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     plot(points, args.out)
     print(f"wrote {args.json} and {args.out}")
+    if args.table:
+        print(markdown_tables(points))
     return 0
 
 
