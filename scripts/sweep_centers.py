@@ -351,6 +351,11 @@ def plot(points: list[dict], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    points = [dict(p) for p in points]  # the derived entries below stay local
+    for p in points:
+        p["mean_operator_power_function"] = (
+            p["mean_power_function"] * p["sup_operator_power_function"] / p["sup_power_function"]
+        )
     prod = sorted((p for p in points if p["kernel"] == "product"), key=lambda p: p["n_centers"])
     dense = sorted((p for p in points if p["kernel"] == "dense"), key=lambda p: p["n_centers"])
     fig, axes = plt.subplots(2, 2, figsize=(11, 8), sharex=True)
@@ -368,16 +373,21 @@ def plot(points: list[dict], path: Path) -> None:
                     label=f"{label} ({'product' if group is prod else 'dense'})",
                 )
 
+    def spread(key):
+        values = [p[key] for p in points]
+        return max(values) / min(values)
+
     ax = axes[0, 0]
     series(ax, "mean_error_norm_ref", "mean ||e|| (reference model)", "C0")
     series(ax, "mean_error_norm_ctrl", "mean ||x - x_r|| (controller)", "C1")
     ax.set_ylabel("state error")
-    ax.set_title("state error")
+    ax.set_title(f"state error (zoomed: max/min = {spread('mean_error_norm_ref'):.3f})")
     ax = axes[0, 1]
     series(ax, "mean_function_error", "mean ||f_hat - f||", "C2")
-    ax.set_title("function error")
+    ax.set_title(f"function error (zoomed: max/min = {spread('mean_function_error'):.3f})")
     ax = axes[1, 0]
     series(ax, "sup_operator_power_function", "sup P^a along the run", "C3")
+    series(ax, "mean_operator_power_function", "mean P^a along the run", "C9")
     ceiling = points[0]["power_function_ceiling"]
     ax.axhline(ceiling, color="0.5", ls=":", label="sqrt(k(0) lambda_max(Bk))")
     ax.set_ylim(0.0, 1.1 * ceiling)
