@@ -417,6 +417,7 @@ def plot(points: list[dict], path: Path) -> None:
         ax.set_xscale("log")
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7)
+    axes[1, 1].legend(fontsize=6, ncol=2, loc="center")  # the band between 0.3 and 3 is empty
     for ax in axes[1]:
         ax.set_xlabel("number of centres N")
     duration = points[0]["duration_s"]
