@@ -136,10 +136,13 @@ def test_sample_space_fit_equals_the_ultimate_bound_fit(kernel):
     bk_inv = np.linalg.inv(policy.kernel.output_matrix)
     norm_direct = math.sqrt(np.trace(bk_inv @ coef.T @ gram @ coef))
     assert emp["c_in_sample_fit_rkhs_norm"] == pytest.approx(norm_direct, rel=1e-4)
-    # ultimate_bound solves the normal equations K^T K + mu Ks (condition number squared): for
-    # the product kernel its C moves by about 1 % with the BLAS thread count, so only roughly
-    bound = policy.ultimate_bound(z, f_samples=f, ridge=script.IN_SAMPLE_RIDGE)
-    assert emp["c_in_sample"] == pytest.approx(bound.c_empirical, rel=0.05)
+    # ultimate_bound solves the normal equations K^T K + mu Ks (condition number squared). They
+    # are accurate for the dense kernel; for the product kernel's Gram (condition ~1e14 here)
+    # they are not (C moves by about 1 % with the BLAS thread count, documented in
+    # controllers.mrac.bounds), which is why the sweep uses the sample-space fit checked above.
+    if kernel == "matern52":
+        bound = policy.ultimate_bound(z, f_samples=f, ridge=script.IN_SAMPLE_RIDGE)
+        assert emp["c_in_sample"] == pytest.approx(bound.c_empirical, rel=1e-3)
 
 
 def test_in_sample_c_vanishes_when_the_fit_interpolates():

@@ -119,7 +119,10 @@ def ultimate_bound(
     :param samples: (M, 9) kernel inputs standing for the set Omega of Prop. 1.
     :param f_samples: the true f, either a callable ``f(z (M, 9)) -> (M, 3)`` (then
         f_N* = Pi_N f, the interpolant at the centres) or an (M, 3) array of f at the
-        samples (then f_N* is the ridge-regularised least-squares fit in H_N); or None.
+        samples (then f_N* is the ridge-regularised least-squares fit in H_N, solved by its
+        normal equations ``K^T K + ridge k(0) Ks``: accurate for the dense kernels, about 1 %
+        for the tensor-product kernel, whose Gram is far worse conditioned; the exact
+        sample-space fit of scripts/sweep_centers.py serves there); or None.
     :param rkhs_norm_bound: R of the class B_R for Corollary 1 (None: no a-priori bound).
     :param ridge: ridge parameter (relative to k(0)) of the least-squares comparison.
     """
