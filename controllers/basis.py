@@ -21,12 +21,19 @@ diagnostics and the bounds of paper sec III.
 
 from __future__ import annotations
 
+import math
 from typing import Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["KernelBasisLike", "OutputKernelLike", "ScalarPartLike", "kernel_expansion"]
+__all__ = [
+    "BasisFunctions",
+    "KernelBasisLike",
+    "OutputKernelLike",
+    "ScalarPartLike",
+    "kernel_expansion",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -156,3 +163,77 @@ def kernel_expansion(basis: KernelBasisLike, points: FloatArray, coef: FloatArra
     return np.concatenate(
         [basis.kernel_matrix(points[i : i + rows]) @ coef for i in range(0, points.shape[0], rows)]
     )
+
+
+class BasisFunctions:
+    """Members a basis derives from its kernel vector, power function and k(0), written once
+    for every basis (:class:`controllers.centers.KernelBasis`,
+    :class:`controllers.product_basis.TensorProductBasis`).
+
+    The class using it provides ``_kernel`` (the operator-valued kernel), ``_k0`` (k(x, x)),
+    ``n_centers``, ``output_dim``, ``kernel_vector`` and ``power_function``.
+    """
+
+    _kernel: OutputKernelLike
+    _k0: float
+
+    def power_sq_from(self, kx: FloatArray, u: FloatArray) -> float:
+        """P_s(x)^2 = k(0) - k(x)^T u(x) from vectors already computed (O(N)), clipped at 0.
+
+        :param kx: k(x).
+        :param u: u(x).
+        :return: the squared scalar power function.
+        """
+        return max(self._k0 - float(np.dot(kx, u)), 0.0)
+
+    def operator_power_function(self, x: ArrayLike, direction: ArrayLike | None = None) -> float:
+        """Operator-valued power function of Corollary 1 (mrac_notes.md sec 4.1).
+
+        (P^a(x))^2 = <(K(x, x) - K_N(x, x)) a, a> = P_s(x)^2 a^T Bk a. With ``direction=None``
+        the worst unit direction is used: sqrt(lambda_max(Bk)) P_s(x)
+        = sqrt(||K(x, x) - K_N(x, x)||). Then |<f(x) - Pi_N f(x), a>| <= P^a(x) ||f||_H.
+
+        :param x: point of shape (d,).
+        :param direction: a in R^m (not normalised: the paper defines P^a for every a), or None.
+        :return: P^a(x).
+        :raises ValueError: if ``direction`` has the wrong shape or is not finite.
+        """
+        p_s = self.power_function(x)
+        if direction is None:
+            return math.sqrt(self._kernel.lambda_max) * p_s
+        a = np.asarray(direction, dtype=float)
+        if a.shape != (self.output_dim,) or not np.isfinite(a).all():
+            raise ValueError(
+                f"direction must be a finite vector of shape ({self.output_dim},) or None, "
+                f"got {a.tolist()!r} of shape {a.shape}"
+            )
+        return p_s * math.sqrt(float(a @ self._kernel.output_matrix @ a))
+
+    def _coefficients(self, coefficients: ArrayLike, name: str) -> FloatArray:
+        """Check an (N, m) array.
+
+        :param coefficients: candidate array.
+        :param name: argument name for the error message.
+        :return: as float array.
+        :raises ValueError: on a wrong shape or non-finite entries.
+        """
+        arr = np.asarray(coefficients, dtype=float)
+        shape = (self.n_centers, self.output_dim)
+        if arr.shape != shape:
+            raise ValueError(f"{name} must be a finite array of shape {shape}, got {arr.shape}")
+        if not np.isfinite(arr).all():
+            bad = int(np.count_nonzero(~np.isfinite(arr)))
+            raise ValueError(
+                f"{name} must be a finite array of shape {shape}, got {bad} non-finite entries"
+            )
+        return arr
+
+    def evaluate(self, coefficients: ArrayLike, x: ArrayLike) -> FloatArray:
+        """f_hat(x) = sum_i K(x, xi_i) alpha_i = Bk A^T k(x) (paper eq. (3)), O(N m).
+
+        :param coefficients: A, shape (N, m).
+        :param x: point of shape (d,).
+        :return: shape (m,).
+        """
+        a_matrix = self._coefficients(coefficients, "coefficients")
+        return self._kernel.output_matrix @ (a_matrix.T @ self.kernel_vector(x))

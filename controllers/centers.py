@@ -26,6 +26,7 @@ from scipy.sparse.linalg import LinearOperator, eigsh
 from scipy.spatial import cKDTree
 from scipy.spatial.distance import cdist
 
+from controllers.basis import BasisFunctions
 from controllers.kernels import FloatArray, ScalarKernel, SeparableKernel, as_points
 
 _FLOAT64 = np.dtype(np.float64)
@@ -333,7 +334,7 @@ def _condition_number(
     return float(lam_max * inv_max)
 
 
-class KernelBasis:
+class KernelBasis(BasisFunctions):
     """The space H_N = span{K_{xi_i} e_j} of paper eq. (3) for a separable kernel K = k Bk.
 
     Ks = [k(xi_i, xi_j)] + jitter k(0) I is built and factorised once (lower Cholesky factor,
@@ -363,10 +364,11 @@ class KernelBasis:
         jitter: float = 1e-10,
         max_condition: float = 1e10,
     ) -> None:
-        if not isinstance(kernel, SeparableKernel):
+        if not isinstance(kernel, SeparableKernel) or not isinstance(kernel.scalar, ScalarKernel):
             raise ValueError(
-                f"kernel must be a SeparableKernel (the Kronecker reduction G = Ks (x) Bk needs "
-                f"K = k Bk), got {kernel!r}"
+                f"kernel must be a SeparableKernel with a radial ScalarKernel (the Kronecker "
+                f"reduction G = Ks (x) Bk needs K = k Bk; a product kernel has its own basis, "
+                f"controllers.product_basis), got {kernel!r}"
             )
         if not (isinstance(jitter, (int, float)) and math.isfinite(jitter) and jitter >= 0.0):
             raise ValueError(f"jitter must be a finite number >= 0, got {jitter!r}")
@@ -556,15 +558,6 @@ class KernelBasis:
         pts = as_points(points, "points", self.input_dim)
         return self._scalar._profile(cdist(self._scalar.scale(pts), self._centers_scaled))
 
-    def power_sq_from(self, kx: FloatArray, u: FloatArray) -> float:
-        """P_s(x)^2 = k(0) - k(x)^T u(x) from vectors already computed (O(N)), clipped at 0.
-
-        :param kx: k(x).
-        :param u: u(x).
-        :return: the squared scalar power function.
-        """
-        return max(self._k0 - float(np.dot(kx, u)), 0.0)
-
     # -- power function ---------------------------------------------------------------------
 
     def power_function(self, x: ArrayLike) -> float:
@@ -597,44 +590,7 @@ class KernelBasis:
         np.maximum(out, 0.0, out=out)
         return np.sqrt(out)
 
-    def operator_power_function(self, x: ArrayLike, direction: ArrayLike | None = None) -> float:
-        """Operator-valued power function of Corollary 1 (mrac_notes.md sec 4.1).
-
-        (P^a(x))^2 = <(K(x, x) - K_N(x, x)) a, a> = P_s(x)^2 a^T Bk a. With ``direction=None``
-        the worst unit direction is used: sqrt(lambda_max(Bk)) P_s(x)
-        = sqrt(||K(x, x) - K_N(x, x)||). Then |<f(x) - Pi_N f(x), a>| <= P^a(x) ||f||_H.
-
-        :param x: point of shape (d,).
-        :param direction: a in R^m (not normalised: the paper defines P^a for every a), or None.
-        :return: P^a(x).
-        :raises ValueError: if ``direction`` has the wrong shape or is not finite.
-        """
-        p_s = self.power_function(x)
-        if direction is None:
-            return math.sqrt(self._kernel.lambda_max) * p_s
-        a = np.asarray(direction, dtype=float)
-        if a.shape != (self.output_dim,) or not np.isfinite(a).all():
-            raise ValueError(
-                f"direction must be a finite vector of shape ({self.output_dim},) or None, "
-                f"got shape {a.shape}"
-            )
-        return p_s * math.sqrt(float(a @ self._kernel.output_matrix @ a))
-
     # -- functions in H_N -------------------------------------------------------------------
-
-    def _coefficients(self, coefficients: ArrayLike, name: str) -> FloatArray:
-        """Check an (N, m) array.
-
-        :param coefficients: candidate array.
-        :param name: argument name for the error message.
-        :return: as float array.
-        :raises ValueError: on a wrong shape or non-finite entries.
-        """
-        arr = np.asarray(coefficients, dtype=float)
-        shape = (self.n_centers, self.output_dim)
-        if arr.shape != shape or not np.isfinite(arr).all():
-            raise ValueError(f"{name} must be a finite array of shape {shape}, got {arr.shape}")
-        return arr
 
     def interpolate(self, values: ArrayLike) -> FloatArray:
         """Coefficients A* = Ks^{-1} F Bk^{-1} of the interpolant Pi_N f (mrac_notes.md sec 4.3).
@@ -645,16 +601,6 @@ class KernelBasis:
         f_values = self._coefficients(values, "values")
         ks_inv_f = cho_solve((self._factor, True), f_values, check_finite=False)
         return cho_solve((self._kernel.output_cholesky, True), ks_inv_f.T).T
-
-    def evaluate(self, coefficients: ArrayLike, x: ArrayLike) -> FloatArray:
-        """f_hat(x) = sum_i K(x, xi_i) alpha_i = Bk A^T k(x) (paper eq. (3)).
-
-        :param coefficients: A, shape (N, m).
-        :param x: point of shape (d,).
-        :return: shape (m,).
-        """
-        a_matrix = self._coefficients(coefficients, "coefficients")
-        return self._kernel.output_matrix @ (a_matrix.T @ self.kernel_vector(x))
 
     def rkhs_norm_sq(self, coefficients: ArrayLike) -> float:
         """||f_hat||_H^2 = alpha^T G alpha = trace(Bk A^T Ks A) (mrac_notes.md sec 3.6).

@@ -453,11 +453,15 @@ class SeparableKernel(OperatorValuedKernel):
     symmetry_tol: float = 1e-10
     _cholesky: FloatArray = field(init=False, repr=False)
     _eigenvalues: FloatArray = field(init=False, repr=False)
+    #: the type ``scalar`` must have (a subclass for another scalar family sets its own)
+    scalar_type: ClassVar[type] = ScalarKernel
 
     def __post_init__(self) -> None:
         """Validate the scalar kernel and Bk; precompute the factor and eigenvalues of Bk."""
-        if not isinstance(self.scalar, ScalarKernel):
-            raise ValueError(f"scalar must be a ScalarKernel instance, got {self.scalar!r}")
+        if not isinstance(self.scalar, self.scalar_type):
+            raise ValueError(
+                f"scalar must be a {self.scalar_type.__name__} instance, got {self.scalar!r}"
+            )
         tol = _positive_finite("symmetry_tol", self.symmetry_tol)
         bk, chol = _output_matrix(self.output_matrix, tol)
         eigenvalues = np.linalg.eigvalsh(bk)

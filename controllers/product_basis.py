@@ -42,15 +42,15 @@ from numba import njit
 from numpy.typing import ArrayLike
 from scipy.linalg import cho_solve, cholesky, solve_triangular
 
+from controllers.basis import BasisFunctions
 from controllers.centers import IllConditionedGramError, grid_centers, grid_counts
 from controllers.kernels import (
     PAPER_AMPLITUDE,
     PAPER_LENGTH_SCALE,
     PAPER_OUTPUT_MATRIX,
     FloatArray,
-    OperatorValuedKernel,
+    SeparableKernel,
     _input_scale_tuple,
-    _output_matrix,
     _positive_finite,
     as_points,
 )
@@ -220,12 +220,12 @@ class ProductMatern52:
 
 
 @dataclass(frozen=True, eq=False)
-class ProductSeparableKernel(OperatorValuedKernel):
+class ProductSeparableKernel(SeparableKernel):
     """Separable operator-valued kernel K(x, y) = k(x, y) Bk with a :class:`ProductMatern52`.
 
-    The same object as :class:`controllers.kernels.SeparableKernel` (same validation of Bk,
-    same properties), for the product scalar kernel; G = Ks (x) Bk, so the update law reduces
-    to A' = gamma u(x) w^T exactly as for the isotropic kernel.
+    :class:`controllers.kernels.SeparableKernel` (same validation of Bk, same properties and
+    blocks) for the product scalar kernel; G = Ks (x) Bk, so the update law reduces to
+    A' = gamma u(x) w^T exactly as for the isotropic kernel.
 
     :param scalar: the product scalar kernel.
     :param output_matrix: Bk, square, finite, symmetric (within ``symmetry_tol``) and positive
@@ -233,72 +233,8 @@ class ProductSeparableKernel(OperatorValuedKernel):
     :param symmetry_tol: allowed max |Bk - Bk^T| relative to max(1, max |Bk|).
     """
 
-    scalar: ProductMatern52
-    output_matrix: FloatArray
-    symmetry_tol: float = 1e-10
-    _cholesky: FloatArray = field(init=False, repr=False)
-    _eigenvalues: FloatArray = field(init=False, repr=False)
-
-    def __post_init__(self) -> None:
-        """Validate the scalar kernel and Bk; precompute the factor and eigenvalues of Bk."""
-        if not isinstance(self.scalar, ProductMatern52):
-            raise ValueError(f"scalar must be a ProductMatern52 instance, got {self.scalar!r}")
-        tol = _positive_finite("symmetry_tol", self.symmetry_tol)
-        bk, chol = _output_matrix(self.output_matrix, tol)
-        eigenvalues = np.linalg.eigvalsh(bk)
-        eigenvalues.flags.writeable = False
-        object.__setattr__(self, "output_matrix", bk)
-        object.__setattr__(self, "_cholesky", chol)
-        object.__setattr__(self, "_eigenvalues", eigenvalues)
-
-    @property
-    def output_dim(self) -> int:
-        """Output dimension m (the size of Bk)."""
-        return int(self.output_matrix.shape[0])
-
-    @property
-    def is_separable(self) -> bool:
-        """Always True."""
-        return True
-
-    @property
-    def output_cholesky(self) -> FloatArray:
-        """Lower Cholesky factor L_B of Bk = L_B L_B^T (read-only)."""
-        return self._cholesky
-
-    @property
-    def lambda_max(self) -> float:
-        """Largest eigenvalue of Bk (worst direction of the operator power function)."""
-        return float(self._eigenvalues[-1])
-
-    @property
-    def lambda_min(self) -> float:
-        """Smallest eigenvalue of Bk (> 0)."""
-        return float(self._eigenvalues[0])
-
-    def block(self, x: ArrayLike, y: ArrayLike) -> FloatArray:
-        """K(x, y) = k(x, y) Bk.
-
-        :param x: point of shape (d,).
-        :param y: point of shape (d,).
-        :return: array (m, m).
-        :raises ValueError: if x or y is not a single point.
-        """
-        for name, point in (("x", x), ("y", y)):
-            if np.ndim(point) != 1:
-                raise ValueError(
-                    f"{name} must be a single point of shape (d,), got shape {np.shape(point)}"
-                )
-        return float(self.scalar(x, y)[0, 0]) * self.output_matrix
-
-    def cross_gram(self, x_points: ArrayLike, y_points: ArrayLike) -> FloatArray:
-        """[K(x_i, y_j)] = np.kron(k(X, Y), Bk) in centre-major order.
-
-        :param x_points: points (n, d).
-        :param y_points: points (p, d).
-        :return: array (m n, m p).
-        """
-        return np.kron(self.scalar(x_points, y_points), self.output_matrix)
+    scalar: ProductMatern52  # type: ignore[assignment]
+    scalar_type: ClassVar[type] = ProductMatern52
 
 
 class IllConditionedAxisError(IllConditionedGramError):
@@ -549,7 +485,7 @@ def _box(low: ArrayLike, high: ArrayLike, counts: object) -> tuple[FloatArray, F
 # --------------------------------------------------------------------------------------------
 
 
-class TensorProductBasis:
+class TensorProductBasis(BasisFunctions):
     """H_N for the product Matern-5/2 kernel k Bk on a full tensor grid, exact, in O(N).
 
     Same public interface and semantics as :class:`controllers.centers.KernelBasis`; the
@@ -1027,15 +963,6 @@ class TensorProductBasis:
             self._fill(x, out[row], self._empty)
         return out
 
-    def power_sq_from(self, kx: FloatArray, u: FloatArray) -> float:
-        """P_s(x)^2 = k(0) - k(x)^T u(x) from vectors already computed (O(N)), clipped at 0.
-
-        :param kx: k(x).
-        :param u: u(x).
-        :return: the squared scalar power function.
-        """
-        return max(self._k0 - float(np.dot(kx, u)), 0.0)
-
     # -- power function ---------------------------------------------------------------------
 
     def _power_sq_many(self, scaled: FloatArray) -> FloatArray:
@@ -1087,48 +1014,7 @@ class TensorProductBasis:
             out[start : start + chunk] = self._power_sq_many(scaled[start : start + chunk])
         return np.sqrt(out)
 
-    def operator_power_function(self, x: ArrayLike, direction: ArrayLike | None = None) -> float:
-        """Operator-valued power function of Corollary 1.
-
-        (P^a(x))^2 = P_s(x)^2 a^T Bk a; with ``direction=None`` the worst unit direction,
-        sqrt(lambda_max(Bk)) P_s(x).
-
-        :param x: point of shape (D,).
-        :param direction: a in R^m (not normalised), or None.
-        :return: P^a(x).
-        :raises ValueError: if ``direction`` has the wrong shape or is not finite.
-        """
-        p_s = self.power_function(x)
-        if direction is None:
-            return math.sqrt(self._kernel.lambda_max) * p_s
-        a = np.asarray(direction, dtype=float)
-        if a.shape != (self.output_dim,) or not np.isfinite(a).all():
-            raise ValueError(
-                f"direction must be a finite vector of shape ({self.output_dim},) or None, "
-                f"got {a.tolist()!r} of shape {a.shape}"
-            )
-        return p_s * math.sqrt(float(a @ self._kernel.output_matrix @ a))
-
     # -- functions in H_N -------------------------------------------------------------------
-
-    def _coefficients(self, coefficients: ArrayLike, name: str) -> FloatArray:
-        """Check an (N, m) array.
-
-        :param coefficients: candidate array.
-        :param name: argument name for the error message.
-        :return: as float array.
-        :raises ValueError: on a wrong shape or non-finite entries.
-        """
-        arr = np.asarray(coefficients, dtype=float)
-        shape = (self._n, self.output_dim)
-        if arr.shape != shape:
-            raise ValueError(f"{name} must be a finite array of shape {shape}, got {arr.shape}")
-        if not np.isfinite(arr).all():
-            bad = int(np.count_nonzero(~np.isfinite(arr)))
-            raise ValueError(
-                f"{name} must be a finite array of shape {shape}, got {bad} non-finite entries"
-            )
-        return arr
 
     def _along_axes(self, values: FloatArray, apply: Any) -> FloatArray:
         """Apply a 1-D operator along every grid axis of an (N, m) array.
@@ -1161,16 +1047,6 @@ class TensorProductBasis:
         )
         solved /= self._k0
         return cho_solve((self._kernel.output_cholesky, True), solved.T).T
-
-    def evaluate(self, coefficients: ArrayLike, x: ArrayLike) -> FloatArray:
-        """f_hat(x) = sum_i K(x, xi_i) alpha_i = Bk A^T k(x) (paper eq. (3)), O(N m).
-
-        :param coefficients: A, shape (N, m).
-        :param x: point of shape (D,).
-        :return: shape (m,).
-        """
-        a_matrix = self._coefficients(coefficients, "coefficients")
-        return self._kernel.output_matrix @ (a_matrix.T @ self.kernel_vector(x))
 
     def rkhs_norm_sq(self, coefficients: ArrayLike) -> float:
         """||f_hat||_H^2 = alpha^T (Ks (x) Bk) alpha = trace(Bk A^T Ks A), O(N m sum n_d).
