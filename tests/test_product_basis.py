@@ -342,6 +342,20 @@ def test_singular_axis_factor_is_named() -> None:
         TensorProductBasis(kernel, [[0.0, 1e-9, 2e-9, 3e-9]], jitter=0.0)
 
 
+def test_kernel_types_are_kept_apart() -> None:
+    """The product kernel is a SeparableKernel with its own scalar type: each kernel refuses
+    the other's scalar, and the dense basis refuses the product kernel by name."""
+    from controllers.kernels import SeparableKernel
+
+    with pytest.raises(ValueError, match="scalar must be a ProductMatern52 instance"):
+        ProductSeparableKernel(Matern52(), BK)
+    with pytest.raises(ValueError, match="scalar must be a ScalarKernel instance"):
+        SeparableKernel(ProductMatern52(1.0, 1.0), BK)
+    kernel = ProductSeparableKernel(ProductMatern52(1.0, 1.0), BK)
+    with pytest.raises(ValueError, match="radial ScalarKernel.*controllers.product_basis"):
+        KernelBasis(kernel, np.zeros((1, 1)))
+
+
 # ------------------------------------------------------------------------------------------
 # Functions in H_N
 # ------------------------------------------------------------------------------------------
