@@ -2,7 +2,7 @@
 # The same shaping and rate commands as ppo.yml. Budget and wall time of the shipped agent:
 # agents/sac/metadata.json (every training seed).
 AUVAttitude-v0:
-  n_envs: 8
+  n_envs: 16
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   normalize: "{'norm_obs': True, 'norm_reward': True}"
@@ -17,11 +17,14 @@ AUVAttitude-v0:
         max_step: 0.1
   learning_starts: 10000
   buffer_size: 300000
-  batch_size: 256
+  batch_size: 512
   gamma: 0.99
   tau: 0.01
   learning_rate: !!float 7.3e-4
-  # one vector step (8 transitions) per call, 2 gradient steps: 0.25 updates per transition
+  # one vector step (16 transitions) per call, 2 gradient steps of 512: 0.125 updates per
+  # transition, each on twice the batch of the 8-env setting. Against 8 envs / batch 256 this
+  # halves the gradient steps per env step (wall time per seed 85 -> 21 min) and ended flat
+  # where the 8-env runs were still climbing at 1e6 steps.
   train_freq: 1
   gradient_steps: 2
   ent_coef: 'auto'
