@@ -23,9 +23,10 @@ AUVAttitude-v0:
   learning_rate: !!float 7.3e-4
   # one vector step (16 transitions) per call, 2 gradient steps of 512: 0.125 updates per
   # transition, each on twice the batch of the 8-env setting. Against 8 envs / batch 256 this
-  # halves the gradient steps per env step (1e6 steps in 21 min instead of 85 on a free core).
-  # At 1e6 steps the three seeds scored 1624, 1603, 1617 held-out but two still climbed 4-8 %
-  # over the last 20 %, hence 2e6 (the constant learning rate keeps the first 1e6 identical).
+  # halves the gradient steps per env step (1e6 steps in 32 min instead of 85, three seeds
+  # sharing 2 cores).
+  # At 1e6 steps the three seeds scored 1624, 1603, 1617 held-out but two still gained 3.7 % and
+  # 7.5 % over the last 20 %, hence 2e6 (the constant learning rate keeps the first 1e6 identical).
   train_freq: 1
   gradient_steps: 2
   ent_coef: 'auto'
