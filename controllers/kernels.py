@@ -115,7 +115,69 @@ def as_points(points: ArrayLike, name: str, dim: int | None = None) -> FloatArra
 
 
 @dataclass(frozen=True)
-class ScalarKernel(ABC):
+class ScaledInputKernel:
+    """The parameters every scalar kernel here shares: an amplitude k(x, x), a length scale and
+    optional per-axis input scales, with the input scaling x / (input_scale * length_scale).
+
+    :class:`ScalarKernel` (radial) and :class:`controllers.product_basis.ProductMatern52` (a
+    product over axes) both build on it; it is not a kernel by itself.
+
+    :param amplitude: k(x, x), positive and finite.
+    :param length_scale: l > 0.
+    :param input_scale: optional per-dimension positive divisors; None means 1.
+    """
+
+    amplitude: float = 1.0
+    length_scale: float = 1.0
+    input_scale: tuple[float, ...] | None = None
+    _divisor: FloatArray | float = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        """Validate the parameters and precompute the combined divisor input_scale * l."""
+        object.__setattr__(self, "amplitude", _positive_finite("amplitude", self.amplitude))
+        object.__setattr__(
+            self, "length_scale", _positive_finite("length_scale", self.length_scale)
+        )
+        if self.input_scale is None:
+            divisor: FloatArray | float = self.length_scale
+        else:
+            scales = _input_scale_tuple(self.input_scale)
+            object.__setattr__(self, "input_scale", scales)
+            divisor = np.asarray(scales, dtype=float) * self.length_scale
+            divisor.flags.writeable = False
+        object.__setattr__(self, "_divisor", divisor)
+
+    @property
+    def input_dim(self) -> int | None:
+        """Input dimension fixed by ``input_scale``, or None when any dimension is accepted."""
+        return None if self.input_scale is None else len(self.input_scale)
+
+    @property
+    def diag_value(self) -> float:
+        """k(x, x) = ``amplitude``, the same for every x."""
+        return self.amplitude
+
+    def scale(self, points: ArrayLike) -> FloatArray:
+        """Map points to scaled coordinates (x / input_scale / length_scale).
+
+        Distances between scaled points are what the kernel sees, so the hot path can scale
+        the centres once and call ``vector`` with them.
+
+        :param points: one point (d,) or points (n, d).
+        :return: scaled points with the shape of ``points``.
+        :raises ValueError: if the dimension disagrees with ``input_scale``.
+        """
+        arr = np.asarray(points, dtype=float)
+        if self.input_dim is not None and (arr.ndim == 0 or arr.shape[-1] != self.input_dim):
+            raise ValueError(
+                f"points must have dimension d = {self.input_dim} (len(input_scale)), "
+                f"got shape {arr.shape}"
+            )
+        return arr / self._divisor
+
+
+@dataclass(frozen=True)
+class ScalarKernel(ScaledInputKernel, ABC):
     """Radial scalar kernel k(x, y) = profile(r), r = ||(x - y) / input_scale|| / length_scale.
 
     ``amplitude`` is a *variance-type* amplitude: k(x, x) = amplitude, as in scikit-learn's
@@ -132,28 +194,8 @@ class ScalarKernel(ABC):
         Euclidean norm (an anisotropic / ARD normalisation of the kernel input); None means 1.
     """
 
-    amplitude: float = 1.0
-    length_scale: float = 1.0
-    input_scale: tuple[float, ...] | None = None
-    _divisor: FloatArray | float = field(init=False, repr=False, compare=False)
-
     #: Matern smoothness nu, or None for kernels that are not Matern.
     smoothness: ClassVar[float | None] = None
-
-    def __post_init__(self) -> None:
-        """Validate the parameters and precompute the combined divisor."""
-        object.__setattr__(self, "amplitude", _positive_finite("amplitude", self.amplitude))
-        object.__setattr__(
-            self, "length_scale", _positive_finite("length_scale", self.length_scale)
-        )
-        if self.input_scale is None:
-            divisor: FloatArray | float = self.length_scale
-        else:
-            scales = _input_scale_tuple(self.input_scale)
-            object.__setattr__(self, "input_scale", scales)
-            divisor = np.asarray(scales, dtype=float) * self.length_scale
-            divisor.flags.writeable = False
-        object.__setattr__(self, "_divisor", divisor)
 
     @abstractmethod
     def _profile(self, r: FloatArray) -> FloatArray:
@@ -162,16 +204,6 @@ class ScalarKernel(ABC):
         :param r: non-negative scaled distances, any shape.
         :return: kernel values with the shape of ``r``.
         """
-
-    @property
-    def input_dim(self) -> int | None:
-        """Input dimension fixed by ``input_scale``, or None when any dimension is accepted."""
-        return None if self.input_scale is None else len(self.input_scale)
-
-    @property
-    def diag_value(self) -> float:
-        """k(x, x) = k(0) = ``amplitude`` (the same for every x: the kernel is radial)."""
-        return self.amplitude
 
     def profile(self, r: ArrayLike) -> FloatArray:
         """Radial function phi of the scaled distance: k(x, y) = phi(r).
@@ -184,24 +216,6 @@ class ScalarKernel(ABC):
         if not np.all(np.isfinite(radii) & (radii >= 0.0)):
             raise ValueError("r must contain finite non-negative scaled distances")
         return self._profile(radii)
-
-    def scale(self, points: ArrayLike) -> FloatArray:
-        """Map points to scaled coordinates (x / input_scale / length_scale).
-
-        Distances between scaled points are the r of the profile, so the hot path can scale
-        the centres once and call :meth:`vector` with them.
-
-        :param points: one point (d,) or points (n, d).
-        :return: scaled points with the shape of ``points``.
-        :raises ValueError: if the dimension disagrees with ``input_scale``.
-        """
-        arr = np.asarray(points, dtype=float)
-        if self.input_dim is not None and (arr.ndim == 0 or arr.shape[-1] != self.input_dim):
-            raise ValueError(
-                f"points must have dimension d = {self.input_dim} (len(input_scale)), "
-                f"got shape {arr.shape}"
-            )
-        return arr / self._divisor
 
     def __call__(self, x_points: ArrayLike, y_points: ArrayLike) -> FloatArray:
         """Gram block [k(x_i, y_j)]_{ij}.

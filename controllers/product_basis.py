@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, ClassVar, NoReturn
 
 import numpy as np
@@ -49,9 +49,8 @@ from controllers.kernels import (
     PAPER_LENGTH_SCALE,
     PAPER_OUTPUT_MATRIX,
     FloatArray,
+    ScaledInputKernel,
     SeparableKernel,
-    _input_scale_tuple,
-    _positive_finite,
     as_points,
 )
 
@@ -106,53 +105,24 @@ def _factor(r: FloatArray) -> FloatArray:
 
 
 @dataclass(frozen=True)
-class ProductMatern52:
+class ProductMatern52(ScaledInputKernel):
     """Product of 1-D Matern-5/2 kernels: k(x, y) = a prod_d m(|x_d - y_d| / (s_d l)).
 
     The parameters mean what they mean for :class:`controllers.kernels.Matern52`: ``amplitude``
     is k(x, x), ``length_scale`` l divides every axis and ``input_scale`` s_d (None: 1)
     divides axis d first. The kernel is not radial, so this is deliberately *not* a
-    :class:`controllers.kernels.ScalarKernel` (whose ``profile`` would be wrong for it); it
-    duck-types the parts of that interface the controller uses (``diag_value``, ``scale``,
-    ``input_dim``, calling it for a Gram block, ``vector``).
+    :class:`controllers.kernels.ScalarKernel` (whose ``profile`` would be wrong for it). It
+    shares ScalarKernel's parameters and input scaling (``diag_value``, ``scale``,
+    ``input_dim``: :class:`controllers.kernels.ScaledInputKernel`) and duck-types the rest the
+    controller uses (calling it for a Gram block, ``vector``).
 
     :param amplitude: k(x, x) > 0.
     :param length_scale: l > 0.
     :param input_scale: optional per-axis positive divisors.
     """
 
-    amplitude: float = 1.0
-    length_scale: float = 1.0
-    input_scale: tuple[float, ...] | None = None
-    _divisor: FloatArray | float = field(init=False, repr=False, compare=False)
-
     #: Matern smoothness of each 1-D factor.
     smoothness: ClassVar[float] = 2.5
-
-    def __post_init__(self) -> None:
-        """Validate the parameters and precompute the per-axis divisors s_d l."""
-        object.__setattr__(self, "amplitude", _positive_finite("amplitude", self.amplitude))
-        object.__setattr__(
-            self, "length_scale", _positive_finite("length_scale", self.length_scale)
-        )
-        if self.input_scale is None:
-            divisor: FloatArray | float = self.length_scale
-        else:
-            scales = _input_scale_tuple(self.input_scale)
-            object.__setattr__(self, "input_scale", scales)
-            divisor = np.asarray(scales, dtype=float) * self.length_scale
-            divisor.flags.writeable = False
-        object.__setattr__(self, "_divisor", divisor)
-
-    @property
-    def input_dim(self) -> int | None:
-        """Input dimension fixed by ``input_scale``, or None when any dimension is accepted."""
-        return None if self.input_scale is None else len(self.input_scale)
-
-    @property
-    def diag_value(self) -> float:
-        """k(x, x) = ``amplitude`` (every 1-D factor is 1 at distance 0)."""
-        return self.amplitude
 
     def divisors(self, dim: int) -> FloatArray:
         """Per-axis divisors s_d l as an array of length ``dim``.
@@ -166,21 +136,6 @@ class ProductMatern52:
                 f"dimension must be d = {self.input_dim} (len(input_scale)), got {dim}"
             )
         return np.broadcast_to(np.asarray(self._divisor, dtype=float), (dim,)).copy()
-
-    def scale(self, points: ArrayLike) -> FloatArray:
-        """Map points to scaled coordinates x_d / (s_d l).
-
-        :param points: one point (d,) or points (n, d).
-        :return: scaled points with the shape of ``points``.
-        :raises ValueError: if the dimension disagrees with ``input_scale``.
-        """
-        arr = np.asarray(points, dtype=float)
-        if self.input_dim is not None and (arr.ndim == 0 or arr.shape[-1] != self.input_dim):
-            raise ValueError(
-                f"points must have dimension d = {self.input_dim} (len(input_scale)), "
-                f"got shape {arr.shape}"
-            )
-        return arr / self._divisor
 
     def __call__(self, x_points: ArrayLike, y_points: ArrayLike) -> FloatArray:
         """Gram block [k(x_i, y_j)]_{ij}.
