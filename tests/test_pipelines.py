@@ -8,8 +8,10 @@ per process, and a failure there kills the process."""
 from __future__ import annotations
 
 import os
+import platform
 import subprocess
 import sys
+import tempfile
 import textwrap
 
 import numpy as np
@@ -20,16 +22,21 @@ from auv_env import AUVAttitudeVectorEnv
 TIMEOUT_S = 600  # generous: a fresh interpreter on a loaded machine; the limit is for hangs
 
 
-def _run(script: str, **env_vars: str) -> subprocess.CompletedProcess[str]:
+def _run(script: str, *args: str, **env_vars: str) -> subprocess.CompletedProcess[str]:
     env = {k: v for k, v in os.environ.items() if k != "NUMBA_THREADING_LAYER"}
     env.update(env_vars)
-    return subprocess.run(
-        [sys.executable, "-c", textwrap.dedent(script)],
-        capture_output=True,
-        text=True,
-        timeout=TIMEOUT_S,
-        env=env,
-    )
+    with tempfile.TemporaryDirectory() as folder:
+        # a script file rather than -c, so that spawn and forkserver children can import it
+        path = os.path.join(folder, "script.py")
+        with open(path, "w", encoding="utf-8") as handle:
+            handle.write(textwrap.dedent(script))
+        return subprocess.run(
+            [sys.executable, path, *args],
+            capture_output=True,
+            text=True,
+            timeout=TIMEOUT_S,
+            env=env,
+        )
 
 
 def test_fresh_process_needs_the_module_prefixed_id():
@@ -80,15 +87,19 @@ def test_subproc_vec_env_spawn_with_prefixed_id_matches_dummy():
 
 FORK_SCRIPT = """
     import multiprocessing as mp
+    import sys
     import numba
     import numpy as np
     import gymnasium as gym
     import auv_env
 
+    # large enough for numba's threads (auv_env.vector_env.PARALLEL_MIN_ENVS)
+    N = max(40, auv_env.vector_env.PARALLEL_MIN_ENVS + 8)
+
     def rollout():
-        env = gym.make_vec("AUVAttitude-v0", num_envs=40, sensor_noise=1.0)
+        env = gym.make_vec("AUVAttitude-v0", num_envs=N, sensor_noise=1.0)
         env.reset(seed=7)
-        actions = np.random.default_rng(1).uniform(-1, 1, (8, 40, 3))
+        actions = np.random.default_rng(1).uniform(-1, 1, (8, N, 3))
         for a in actions:
             obs = env.step(a)[0]
         return obs.astype(np.float64).sum()
@@ -99,7 +110,7 @@ FORK_SCRIPT = """
     if __name__ == "__main__":
         numba.set_num_threads(2)
         parent = rollout()
-        ctx = mp.get_context("fork")
+        ctx = mp.get_context(sys.argv[1] if len(sys.argv) > 1 else "fork")
         queue = ctx.Queue()
         proc = ctx.Process(target=child, args=(queue,))
         proc.start()
@@ -109,12 +120,23 @@ FORK_SCRIPT = """
 """
 
 
-def test_fork_after_stepping_the_batched_env_is_safe():
-    result = _run(FORK_SCRIPT)
+@pytest.mark.parametrize("start_method", ["fork", "spawn", "forkserver"])
+def test_workers_after_stepping_the_batched_env_on_two_threads(start_method):
+    # the parent steps the batched env on numba's threads, then starts a worker that does too
+    result = _run(FORK_SCRIPT, start_method)
     assert result.returncode == 0, result.stderr
     layer, exitcode, same = result.stdout.split()
     assert layer in ("workqueue", "tbb"), result.stdout  # auv_env's fork-safe choice
     assert (exitcode, same) == ("0", "True"), result.stderr
+
+
+def test_the_default_install_runs_the_batched_env_on_tbb():
+    # TBB is a dependency wherever its wheel exists: numba's fork-safe layer that runs threads
+    if platform.machine() not in ("x86_64", "AMD64"):
+        pytest.skip("the tbb dependency has wheels for x86-64 only")
+    result = _run(FORK_SCRIPT, "fork")
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.split()[0] == "tbb", result.stdout
 
 
 def _gnu_omp_available() -> bool:
