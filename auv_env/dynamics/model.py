@@ -334,7 +334,19 @@ def state_derivative_block(sb, pb, ab, dsb, n):
         (M_RB - M_A) nu_dot + C_RB(nu) nu + C_A,red(nu) nu + g(eta) = tau_damping + tau_fins + tau_thrust
 
     solved with the inverse mass matrix of the parameter vector; first-order fin lag.
+
+    A block of one (the single env) runs a copy compiled for n = 1, without the set-up of the
+    vectorised lane loops: the same operations per lane, so the same numbers.
     """
+    if n == 1:
+        _state_derivative_lanes(sb, pb, ab, dsb, 1)
+    else:
+        _state_derivative_lanes(sb, pb, ab, dsb, n)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _state_derivative_lanes(sb, pb, ab, dsb, n):
+    """The body of :func:`state_derivative_block` (inlined there, once for n = 1)."""
     L = LANES
     # the only library call, kept out of the vectorised loop (the lanes are independent)
     for b in range(n):
@@ -572,7 +584,19 @@ def rk4_block(sb, pb, ab, n, dt, n_substeps, work):
     (tau > 0) the fin states are not integrated by RK4 but set to the exact solution of the
     linear lag at the stage times (0, dt/2, dt) and at the end of the substep, so the lag is
     stable and exact for every tau > 0 (RK4 on ``fin' = -fin / tau`` is unstable for
-    dt / tau > 2.785); the rest of the state sees those exact fin angles."""
+    dt / tau > 2.785); the rest of the state sees those exact fin angles.
+
+    A block of one (the single env) runs a copy compiled for n = 1: the lane loops of a block
+    of one cost more to set up than their one iteration; the operations are the same."""
+    if n == 1:
+        _rk4_lanes(sb, pb, ab, 1, dt, n_substeps, work)
+    else:
+        _rk4_lanes(sb, pb, ab, n, dt, n_substeps, work)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _rk4_lanes(sb, pb, ab, n, dt, n_substeps, work):
+    """The body of :func:`rk4_block` (inlined there, once for n = 1)."""
     L = LANES
     size = STATE_DIM * L
     k1, k2, k3, k4 = (
