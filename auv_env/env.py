@@ -20,7 +20,7 @@ from auv_env.kernel import (
     INFO_DIM,
     INFO_SLICES,
     announce_compile_once,
-    control_step,
+    control_step_one,
     diagnostics,
     pack_reward,
     write_observation,
@@ -39,6 +39,8 @@ from auv_env.task.schedules import PiecewiseConstant
 __all__ = ["AUVAttitudeEnv", "check_seed", "episode_steps"]
 
 INITIAL_DEPTH_M = 100.0
+_FLOAT32 = np.dtype(np.float32)
+_FLOAT64 = np.dtype(np.float64)
 #: Largest accepted commanded speed, m/s: above it the fin forces (~ U^2) make RK4 at the
 #: default physics_dt stiff and the torpedo model (fitted at 1-2 m/s) is far outside its data.
 MAX_SPEED = 10.0
@@ -305,6 +307,7 @@ class AUVAttitudeEnv(gym.Env):
         self._steps = 0
         self._episode_steps = episode_steps(self._scenario.duration_s, self.control_dt)
         self._cmd_index = self._buoy_index = 0
+        self._next_switch_s = self._next_switch()
         if not measure(self._state, self._pv, self._beta, self._thrust, self._meas):
             raise RuntimeError("initial attitude is singular (|pitch| > 89 deg)")
         self._obs = np.empty(OBS_DIM, dtype=np.float32)
@@ -337,18 +340,25 @@ class AUVAttitudeEnv(gym.Env):
     def step(self, action):
         if self._scenario is None:
             raise RuntimeError("step() called before reset()")
-        action = self._validate_action(action)
-        t_next = (self._steps + 1) * self.control_dt
+        roll, elevator, rudder = self._validate_action(action)
+        steps = self._steps + 1
+        t_next = steps * self.control_dt
         beta_during = self._beta
-        command_changed = self._advance_schedule("commands", t_next)
-        buoyancy_event = self._advance_schedule("buoyancy", t_next)
+        if self._next_switch_s > t_next + 1e-9:  # the common case: no schedule switches
+            command_changed = buoyancy_event = False
+        else:
+            command_changed = self._advance_schedule("commands", t_next)
+            buoyancy_event = self._advance_schedule("buoyancy", t_next)
+            self._next_switch_s = self._next_switch()
         diag = np.empty(INFO_DIM)
-        valid = control_step(
+        valid = control_step_one(
             self._state,
             self._pv,
             beta_during,
             self._thrust,
-            action,
+            roll,
+            elevator,
+            rudder,
             self.fin_limit_rad,
             self.fin_time_constant,
             self.physics_dt,
@@ -365,15 +375,25 @@ class AUVAttitudeEnv(gym.Env):
             self._obs,
             diag,
         )
-        self._steps += 1
+        self._steps = steps
         terminated = not valid
-        truncated = (not terminated) and self._steps >= self._episode_steps
-        info = self._info(diag, buoyancy_event, command_changed)
+        truncated = (not terminated) and steps >= self._episode_steps
+        values = diag.tolist()
+        info = _single_info(
+            diag,
+            values,
+            self._meas,
+            t_next,
+            self._command,
+            self._beta,
+            buoyancy_event,
+            command_changed,
+        )
         if self.render_mode is not None:
             self._history.append(np.concatenate([[self._time], self._meas[0:3], self._command]))
             if self.render_mode == "human":
                 self.render()
-        return self._obs.copy(), float(diag[20]), terminated, truncated, info
+        return self._obs.copy(), values[20], terminated, truncated, info
 
     def render(self):
         if self.render_mode is None:
@@ -418,9 +438,19 @@ class AUVAttitudeEnv(gym.Env):
         )
 
     # ------------------------------------------------------------------ internals
-    def _validate_action(self, action) -> np.ndarray:
-        """A float64 copy of a valid action; clipping to [-1, 1] happens in the compiled step."""
-        arr = np.array(action, dtype=np.float64)
+    def _validate_action(self, action) -> tuple[float, float, float]:
+        """(roll, elevator, rudder) of a valid action as Python floats (float64); clipping to
+        [-1, 1] happens in the compiled step."""
+        if (
+            type(action) is np.ndarray
+            and (action.dtype is _FLOAT32 or action.dtype is _FLOAT64)
+            and action.shape == (3,)
+        ):  # the common case (float32 or float64 array of three): no conversion of the array
+            x, y, z = action.tolist()
+            total = x + y + z
+            if total - total == 0.0:  # finite sum: every entry is finite
+                return x, y, z
+        arr = real_array(action, "action")
         if arr.shape != (3,):
             raise ValueError(
                 f"action must have shape (3,) (roll, elevator, rudder), got shape {arr.shape}"
@@ -428,7 +458,7 @@ class AUVAttitudeEnv(gym.Env):
         x, y, z = arr.tolist()
         if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
             raise ValueError(f"action must be finite, got {arr.tolist()}")
-        return arr
+        return x, y, z
 
     def _initial_state(
         self, params: VehicleParams, scenario: Scenario, beta: float, options: Any = None
@@ -469,6 +499,18 @@ class AUVAttitudeEnv(gym.Env):
         else:
             self._buoy_index, self._beta = new_index, float(schedule.values[new_index, 0])
         return changed
+
+    def _next_switch(self) -> float:
+        """Time of the next switch of either schedule (inf if none): no switch is due while it
+        is beyond ``t_next + 1e-9`` (the test of :func:`advance_schedule`)."""
+        out = math.inf
+        for schedule, index in (
+            (self._scenario.commands, self._cmd_index),
+            (self._scenario.buoyancy, self._buoy_index),
+        ):
+            if index + 1 < schedule.times.size:
+                out = min(out, float(schedule.times[index + 1]))
+        return out
 
     def _draw_noise(self) -> np.ndarray:
         if self.sensor_noise > 0:
@@ -528,6 +570,97 @@ def step_info(
 
 def _identity(value: Any) -> Any:
     return value
+
+
+def batch_step_info(
+    diag: np.ndarray,
+    meas: np.ndarray,
+    time_s: np.ndarray,
+    command: np.ndarray,
+    beta: np.ndarray,
+    buoyancy_event: np.ndarray,
+    command_changed: np.ndarray,
+) -> dict[str, Any]:
+    """:func:`step_info` for a batch (``diag`` (n, INFO_DIM), ``meas`` (n, 12)), written out
+    with two-dimensional slices: the same arrays (the entries of ``diag`` are its views)."""
+    return {
+        "time_s": time_s,
+        "command": command.copy(),
+        "tracking_error": diag[:, 0:3],
+        "error_norm": diag[:, 3],
+        "fins_rad": diag[:, 4:8],
+        "applied_virtual_rad": diag[:, 8:11],
+        "saturated": diag[:, 11] != 0.0,
+        "buoyancy_fraction": beta,
+        "buoyancy_event": buoyancy_event,
+        "command_changed": command_changed,
+        "depth_m": diag[:, 12],
+        "speed_mps": diag[:, 13],
+        "f_true": diag[:, 14:17],
+        "attitude_rad": meas[:, 0:3].copy(),
+        "euler_rates": meas[:, 3:6].copy(),
+        "reward_tracking": diag[:, 17],
+        "reward_effort": diag[:, 18],
+        "reward_smoothness": diag[:, 19],
+        "attitude_envelope_exceeded": diag[:, 22] == 0.0,
+        "numerical_failure": diag[:, 21] == 0.0,
+    }
+
+
+def _single_info(
+    diag: np.ndarray,
+    values: list[float],
+    meas: np.ndarray,
+    time_s: float,
+    command: np.ndarray,
+    beta: float,
+    buoyancy_event: bool,
+    command_changed: bool,
+) -> dict[str, Any]:
+    """:func:`step_info` for one vehicle, with the scalars read from ``values`` =
+    ``diag.tolist()`` (the same Python floats and bools, without an indexing call per entry)."""
+    return {
+        "time_s": time_s,
+        "command": command.copy(),
+        "tracking_error": diag[0:3],
+        "error_norm": values[3],
+        "fins_rad": diag[4:8],
+        "applied_virtual_rad": diag[8:11],
+        "saturated": values[11] != 0.0,
+        "buoyancy_fraction": beta,
+        "buoyancy_event": buoyancy_event,
+        "command_changed": command_changed,
+        "depth_m": values[12],
+        "speed_mps": values[13],
+        "f_true": diag[14:17],
+        "attitude_rad": meas[0:3].copy(),
+        "euler_rates": meas[3:6].copy(),
+        "reward_tracking": values[17],
+        "reward_effort": values[18],
+        "reward_smoothness": values[19],
+        "attitude_envelope_exceeded": values[22] == 0.0,
+        "numerical_failure": values[21] == 0.0,
+    }
+
+
+def real_array(value: Any, name: str) -> np.ndarray:
+    """``value`` as a float64 array, if it holds real numbers (int or float entries).
+
+    :raises ValueError: for complex, bool, string, datetime or other non-real entries, which
+        NumPy would otherwise convert (dropping an imaginary part with a warning, parsing a
+        string, reading a bool as 0 or 1)
+    """
+    arr = np.asarray(value)
+    kind = arr.dtype.kind
+    if kind == "O":  # e.g. a list mixing Python numbers and other objects
+        flat = arr.reshape(-1).tolist()
+        if all(isinstance(v, numbers.Real) and not isinstance(v, (bool, np.bool_)) for v in flat):
+            return np.array(arr, dtype=np.float64)
+    elif kind in "fiu":
+        return np.array(arr, dtype=np.float64)
+    raise ValueError(
+        f"{name} must hold real numbers (float or int), got dtype {arr.dtype}: {value!r}"
+    )
 
 
 def advance_schedule(schedule: PiecewiseConstant, index: int, t_next: float) -> tuple[int, bool]:

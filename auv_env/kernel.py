@@ -33,6 +33,7 @@ __all__ = [
     "INFO_SLICES",
     "control_step",
     "control_step_batch",
+    "control_step_one",
     "pack_reward",
 ]
 
@@ -305,6 +306,64 @@ def control_step(
         np.full(1, beta),
         np.full(1, thrust),
         action[None, :],
+        np.full(1, limit),
+        np.full(1, fin_tau),
+        dt,
+        n_sub,
+        max_att,
+        command[None, :],
+        noise[None, :],
+        prev_action[None, :],
+        rw,
+        design_b[None, :],
+        obs_low,
+        obs_high,
+        meas[None, :],
+        obs[None, :],
+        info[None, :],
+        valid,
+    )
+    return valid[0]
+
+
+@njit(cache=True)
+def control_step_one(
+    state,
+    pv,
+    beta,
+    thrust,
+    roll,
+    elevator,
+    rudder,
+    limit,
+    fin_tau,
+    dt,
+    n_sub,
+    max_att,
+    command,
+    noise,
+    prev_action,
+    rw,
+    design_b,
+    obs_low,
+    obs_high,
+    meas,
+    obs,
+    info,
+):
+    """:func:`control_step` with the action given as three floats (roll, elevator, rudder), the
+    single env's step: the same compiled block code, without an action array to convert."""
+    action = np.empty((1, 3))
+    action[0, 0], action[0, 1], action[0, 2] = roll, elevator, rudder
+    valid = np.empty(1, dtype=np.bool_)
+    _control_block(
+        0,
+        1,
+        state[None, :],
+        pv[None, :],
+        np.full(1, beta),
+        np.full(1, thrust),
+        action,
         np.full(1, limit),
         np.full(1, fin_tau),
         dt,

@@ -24,7 +24,13 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from auv_env.dynamics.model import STATE_DIM
-from auv_env.env import AUVAttitudeEnv, advance_schedule, check_seed, episode_steps, step_info
+from auv_env.env import (
+    AUVAttitudeEnv,
+    batch_step_info,
+    check_seed,
+    episode_steps,
+    real_array,
+)
 from auv_env.fins import unmix
 from auv_env.kernel import (
     INFO_DIM,
@@ -257,14 +263,18 @@ class AUVAttitudeVectorEnv(VectorEnv):
         if not self._has_reset:
             raise RuntimeError("step() called before reset()")
         actions = self._validate_actions(actions)
-        pending = self._needs_reset.copy()
-        any_pending = bool(pending.any())
-        if self.autoreset_mode == AutoresetMode.DISABLED and any_pending:
-            raise RuntimeError(
-                f"sub-envs {np.flatnonzero(pending).tolist()} ended; with autoreset_mode=DISABLED "
-                "reset them with reset(options={'reset_mask': mask}) before stepping"
-            )
-        stepping = ~pending
+        any_pending = bool(self._needs_reset.any())
+        if any_pending:
+            pending = self._needs_reset.copy()
+            if self.autoreset_mode == AutoresetMode.DISABLED:
+                raise RuntimeError(
+                    f"sub-envs {np.flatnonzero(pending).tolist()} ended; with "
+                    "autoreset_mode=DISABLED reset them with "
+                    "reset(options={'reset_mask': mask}) before stepping"
+                )
+            stepping = ~pending
+        else:
+            stepping = self._all_true  # read only
         t_next = (self._elapsed + 1) * self.control_dt
         betas_during = self._advance_schedules(t_next, stepping)
         if self._template.sensor_noise > 0:
@@ -294,9 +304,11 @@ class AUVAttitudeVectorEnv(VectorEnv):
             self._valid,
         )
         self._elapsed += 1
-        self._time = self._elapsed * self.control_dt  # whole steps, as the single env
+        np.multiply(
+            self._elapsed, self.control_dt, out=self._time
+        )  # whole steps, as the single env
         terminated = ~self._valid
-        truncated = ~terminated & (self._elapsed >= self._episode_steps)
+        truncated = self._valid & (self._elapsed >= self._episode_steps)
         if self.max_episode_steps is not None:
             truncated |= self._elapsed >= self.max_episode_steps
         rewards = self._diag[:, _REWARD].copy()
@@ -378,6 +390,8 @@ class AUVAttitudeVectorEnv(VectorEnv):
         self._all_true = np.ones(n, dtype=np.bool_)
         self._has_reset = False
         self._scenarios: list[Scenario | None] = [None] * n
+        self._cmd_lists: list[tuple[list, list] | None] = [None] * n
+        self._buoy_lists: list[tuple[list, list] | None] = [None] * n
         self._rngs: list[np.random.Generator | None] = [None] * n
         self._seeds: list[int | None] = [None] * n
         self._history: list[list[np.ndarray]] = [[] for _ in range(n)]
@@ -414,16 +428,22 @@ class AUVAttitudeVectorEnv(VectorEnv):
         return mask
 
     def _validate_actions(self, actions: Any) -> np.ndarray:
-        arr = np.array(actions, dtype=np.float64)
+        """A float64 copy of valid actions; clipping to [-1, 1] happens in the compiled step
+        (as in the single env)."""
+        if type(actions) is np.ndarray and actions.dtype.kind == "f":  # the common case
+            arr = np.array(actions, dtype=np.float64)
+        else:
+            arr = real_array(actions, "actions")
         if arr.shape != (self.num_envs, 3):
             raise ValueError(
                 f"actions must have shape ({self.num_envs}, 3) (roll, elevator, "
                 f"rudder per sub-env), got shape {arr.shape}"
             )
-        if not np.isfinite(arr.sum()) and not np.isfinite(arr).all():  # cheap test first
+        total = arr.sum()
+        if not total - total == 0.0 and not np.isfinite(arr).all():  # cheap test first
             bad = np.flatnonzero(~np.isfinite(arr).all(axis=1)).tolist()
             raise ValueError(f"actions must be finite; sub-envs {bad} got {arr[bad].tolist()}")
-        return np.clip(arr, -1.0, 1.0, out=arr)
+        return arr
 
     # ------------------------------------------------------------------ internals: episodes
     def _start_episodes(self, rows: np.ndarray, options: dict[str, Any] | None) -> None:
@@ -448,6 +468,9 @@ class AUVAttitudeVectorEnv(VectorEnv):
         self._episode_steps[i] = episode_steps(scenario.duration_s, template.control_dt)
         self._next_cmd_time[i] = _next_switch_time(scenario.commands.times, 0)
         self._next_buoy_time[i] = _next_switch_time(scenario.buoyancy.times, 0)
+        # the schedules as lists, for the switches of the steps (_advance_schedules)
+        self._cmd_lists[i] = _as_lists(scenario.commands)
+        self._buoy_lists[i] = _as_lists(scenario.buoyancy)
         state, meas = self._states[i], self._meas[i]
         if not measure(state, self._pvs[i], self._betas[i], self._thrusts[i], meas):
             raise RuntimeError(f"sub-env {i}: initial attitude is singular")
@@ -500,19 +523,19 @@ class AUVAttitudeVectorEnv(VectorEnv):
         due_cmd = stepping & (self._next_cmd_time <= t_next + _DUE_MARGIN_S)
         due_buoy = stepping & (self._next_buoy_time <= t_next + _DUE_MARGIN_S)
         betas_during = self._betas.copy() if due_buoy.any() else self._betas
-        for i in np.flatnonzero(due_cmd):
-            schedule = self._scenarios[i].commands
-            index, changed = advance_schedule(schedule, int(self._cmd_index[i]), t_next[i])
+        for i in np.flatnonzero(due_cmd).tolist():
+            times, values = self._cmd_lists[i]
+            index, changed = _advance(times, values, int(self._cmd_index[i]), float(t_next[i]))
             if index != self._cmd_index[i]:
-                self._cmd_index[i], self._commands[i] = index, schedule.values[index]
-                self._next_cmd_time[i] = _next_switch_time(schedule.times, index)
+                self._cmd_index[i], self._commands[i] = index, values[index]
+                self._next_cmd_time[i] = _next_time(times, index)
             self._command_changed[i] = changed
-        for i in np.flatnonzero(due_buoy):
-            schedule = self._scenarios[i].buoyancy
-            index, changed = advance_schedule(schedule, int(self._buoy_index[i]), t_next[i])
+        for i in np.flatnonzero(due_buoy).tolist():
+            times, values = self._buoy_lists[i]
+            index, changed = _advance(times, values, int(self._buoy_index[i]), float(t_next[i]))
             if index != self._buoy_index[i]:
-                self._buoy_index[i], self._betas[i] = index, schedule.values[index, 0]
-                self._next_buoy_time[i] = _next_switch_time(schedule.times, index)
+                self._buoy_index[i], self._betas[i] = index, values[index][0]
+                self._next_buoy_time[i] = _next_time(times, index)
             self._buoyancy_event[i] = changed
         return betas_during
 
@@ -535,8 +558,8 @@ class AUVAttitudeVectorEnv(VectorEnv):
 
     def _batch_info(self) -> dict[str, Any]:
         """The single env's info (:func:`auv_env.env.step_info`) with one row per sub-env, and
-        a ``_key`` mask per key."""
-        info = step_info(
+        a ``_key`` mask per key (each a row of one new all-true array)."""
+        info = batch_step_info(
             self._diag.copy(),
             self._meas,
             self._time.copy(),
@@ -545,8 +568,9 @@ class AUVAttitudeVectorEnv(VectorEnv):
             self._buoyancy_event.copy(),
             self._command_changed.copy(),
         )
-        for key in list(info):
-            info[f"_{key}"] = self._all_true.copy()
+        masks = np.ones((len(info), self.num_envs), dtype=np.bool_)
+        for key, mask in zip(list(info), masks, strict=True):
+            info[f"_{key}"] = mask
         return info
 
 
@@ -637,6 +661,30 @@ def _is_int(value: Any) -> bool:
 
 def _next_switch_time(times: np.ndarray, index: int) -> float:
     return float(times[index + 1]) if index + 1 < times.size else np.inf
+
+
+def _as_lists(schedule: Any) -> tuple[list[float], list[list[float]]]:
+    """A schedule's times and value rows as Python lists (the same floats)."""
+    return schedule.times.tolist(), schedule.values.tolist()
+
+
+def _next_time(times: list[float], index: int) -> float:
+    return times[index + 1] if index + 1 < len(times) else np.inf
+
+
+def _advance(
+    times: list[float], values: list[list[float]], index: int, t_next: float
+) -> tuple[int, bool]:
+    """:func:`auv_env.env.advance_schedule` on the schedule as lists: the same comparisons
+    (the segment is the last whose time is <= t_next + 1e-9, as ``index_at``'s search)."""
+    limit = t_next + 1e-9
+    last = len(times) - 1
+    if index >= last or times[index + 1] > limit:
+        return index, False
+    new = index + 1
+    while new < last and times[new + 1] <= limit:
+        new += 1
+    return new, values[new] != values[index]
 
 
 def _masked_info(info: dict[str, Any], mask: np.ndarray) -> dict[str, Any]:

@@ -106,6 +106,12 @@ def test_observations_do_not_share_memory():
         (np.zeros((1, 3)), "shape"),
         (np.array([0.0, np.nan, 0.0]), "finite"),
         (np.array([np.inf, 0.0, 0.0]), "finite"),
+        (np.array([0.5 + 0.25j, 0.0, 0.0]), "real numbers"),
+        (np.zeros(3, dtype=np.complex64), "real numbers"),
+        ([0.0, 1j, 0.0], "real numbers"),
+        (np.array([True, False, True]), "real numbers"),
+        (np.array(["0.1", "0", "0"]), "real numbers"),
+        (np.array([0.1, None, 0.0], dtype=object), "real numbers"),
     ],
 )
 def test_bad_actions_raise(action, match):
@@ -113,6 +119,22 @@ def test_bad_actions_raise(action, match):
     env.reset(seed=0)
     with pytest.raises(ValueError, match=match):
         env.unwrapped.step(action)
+
+
+def test_a_complex_action_is_refused_before_anything_changes():
+    # NumPy would drop the imaginary part with a warning; the env raises its ValueError instead
+    env, ref = make(), make()
+    env.reset(seed=3)
+    ref.reset(seed=3)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no ComplexWarning either
+        with pytest.raises(ValueError, match="real numbers"):
+            env.step(np.array([0.2 + 0.0j, 0.1, 0.0]))
+    # the env is unchanged, and plain real actions (lists, ints, float16) still work
+    for action in ([0.2, 0.1, 0], np.array([1, 0, -1]), np.array([0.5, 0.25, 0.0], np.float16)):
+        a, b = env.step(action), ref.step(np.array(action, dtype=np.float64))
+        np.testing.assert_array_equal(a[0], b[0])
+        assert a[1] == b[1]
 
 
 def test_out_of_range_actions_are_clipped():

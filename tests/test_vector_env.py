@@ -339,6 +339,16 @@ def test_bad_inputs_raise_value_errors_naming_the_argument():
         envs.step(np.zeros(3))
     with pytest.raises(ValueError, match="actions"):
         envs.step(np.array([[0.0, np.nan, 0.0], [0.0, 0.0, 0.0]]))
+    for non_real in (
+        np.array([[0.5j, 0.0, 0.0], [0.0, 0.0, 0.0]]),
+        [[0.0, 0.0, 0.0], [0.0, 1 + 0j, 0.0]],
+        np.zeros((2, 3), dtype=bool),
+        np.full((2, 3), "0.1"),
+    ):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")  # no ComplexWarning: refused, not converted
+            with pytest.raises(ValueError, match="actions must hold real numbers"):
+                envs.step(non_real)
     with pytest.raises(ValueError, match="reset_mask"):
         envs.reset(options={"reset_mask": np.array([1, 0])})
     with pytest.raises(ValueError, match="unknown key"):
