@@ -352,13 +352,16 @@ def scenario_run(
     duration_s: float,
     commands: list[list[float]] | None = None,
     keep: dict[str, Any] | None = None,
+    **settings: Any,
 ) -> ScenarioRun:
     """Run the default controller at ``gamma_f`` for ``duration_s`` of ``env``'s scenario.
 
     :param commands: reset-option command rows (None: the scenario's).
     :param keep: if given, receives the policy, final state and observation.
+    :param settings: other :class:`MRACSettings` fields (``heading_bound_deg=None``: the gain
+        laws without the heading bound, whose sampled-data limit a heading step shows).
     """
-    policy = build_policy(env, gamma_f, n_centers)
+    policy = build_policy(env, gamma_f, n_centers, **settings)
     options: dict[str, Any] = {"duration_s": duration_s}
     if commands is not None:
         options["commands"] = commands

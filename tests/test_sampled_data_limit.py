@@ -113,8 +113,16 @@ def test_gain_law_limit_is_a_heading_error(env, probe, model) -> None:
     runs = {}
     for step in (HEADING_STEP_CLEAN, HEADING_STEP_CHATTER):
         commands = [[0.0, 0.0, 0.0, 0.0], [5.0, 0.0, 0.0, math.radians(step)]]
-        runs[step] = sdl.scenario_run(
-            env, probe.settings.gamma_f, SMALL_SIGNAL_CENTRES, 60.0, commands
+        runs[step] = sdl.scenario_run(  # the gain laws without the heading bound
+            env,
+            probe.settings.gamma_f,
+            SMALL_SIGNAL_CENTRES,
+            60.0,
+            commands,
+            heading_bound_deg=None,
         )
     assert runs[HEADING_STEP_CLEAN].fin_rate_dps < 1.0, runs
     assert runs[HEADING_STEP_CHATTER].chatters(), runs
+    # the default law relaxes its gains beyond the heading bound instead: no chatter
+    bounded = sdl.scenario_run(env, probe.settings.gamma_f, SMALL_SIGNAL_CENTRES, 60.0, commands)
+    assert not bounded.chatters(), bounded

@@ -41,7 +41,10 @@ the order pitch, roll, w, pitch rate, yaw rate, v, roll rate, u, heading (the pa
 
 Heading frame. The observation's heading (wrapped to [-pi, pi)) and heading command are
 unwrapped inside the state by accumulating wrapped differences, relative to the heading at the
-episode start, so ``e = x - x_r`` has no 2 pi jumps. The law (8) and the regressors of (10),
+episode start, so ``e = x - x_r`` has no 2 pi jumps. The unwrapped command and the reference
+model's heading are kept within +-pi of the vehicle's: a command that runs further ahead (turns
+commanded faster than the vehicle makes them) moves by a whole turn, so the vehicle takes the
+short way round and ``|psi - psi_cmd| <= pi``. The law (8) and the regressors of (10),
 (11) use the heading *relative to the current command* (``x_psi = psi - psi_cmd``,
 ``r_psi = 0``). This is exact for the ideal gains, because (27) and (7) are invariant to a
 common heading offset (``A c e_psi = 0``, ``A_r c e_psi + B_r c e_psi = 0``), and it keeps the
@@ -75,8 +78,12 @@ from round-off to a 9.6 deg burst after 262 s. The Kx, Kr laws (10), (11) enter 
 with Bk replaced by I and the rate ``phi^T M phi``
 (:meth:`MRACPolicy.gain_adaptation_bandwidth`): with the kernel law in the loop they are
 unstable from ``phi^T M phi`` = 14 1/s at gamma_f = 20, i.e. a heading error relative to the
-command of about 124 deg with M_x = 3, so larger heading steps make the gain law chatter while
-the error is large.
+command of about 124 deg with M_x = 3; with the rudder saturated the gradient makes Kx rattle
+the rudder between its limits already from about 90 deg. So on steps whose heading error
+exceeds ``heading_bound_deg`` (default 90 deg; the ``random`` scenario's errors stay below
+60 deg) the gain laws do not integrate their gradient but relax Kx, Kr towards the ideal gains
+(at :data:`~controllers.mrac.settings.HEADING_RELAXATION`); the rudder is then held at its limit
+through the turn.
 
 Fin saturation. The +-20 deg limits are hard. The controller reproduces the env's action
 pipeline (clip the normalised action to [-1, 1], mix to the four fins, clip each fin, and

@@ -50,7 +50,9 @@ _O_HI = _O_LO + 27  # (9, 3) gain box, upper
 _P_GAIN_LEAK = _O_HI + 27  # sigma dt of the sigma-modification of (10), (11)
 _P_COEF_KEEP = _P_GAIN_LEAK + 1  # 1 - sigma dt, the leakage factor of A in (28)
 _O_IDEAL = _P_COEF_KEEP + 1  # (9, 3) the gains the leakage pulls towards (ideal gains (14))
-_N_CONSTANTS = _O_IDEAL + 27
+_P_HEADING_BOUND = _O_IDEAL + 27  # |psi - psi_cmd| beyond which (10), (11) relax instead
+_P_HEADING_RELAX = _P_HEADING_BOUND + 1  # sigma_h dt of that relaxation
+_N_CONSTANTS = _P_HEADING_RELAX + 1
 
 #: Codes returned by :func:`kernel_input`.
 INSIDE_DEAD_ZONE = 1
@@ -81,8 +83,15 @@ def pack_constants(
     gain_leak: float = 0.0,
     coef_keep: float = 1.0,
     ideal_gains: np.ndarray | None = None,
+    heading_bound: float = math.inf,
+    heading_relax: float = 0.0,
 ) -> np.ndarray:
-    """The constant vector :func:`step_one` reads (read-only float64)."""
+    """The constant vector :func:`step_one` reads (read-only float64).
+
+    :param heading_bound: rad; on steps whose heading error |psi - psi_cmd| exceeds it, the
+        gain laws (10), (11) do not integrate their gradient but relax Kx, Kr towards the ideal
+        gains (inf: never).
+    :param heading_relax: sigma_h dt of that relaxation."""
     out = np.zeros(_N_CONSTANTS)
     out[_P_DEAD_ZONE] = dead_zone
     out[_P_LIMIT] = fin_limit
@@ -108,7 +117,9 @@ def pack_constants(
     out[_P_GAIN_LEAK] = gain_leak
     out[_P_COEF_KEEP] = coef_keep
     if ideal_gains is not None:
-        out[_O_IDEAL:_N_CONSTANTS] = np.asarray(ideal_gains, dtype=float).reshape(-1)
+        out[_O_IDEAL:_P_HEADING_BOUND] = np.asarray(ideal_gains, dtype=float).reshape(-1)
+    out[_P_HEADING_BOUND] = heading_bound
+    out[_P_HEADING_RELAX] = heading_relax
     out.flags.writeable = False
     return out
 
@@ -116,6 +127,30 @@ def pack_constants(
 @njit(cache=True)
 def _wrap(angle):
     return (angle + math.pi) % _TWO_PI - math.pi
+
+
+@njit(cache=True)
+def _heading_frame(obs, gather, signals):
+    """(unwrapped heading, unwrapped command, reference heading) of this step.
+
+    The observed heading and command are unwrapped by accumulating wrapped differences
+    (:mod:`controllers.mrac`, Heading frame). The command, and the reference model's heading,
+    are then kept within +-pi of the vehicle's: one that runs further ahead (turns commanded
+    faster than the vehicle makes them) moves by whole turns to the same heading, the short
+    way round, so the heading error never exceeds pi. Nothing changes while both are within
+    pi of the vehicle, as in every ordinary manoeuvre.
+    """
+    origin = signals[0, 6]
+    yaw = signals[0, 7]
+    cmd = signals[0, 8]
+    yaw += _wrap(obs[gather[2]] - origin - yaw)
+    cmd += _wrap(obs[gather[8]] - origin - cmd)
+    if abs(yaw - cmd) > math.pi:
+        cmd = yaw - _wrap(yaw - cmd)
+    ref = signals[0, 2]
+    if abs(yaw - ref) > math.pi:
+        ref = yaw - _wrap(yaw - ref)
+    return yaw, cmd, ref
 
 
 @njit(cache=True)
@@ -143,11 +178,7 @@ def kernel_input(obs, gather, signals, consts, z, check):
         for j in range(obs.shape[0]):
             if not abs(obs[j]) <= _FAST_OBS_BOUND:
                 return 0
-    origin = signals[0, 6]
-    yaw = signals[0, 7]
-    cmd = signals[0, 8]
-    yaw += _wrap(obs[gather[2]] - origin - yaw)
-    cmd += _wrap(obs[gather[8]] - origin - cmd)
+    yaw, cmd, ref = _heading_frame(obs, gather, signals)
     z[0] = obs[gather[0]]
     z[1] = obs[gather[1]]
     z[2] = _wrap(yaw - cmd)  # kernel input: wrapped (module docstring, Kernel input)
@@ -159,7 +190,7 @@ def kernel_input(obs, gather, signals, consts, z, check):
     z[8] = obs[gather[11]]
     ee = 0.0
     for i in range(6):
-        ei = z[i] - signals[0, i]  # (9), e = x - x_r
+        ei = z[i] - (ref if i == 2 else signals[0, i])  # (9), e = x - x_r
         if i == 2:
             ei += cmd
         ee += ei * ei
@@ -207,11 +238,8 @@ def step_one(
     """
     # ---- measurement, heading frame (module docstring of controllers.mrac)
     origin = signals[0, 6]
-    yaw = signals[0, 7]
-    cmd = signals[0, 8]
     norm_sq = signals[0, 9]
-    yaw += _wrap(obs[gather[2]] - origin - yaw)
-    cmd += _wrap(obs[gather[8]] - origin - cmd)
+    yaw, cmd, ref = _heading_frame(obs, gather, signals)
     xs = np.empty(9)  # regressor [x; r]
     for i in range(9):
         xs[i] = obs[gather[i]]
@@ -221,8 +249,11 @@ def step_one(
     xs[8] = 0.0
     e = np.empty(6)  # (9)
     for i in range(6):
-        e[i] = xs[i] - signals[0, i]
+        e[i] = xs[i] - (ref if i == 2 else signals[0, i])
     e[2] += cmd
+    # beyond the heading bound the gain laws' sampled-data loop (gain ~ M_x x_psi^2) is past
+    # its limit, and in saturation the gradient makes Kx rattle the rudder between its limits
+    beyond = abs(xs[2]) > consts[_P_HEADING_BOUND]
     # ---- control law (8)
     u_cmd = np.zeros(3)
     for j in range(3):
@@ -277,6 +308,7 @@ def step_one(
     ref_in = np.empty(12)
     for i in range(6):
         ref_in[i] = signals[0, i]
+    ref_in[2] = ref
     ref_in[6] = r0
     ref_in[7] = r1
     ref_in[8] = cmd
@@ -303,8 +335,10 @@ def step_one(
             code |= GAINS_UPDATED
             box = consts[_P_GAIN_BOX] != 0.0
             leak = consts[_P_GAIN_LEAK]
+            if beyond:  # no gradient: relax towards the ideal gains (14)
+                leak = consts[_P_HEADING_RELAX]
             for i in range(9):
-                step = consts[_O_RATE + i] * xs[i]
+                step = 0.0 if beyond else consts[_O_RATE + i] * xs[i]
                 for j in range(3):
                     g = gains[0, i, j] - step * w[j]
                     if leak != 0.0:  # sigma-modification towards the ideal gains

@@ -203,6 +203,12 @@ class MRACPolicy:
             gain_leak=self._gain_leak,
             coef_keep=self._coef_keep,
             ideal_gains=self._ideal_gains,
+            heading_bound=(
+                math.inf
+                if self.settings.heading_bound_deg is None
+                else math.radians(self.settings.heading_bound_deg)
+            ),
+            heading_relax=_settings.HEADING_RELAXATION * self.design.control_dt,
         )
         self._step = LawStep(
             consts,

@@ -41,6 +41,7 @@ __all__ = [
     "MAX_SAMPLED_GAIN",
     "MRACSettings",
     "NOISE_LEAKAGE",
+    "HEADING_RELAXATION",
     "NOISE_QUANTILE",
     "SATURATION_MODES",
     "STATE_NAMES",
@@ -98,6 +99,10 @@ MAX_LEAST_SQUARES_CENTRES = MAX_CENTRES
 #: first-order mode (this loop has none): about 0.7 at 0.75 m/s, 2.3 at 2 m/s, 3.9 at 3 m/s and
 #: 0.45 for the undamped design model (27); rerun the script for another vehicle or speed.
 MAX_SAMPLED_GAIN = 1.74
+#: 1/s, rate at which Kx, Kr relax towards the ideal gains on steps beyond the heading bound
+#: (``heading_bound_deg``): a 170 deg turn spends about 20 s there, enough to undo most of the
+#: drift that the turns before it left in the gains.
+HEADING_RELAXATION = 0.1
 #: Quantile of ||n|| (chi distribution, 6 degrees of freedom) the noise-aware dead zone covers.
 NOISE_QUANTILE = 0.999
 
@@ -127,7 +132,7 @@ _FLOAT_FIELDS = (
     "max_condition",
     "leakage",
 )
-_OPTIONAL_FLOAT_FIELDS = ("gain_box", "rkhs_norm_bound")
+_OPTIONAL_FLOAT_FIELDS = ("gain_box", "rkhs_norm_bound", "heading_bound_deg")
 
 
 def _default_halfwidth() -> tuple[float, ...]:
@@ -171,6 +176,11 @@ class MRACSettings:
     :param dims_priority: kernel-input axes from most to least important (grid layout).
     :param jitter: Gram jitter relative to k(0).
     :param max_condition: largest accepted cond(Ks).
+    :param heading_bound_deg: deg, in (0, 180], or None (the paper's law): on steps whose
+        heading error relative to the command ``|x_psi| = |psi - psi_cmd|`` exceeds it, the
+        gain laws (10), (11) do not integrate their gradient but relax Kx, Kr towards the
+        ideal gains (14) at :data:`HEADING_RELAXATION`; the kernel law (28) and the control law
+        (8) are unchanged.
     :param leakage: sigma of the sigma-modification, 1/s, >= 0 (0: none; see
         :class:`RKHSMRAC`): outside the dead zone ``Kx' = -M_x x w^T - sigma (Kx - Kx*)``,
         ``Kr' = -M_r r w^T - sigma (Kr - Kr*)`` and ``A' = gamma_f u w^T - sigma A``.
@@ -193,6 +203,14 @@ class MRACSettings:
       f sampled on paper-exp1 (residual C = 0.01-0.02), so the ideal element stays admissible;
       the projection acts only against drift (sensor noise). The learnt norm is about 0.5-1.
     * ``gain_box = 1``: Kx, Kr within +-100 % of the largest ideal gain of their channel.
+    * ``heading_bound_deg = 90``: the gain laws' sampled-data loop gain grows as
+      ``dt M_x x_psi^2 ||B^T P B||`` and passes its limit near 124 deg of heading error
+      (:mod:`controllers.mrac`); with the rudder saturated the gradient already makes Kx
+      rattle the rudder between its limits below it (a 170 deg step: 39 deg/s of mean fin
+      rate over 20-60 s unbounded, 21 deg/s with the regressor's heading entry clipped at
+      90 deg, 1.4 deg/s with the relaxation). The ``random`` scenario's heading steps are
+      within +-60 deg and its heading errors stay below 90 deg, so ordinary episodes are
+      unchanged bit for bit.
     * Q = I, zeta = 0.9, natural frequencies from the fin authority (reference_model).
     """
 
@@ -222,6 +240,7 @@ class MRACSettings:
     jitter: float = 1e-10
     max_condition: float = 1e10
     leakage: float = 0.0
+    heading_bound_deg: float | None = 90.0
 
     def __post_init__(self) -> None:
         """Normalise scalars to tuples and validate every field."""
@@ -269,6 +288,11 @@ class MRACSettings:
             ("leakage", self.leakage >= 0.0, ">= 0 (1/s)"),
             ("saturation", self.saturation in SATURATION_MODES, f"one of {SATURATION_MODES}"),
             ("gain_box", self.gain_box is None or self.gain_box > 0.0, "None or > 0"),
+            (
+                "heading_bound_deg",
+                self.heading_bound_deg is None or 0.0 < self.heading_bound_deg <= 180.0,
+                "None or in (0, 180]",
+            ),
             (
                 "rkhs_norm_bound",
                 self.rkhs_norm_bound is None or self.rkhs_norm_bound > 0.0,
@@ -388,7 +412,13 @@ NOISE_LEAKAGE = 0.01
 
 #: The settings of the modifications that are not in the paper, switched off: the RKHS-norm
 #: projection, the gain box, saturation hedging and the sigma-modification (leakage).
-STRICT_PAPER = {"rkhs_norm_bound": None, "gain_box": None, "saturation": "none", "leakage": 0.0}
+STRICT_PAPER = {
+    "rkhs_norm_bound": None,
+    "gain_box": None,
+    "saturation": "none",
+    "leakage": 0.0,
+    "heading_bound_deg": None,
+}
 
 
 def strict_paper_settings(strict_paper: Any, settings: Mapping[str, Any]) -> dict[str, Any]:
