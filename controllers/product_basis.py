@@ -311,11 +311,36 @@ def _expand_kron(out: np.ndarray, axes: np.ndarray, offsets: np.ndarray, first: 
     for axis in range(offsets.shape[0] - 1):
         lo = offsets[axis]
         n = offsets[axis + 1] - lo
-        for j in range(size - 1, -1, -1):
-            value = out[j]
-            start = j * n
-            for i in range(n):
-                out[start + i] = value * axes[lo + i]
+        if n == 4:  # the common counts written out: no inner loop per entry (same products)
+            a0, a1, a2, a3 = axes[lo], axes[lo + 1], axes[lo + 2], axes[lo + 3]
+            for j in range(size - 1, -1, -1):
+                value = out[j]
+                start = 4 * j
+                out[start + 3] = value * a3
+                out[start + 2] = value * a2
+                out[start + 1] = value * a1
+                out[start] = value * a0
+        elif n == 3:
+            a0, a1, a2 = axes[lo], axes[lo + 1], axes[lo + 2]
+            for j in range(size - 1, -1, -1):
+                value = out[j]
+                start = 3 * j
+                out[start + 2] = value * a2
+                out[start + 1] = value * a1
+                out[start] = value * a0
+        elif n == 2:
+            a0, a1 = axes[lo], axes[lo + 1]
+            for j in range(size - 1, -1, -1):
+                value = out[j]
+                start = 2 * j
+                out[start + 1] = value * a1
+                out[start] = value * a0
+        else:
+            for j in range(size - 1, -1, -1):
+                value = out[j]
+                start = j * n
+                for i in range(n):
+                    out[start + i] = value * axes[lo + i]
         size *= n
 
 
@@ -866,6 +891,19 @@ class TensorProductBasis(BasisFunctions):
         kx, u = np.empty(self._n), np.empty(self._n)
         self._fill(x, kx, u)
         return kx, u
+
+    def fill_kernel_vector(self, x: ArrayLike, k_out: FloatArray, u_out: FloatArray) -> None:
+        """The controller's hot path (:class:`controllers.mrac.step.LawStep`): k(x) into
+        ``k_out`` and, unless ``u_out`` is empty, u(x) into ``u_out``, without allocating an
+        N-vector and without checking the outputs (the caller owns them: C-contiguous float64
+        arrays of shape (N,), or (0,) for ``u_out``); the values of :meth:`kernel_vector` and
+        :meth:`kernel_vector_and_cardinal`.
+
+        :param x: point of shape (D,) (checked).
+        :param k_out: output k(x).
+        :param u_out: output u(x), or an empty array.
+        """
+        self._fill(x, k_out, u_out)
 
     def kernel_vector_and_cardinal_into(
         self, x: ArrayLike, k_out: FloatArray, u_out: FloatArray

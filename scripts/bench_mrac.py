@@ -11,7 +11,7 @@ layout from ``grid_counts``) and times, in the same process and with the same ar
 
 The ratio predict / floor is printed (target: <= 1.5). Then the tensor-product kernel
 (``kernel="product"``, O(N) per step on a full tensor grid) is timed in the same run: ``predict``
-at N = 10^5 against the dense kernel at the paper's N = 1458 (ratio printed, target <= 3), and
+at N = 10^5 against the dense kernel at the paper's N = 1458 (ratio printed, target <= 1), and
 at N = 10^6 against the 100 ms control period. Then the wall time of a whole paper-exp2 episode
 (13000 steps) with N = 1458 is printed, split into controller and env time.
 
@@ -199,7 +199,7 @@ def main() -> None:
     print(
         f"product kernel, N = {prod['product_n_centres']}: {prod['product_predict_us']:.1f} us; "
         f"dense, N = {prod['dense_n_centres']}: {prod['dense_predict_us']:.1f} us; "
-        f"ratio {prod['ratio']:.2f} (target <= 3)",
+        f"ratio {prod["ratio"]:.2f} (target <= 1)",
         flush=True,
     )
     if "large_predict_us" in prod:

@@ -207,3 +207,31 @@ def test_product_policy_file_cannot_be_read_as_another_grid(tmp_path) -> None:
     np.savez(tmp_path / "q.npz", metadata=np.array(json.dumps(meta)), **arrays)
     with pytest.raises(PolicyFileError, match="cannot be built: centers must be a full tensor"):
         RKHSMRAC.load(tmp_path / "q.npz")
+
+
+def test_a_predict_allocates_no_kernel_vectors():
+    # k(z) and u(z) go into the step's buffers: an adapting step allocates only the new
+    # coefficient matrix of its state (3 N floats), a step in the dead zone no N-vector at all
+    import tracemalloc
+
+    import gymnasium as gym
+
+    import auv_env  # noqa: F401
+
+    env = gym.make("AUVAttitude-v0", scenario="paper-exp1")
+    n = 20_000
+    for dead_zone, most in ((0.0, 3.5 * n * 8), (1e9, 0.5 * n * 8)):
+        policy = RKHSMRAC.from_env(env, n_centers=n, kernel="product", dead_zone=dead_zone)
+        obs, _ = env.reset(seed=0)
+        action, state = policy.predict(obs)
+        obs, *_ = env.step(action)
+        policy.predict(obs, state)  # the buffers exist from here on
+        tracemalloc.start()
+        try:
+            before = tracemalloc.get_traced_memory()[0]
+            new_state = policy.predict(obs, state)[1]
+            peak = tracemalloc.get_traced_memory()[1] - before
+        finally:
+            tracemalloc.stop()
+        assert peak < most, (dead_zone, peak)
+        assert (new_state.coefficients_t is state.coefficients_t) == (dead_zone > 0)

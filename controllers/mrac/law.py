@@ -432,10 +432,22 @@ def _all_finite(action, signals, new_gains, new_coef, code):
             for j in range(3):
                 acc += new_gains[0, i, j] * 0.0
     if code & COEFFICIENTS_UPDATED:
+        # four independent sums: one chain of 3 N dependent additions would take longer than
+        # the step that wrote the coefficients
         out = new_coef[0]
+        n = out.shape[1]
+        m = n - n % 4
+        acc1 = acc2 = acc3 = 0.0
         for j in range(3):
-            for i in range(out.shape[1]):
-                acc += out[j, i] * 0.0
+            row = out[j]
+            for i in range(0, m, 4):
+                acc += row[i] * 0.0
+                acc1 += row[i + 1] * 0.0
+                acc2 += row[i + 2] * 0.0
+                acc3 += row[i + 3] * 0.0
+            for i in range(m, n):
+                acc += row[i] * 0.0
+        acc += (acc1 + acc2) + acc3
     return acc == 0.0
 
 

@@ -10,6 +10,7 @@ compiled per-env law env after env, so it gives bit for bit the results of n sin
 
 from __future__ import annotations
 
+import threading
 from typing import Any
 
 import numpy as np
@@ -87,6 +88,10 @@ class LawStep:
         self.kernel_vector_and_cardinal = (
             None if basis is None else basis.kernel_vector_and_cardinal
         )
+        # a basis that fills preallocated vectors (the tensor-product basis): k(z) and u(z) go
+        # into buffers of this step, one pair per thread, instead of two new N-vectors a step
+        self.fill_kernel_vector = getattr(basis, "fill_kernel_vector", None)
+        self._buffers = threading.local()
         self.adapt_coefficients = bool(adapt_coefficients)
         self.adapt_gains = bool(adapt_gains)
         # empty stand-ins for unused arguments and outputs (nothing is ever written to them)
@@ -147,7 +152,12 @@ class LawStep:
         :param outside: dead-zone code of ``law.kernel_input``.
         """
         adapt_coef = self.adapt_coefficients
-        if self.has_kernel:
+        if self.fill_kernel_vector is not None:
+            kvec, card = self._vectors()
+            if not (outside == _OUTSIDE_DEAD_ZONE and adapt_coef):
+                card = self.no_kvec
+            self.fill_kernel_vector(z, kvec, card)
+        elif self.has_kernel:
             if outside == _OUTSIDE_DEAD_ZONE and adapt_coef:
                 # u(z) = Ks^{-1} k(z); unused if "freeze" stops the step
                 kvec, card = self.kernel_vector_and_cardinal(z)
@@ -199,6 +209,14 @@ class LawStep:
         fields_["signals"] = signals
         fields_["counters"] = counters
         return action, new
+
+    def _vectors(self) -> tuple[Array, Array]:
+        """This thread's k(z) and u(z) buffers (N,) (only read by the step that fills them)."""
+        try:
+            return self._buffers.pair
+        except AttributeError:
+            self._buffers.pair = (np.empty(self.n_centres), np.empty(self.n_centres))
+            return self._buffers.pair
 
     def batch(self, obs: Array, st: MRACState) -> tuple[np.ndarray, MRACState]:
         """Step for a batch of n envs: the compiled law of :meth:`one`, env after env.
