@@ -199,7 +199,7 @@ def main() -> None:
     print(
         f"product kernel, N = {prod['product_n_centres']}: {prod['product_predict_us']:.1f} us; "
         f"dense, N = {prod['dense_n_centres']}: {prod['dense_predict_us']:.1f} us; "
-        f"ratio {prod["ratio"]:.2f} (target <= 1)",
+        f"ratio {prod['ratio']:.2f} (target <= 1)",
         flush=True,
     )
     if "large_predict_us" in prod:
