@@ -18,9 +18,11 @@ from numba import njit, prange
 
 from auv_env.dynamics.model import (
     LANES,
+    PARAM_DIM,
     STATE_DIM,
     new_block,
     pack_lane,
+    pack_lane_inputs,
     rk4_block,
     state_derivative_block,
     unpack_lane,
@@ -34,6 +36,7 @@ __all__ = [
     "control_step",
     "control_step_batch",
     "control_step_one",
+    "pack_param_blocks",
     "pack_reward",
 ]
 
@@ -76,7 +79,10 @@ def _wrap(angle):
     """``angle`` wrapped to [-pi, pi), in float64 (compiled code promotes a float32 argument;
     the explicit conversion makes plain Python, where NumPy would keep float32, agree)."""
     angle = float(angle)
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+    shifted = angle + math.pi
+    if 0.0 <= shifted < 2.0 * math.pi:  # already in range: the modulo would return it as is
+        return shifted - math.pi
+    return shifted % (2.0 * math.pi) - math.pi
 
 
 @njit(cache=True)
@@ -159,7 +165,7 @@ def _finish_vehicle(
     """Envelope check, diagnostics, reward and observation of one vehicle after its step;
     ``meas`` is the measurement of ``state``."""
     ok_env = abs(meas[0]) <= max_att and abs(meas[1]) <= max_att
-    applied = np.empty(3)
+    applied = info[8:11]  # diagnostics writes the applied virtual fins there
     applied[0], applied[1], applied[2] = virtual_from_physical(
         state[13], state[14], state[15], state[16]
     )
@@ -214,17 +220,28 @@ def _control_block(
     obs,
     info,
     valid,
+    pblocks,
 ):
     """Vehicles ``start .. start + n - 1`` (n <= LANES) of the batch arrays as one lane block:
     fin mixing per vehicle, the RK4 substeps and the measurement's right-hand side for the
     whole block (:func:`auv_env.dynamics.model.rk4_block`), then checks, reward and observation
-    per vehicle. The single env is a batch of one, so both envs run this code."""
+    per vehicle. The single env is a batch of one, so both envs run this code.
+
+    ``pblocks`` (blocks, PARAM_DIM * LANES) holds every block's parameters already packed (block
+    ``start // LANES``: the rows of ``pvs`` in lane layout), or is empty: then they are packed
+    from ``pvs`` here."""
     sb, pb, ab, dsb, work = new_block()
+    packed = pblocks.shape[0] > 0
+    if packed:
+        pb = pblocks[start // LANES]
     fins = np.empty(4)
     for b in range(n):
         i = start + b
         _mix_clip(actions[i], limits[i], fins)
-        pack_lane(b, states[i], pvs[i], betas[i], thrusts[i], fins, fin_taus[i], sb, pb, ab)
+        if packed:
+            pack_lane_inputs(b, states[i], betas[i], thrusts[i], fins, fin_taus[i], sb, ab)
+        else:
+            pack_lane(b, states[i], pvs[i], betas[i], thrusts[i], fins, fin_taus[i], sb, pb, ab)
     rk4_block(sb, pb, ab, n, dt, n_sub, work)
     # the accelerations of the new states for the measurement: the fins held in the state
     # (with the fin lag on, only the fin rows of the derivative would differ; they are not used)
@@ -322,6 +339,7 @@ def control_step(
         obs[None, :],
         info[None, :],
         valid,
+        np.empty((0, PARAM_DIM * LANES)),  # no packed parameters: packed from pv
     )
     return valid[0]
 
@@ -380,6 +398,7 @@ def control_step_one(
         obs[None, :],
         info[None, :],
         valid,
+        np.empty((0, PARAM_DIM * LANES)),  # no packed parameters: packed from pv
     )
     return valid[0]
 
@@ -407,8 +426,12 @@ def control_step_batch(
     obs,
     info,
     valid,
+    pblocks,
 ):
     """:func:`control_step` for every row of the batch arrays; ``valid[i]`` receives the flag.
+
+    ``pblocks``: the parameters packed per block (:func:`pack_param_blocks`), or an empty
+    (0, PARAM_DIM * LANES) array to pack them from ``pvs`` at every step.
 
     The batch is cut into blocks of :data:`~auv_env.dynamics.model.LANES` vehicles, advanced
     with SIMD across the vehicles of a block; blocks are spread over numba's threads
@@ -443,6 +466,7 @@ def control_step_batch(
             obs,
             info,
             valid,
+            pblocks,
         )
 
 
@@ -469,6 +493,7 @@ def control_step_batch_serial(
     obs,
     info,
     valid,
+    pblocks,
 ):
     """:func:`control_step_batch` on the calling thread alone, block after block: the same
     arithmetic for every vehicle, without a launch of numba's thread pool (the fork-safe
@@ -499,7 +524,20 @@ def control_step_batch_serial(
             obs,
             info,
             valid,
+            pblocks,
         )
+
+
+@njit(cache=True)
+def pack_param_blocks(pvs, rows, pblocks):
+    """Copy the parameter vectors ``pvs[i]`` of the vehicles ``rows`` into lane ``i % LANES``
+    of block ``i // LANES`` of ``pblocks`` (blocks, PARAM_DIM * LANES), the layout of
+    :func:`auv_env.dynamics.model.pack_lane`."""
+    for i in rows:
+        block = pblocks[i // LANES]
+        lane = i % LANES
+        for k in range(PARAM_DIM):
+            block[k * LANES + lane] = pvs[i, k]
 
 
 @njit(cache=True, parallel=True)

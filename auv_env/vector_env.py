@@ -23,7 +23,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from auv_env.dynamics.model import STATE_DIM
+from auv_env.dynamics.model import LANES, PARAM_DIM, STATE_DIM
 from auv_env.env import (
     AUVAttitudeEnv,
     batch_step_info,
@@ -38,6 +38,7 @@ from auv_env.kernel import (
     control_step_batch,
     control_step_batch_serial,
     diagnostics,
+    pack_param_blocks,
     probe_threading_layer,
     write_observation,
 )
@@ -302,6 +303,7 @@ class AUVAttitudeVectorEnv(VectorEnv):
             self._obs,
             self._diag,
             self._valid,
+            self._pblocks,
         )
         self._elapsed += 1
         np.multiply(
@@ -364,6 +366,9 @@ class AUVAttitudeVectorEnv(VectorEnv):
         n, template = self.num_envs, self._template
         self._states = np.zeros((n, STATE_DIM))
         self._pvs = np.tile(template._pv, (n, 1))
+        # the rows of _pvs in the compiled step's lane layout, repacked when an episode starts
+        self._pblocks = np.zeros(((n + LANES - 1) // LANES, PARAM_DIM * LANES))
+        pack_param_blocks(self._pvs, np.arange(n), self._pblocks)
         self._betas = np.zeros(n)
         self._thrusts = np.full(n, template._thrust)
         self._limits = np.full(n, template.fin_limit_rad)
@@ -450,6 +455,7 @@ class AUVAttitudeVectorEnv(VectorEnv):
         """Reset the sub-envs ``rows``: the single env's reset, row by row (same RNG draws)."""
         for i in rows:
             self._start_episode(int(i), options)
+        pack_param_blocks(self._pvs, np.asarray(rows, dtype=np.int64), self._pblocks)
         self._command_changed[rows] = False
         self._buoyancy_event[rows] = False
         self._time[rows] = 0.0

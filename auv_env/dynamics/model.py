@@ -41,6 +41,7 @@ __all__ = [
     "LANES",
     "new_block",
     "pack_lane",
+    "pack_lane_inputs",
     "unpack_lane",
     "state_derivative_block",
     "rk4_block",
@@ -306,10 +307,17 @@ def new_block() -> tuple:
 @njit(cache=True)
 def pack_lane(lane, s, pv, beta, thrust, fin_cmd, fin_time_constant, sb, pb, ab):
     """Copy one vehicle's state, parameters and inputs into lane ``lane`` of a block."""
-    for i in range(STATE_DIM):
-        sb[i * LANES + lane] = s[i]
     for i in range(PARAM_DIM):
         pb[i * LANES + lane] = pv[i]
+    pack_lane_inputs(lane, s, beta, thrust, fin_cmd, fin_time_constant, sb, ab)
+
+
+@njit(cache=True)
+def pack_lane_inputs(lane, s, beta, thrust, fin_cmd, fin_time_constant, sb, ab):
+    """:func:`pack_lane` without the parameters, for a block whose parameter rows already hold
+    the vehicle's (the batched env keeps them packed between steps)."""
+    for i in range(STATE_DIM):
+        sb[i * LANES + lane] = s[i]
     ab[A_BETA * LANES + lane] = beta
     ab[A_THRUST * LANES + lane] = thrust
     ab[A_TAU * LANES + lane] = fin_time_constant

@@ -8,9 +8,7 @@ import numpy as np
 from numba import njit
 
 from auv_env.dynamics.model import (
-    euler_accelerations,
     euler_from_quaternion,
-    euler_rates,
     state_derivative,
 )
 
@@ -102,9 +100,21 @@ def measure_with_rates(s, pdot, qdot, rdot, out):
             out[i] = 0.0
         return False
     p, q, r = s[10], s[11], s[12]
-    out[3], out[4], out[5] = euler_rates(phi, theta, p, q, r)
+    # euler_rates and euler_accelerations written out with their sines, cosines and tangent
+    # evaluated once (the same expressions, so the same numbers, with 7 library calls less)
+    sphi, cphi = math.sin(phi), math.cos(phi)
+    ttheta, ctheta = math.tan(theta), math.cos(theta)
+    a = q * sphi + r * cphi
+    phid = p + a * ttheta
+    thetad = q * cphi - r * sphi
+    out[3], out[4], out[5] = phid, thetad, a / ctheta
     out[6], out[7], out[8] = s[7], s[8], s[9]
-    out[9], out[10], out[11] = euler_accelerations(phi, theta, p, q, r, pdot, qdot, rdot)
+    b = q * cphi - r * sphi
+    adot = qdot * sphi + rdot * cphi
+    sec2 = 1.0 / (ctheta * ctheta)
+    out[9] = pdot + adot * ttheta + b * phid * ttheta + a * sec2 * thetad
+    out[10] = qdot * cphi - rdot * sphi - a * phid
+    out[11] = adot / ctheta + b * phid / ctheta + a * ttheta / ctheta * thetad
     return True
 
 
