@@ -583,8 +583,10 @@ class AUVAttitudeVectorEnv(VectorEnv):
 #: Batches of at least this many vehicles step on numba's threads, when there are several and
 #: the layer is not workqueue; the others step on the calling thread. A launch of workqueue's
 #: thread pool costs about 0.2 ms, and on 2 cores its parallel step was never faster than the
-#: serial one (64-4096 vehicles), while GNU OpenMP's was (1.3x at 64, 1.8x at 1024).
-PARALLEL_MIN_ENVS = 32
+#: serial one (64-4096 vehicles). On TBB (a dependency of the default install) two threads
+#: against one, measured on the shared 2-core machine: 0.75x at 64 vehicles, 0.98x at 128,
+#: 1.03x at 256, 1.30x at 1024.
+PARALLEL_MIN_ENVS = 256
 _LAYER: list[str] = []
 
 

@@ -17,6 +17,7 @@ from gymnasium.vector import AutoresetMode, SyncVectorEnv
 from gymnasium.wrappers.vector import DictInfoToList, RecordEpisodeStatistics
 
 import auv_env  # noqa: F401  (registers AUVAttitude-v0)
+from auv_env import vector_env
 from auv_env.dynamics.model import LANES
 from auv_env.env import AUVAttitudeEnv
 from auv_env.vector_env import AUVAttitudeVectorEnv
@@ -141,10 +142,11 @@ def test_matches_sync_vector_env_step_by_step(case, mode):
         assert n_switches >= 4 * N_ENVS, "the scripted case must exercise schedule switches"
 
 
-def test_batch_over_several_lane_blocks_matches_sync_and_any_thread_count():
+def test_batch_over_several_lane_blocks_matches_sync_and_any_thread_count(monkeypatch):
     """A batch of two full SIMD lane blocks plus a partial one, vehicles with perturbed
     coefficients, lagging fins and noise: identical to SyncVectorEnv, with one numba thread or
-    all of them (the blocks are spread over threads)."""
+    all of them (the blocks are spread over threads, however small the batch)."""
+    monkeypatch.setattr(vector_env, "PARALLEL_MIN_ENVS", 1)
     n = 2 * LANES + 5
     kwargs = {"hydro_perturbation": 0.3, "sensor_noise": 1.0, "fin_time_constant": 0.05}
     options = {"duration_s": 3.0}
