@@ -84,8 +84,9 @@ def best_rate(step: Callable[[int], None], settings: Settings, min_calls: int = 
     return best
 
 
-def single_env_step_us(env_id: str, settings: Settings) -> float:
-    """Microseconds per step of gym.make(env_id), resetting at episode ends."""
+def _single_env_stepper(env_id: str) -> tuple[Callable[[int], None], Callable[[], None]]:
+    """(step(k), close) of gym.make(env_id) under fixed random actions, resetting at episode
+    ends, warmed up (JIT, first-step checks)."""
     env = gym.make(env_id)
     env.reset(seed=0)
     env.action_space.seed(0)
@@ -96,10 +97,41 @@ def single_env_step_us(env_id: str, settings: Settings) -> float:
         if terminated or truncated:
             env.reset()
 
-    for k in range(20):  # warm-up (JIT, first-step checks)
+    for k in range(20):
         step(k)
+    return step, env.close
+
+
+def interleaved_rates(
+    steps: list[Callable[[int], None]],
+    settings: Settings,
+    min_calls: int = 3,
+    before: list[Callable[[], None]] | None = None,
+) -> list[float]:
+    """Calls per second of each ``step(k)``, best of ``settings.repeats`` windows each, the
+    windows of the different steps taken in turn (so that a change of the machine's load
+    between them hits all of them alike); ``before[j]()`` runs ahead of each window of step j."""
+    best = [0.0] * len(steps)
+    for _ in range(settings.repeats):
+        for j, step in enumerate(steps):
+            if before is not None:
+                before[j]()
+            calls, start = 0, time.perf_counter()
+            while True:
+                step(calls)
+                calls += 1
+                elapsed = time.perf_counter() - start
+                if elapsed >= settings.window_s and calls >= min_calls:
+                    break
+            best[j] = max(best[j], calls / elapsed)
+    return best
+
+
+def single_env_step_us(env_id: str, settings: Settings) -> float:
+    """Microseconds per step of gym.make(env_id), resetting at episode ends."""
+    step, close = _single_env_stepper(env_id)
     rate = best_rate(step, settings, min_calls=100)
-    env.close()
+    close()
     return 1e6 / rate
 
 
@@ -118,9 +150,14 @@ def vector_env_steps_per_s(make: Callable[[], gym.vector.VectorEnv], settings: S
 
 
 # ---------------------------------------------------------------------- tables
-def single_env_table(settings: Settings) -> list[str]:
-    auv = single_env_step_us(ENV_ID, settings)
-    cartpole = single_env_step_us("CartPole-v1", settings)
+def single_env_table(settings: Settings, results: dict[str, float]) -> list[str]:
+    auv_step, auv_close = _single_env_stepper(ENV_ID)
+    cart_step, cart_close = _single_env_stepper("CartPole-v1")
+    auv_rate, cart_rate = interleaved_rates([auv_step, cart_step], settings, min_calls=100)
+    auv_close()
+    cart_close()
+    auv, cartpole = 1e6 / auv_rate, 1e6 / cart_rate
+    results["single_ratio"] = auv / cartpole
     return [
         "| single env, gym.make | us per step | ratio to CartPole-v1 |",
         "|---|---:|---:|",
@@ -145,7 +182,7 @@ def _rk4_block_driver():
     return periods
 
 
-def simd_table(settings: Settings) -> list[str]:
+def simd_table(settings: Settings, results: dict[str, float]) -> list[str]:
     """Microseconds of one control period (the env's RK4 substeps) per vehicle: lanes 0..15 of
     a block at once against the same block one lane at a time (n = 1 is the scalar path)."""
     from auv_env.dynamics.model import LANES, new_block, pack_lane
@@ -167,6 +204,7 @@ def simd_table(settings: Settings) -> list[str]:
     single = best_rate(lambda k: periods(start, sb, pb, ab, work, 1, dt, n_sub, repeats), settings)
     block_us = 1e6 / (block * repeats * LANES)
     single_us = 1e6 / (single * repeats)
+    results["block_us"] = block_us
     return [
         f"| one control period ({n_sub} RK4 substeps), 1 thread | us per vehicle | speed-up |",
         "|---|---:|---:|",
@@ -176,18 +214,38 @@ def simd_table(settings: Settings) -> list[str]:
     ]
 
 
-def _batched_rate(n: int, threads: int, settings: Settings) -> float:
+def _batched_rates(n: int, threads: tuple[int, ...], settings: Settings) -> list[float]:
+    """Env-steps per second of one batched env of n vehicles on each numba thread count, the
+    windows of the thread counts taken in turn."""
     import numba
 
     previous = numba.get_num_threads()
-    numba.set_num_threads(threads)
+    envs = gym.make_vec(ENV_ID, num_envs=n)
+    envs.reset(seed=0)
+    envs.action_space.seed(0)
+    actions = [envs.action_space.sample() for _ in range(16)]
+
+    def step(k: int) -> None:
+        envs.step(actions[k % 16])
+
+    def on(count: int) -> Callable[[], None]:
+        return lambda: numba.set_num_threads(count)
+
     try:
-        return vector_env_steps_per_s(lambda: gym.make_vec(ENV_ID, num_envs=n), settings)
+        for count in threads:  # warm-up, and the first launch of the thread pool
+            on(count)()
+            for k in range(3):
+                step(k)
+        rates = interleaved_rates(
+            [step] * len(threads), settings, before=[on(count) for count in threads]
+        )
     finally:
         numba.set_num_threads(previous)
+        envs.close()
+    return [rate * n for rate in rates]
 
 
-def vector_env_table(settings: Settings) -> list[str]:
+def vector_env_table(settings: Settings, results: dict[str, float]) -> list[str]:
     """Batched env with one numba thread (like-for-like with the single-threaded sync env) and
     with all of numba's threads (the vehicles are independent, so the batch spreads over cores)."""
     import numba
@@ -200,8 +258,7 @@ def vector_env_table(settings: Settings) -> list[str]:
         "|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for n in settings.sizes:
-        one = _batched_rate(n, 1, settings)
-        many = _batched_rate(n, cores, settings)
+        one, many = _batched_rates(n, (1, cores), settings)
         sync = vector_env_steps_per_s(
             lambda n=n: gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="sync"), settings
         )
@@ -211,10 +268,33 @@ def vector_env_table(settings: Settings) -> list[str]:
             ),
             settings,
         )
+        results[f"batched_1_{n}"], results[f"batched_many_{n}"] = one, many
         lines.append(
             f"| {n} | {one:,.0f} | {many:,.0f} | {sync:,.0f} | {one / sync:.1f}x | "
             f"{many / sync:.1f}x | {cartpole:,.0f} |"
         )
+    return lines
+
+
+def target_lines(results: dict[str, float]) -> list[str]:
+    """The three same-run ratios the env is held to (README, Benchmarks)."""
+    import numba
+
+    cores = numba.config.NUMBA_NUM_THREADS
+    lines = [
+        f"single env / CartPole-v1 time per step: {results['single_ratio']:.2f}x (target <= 2)"
+    ]
+    n = max(int(key.rsplit("_", 1)[1]) for key in results if key.startswith("batched_1_"))
+    one, many = results[f"batched_1_{n}"], results[f"batched_many_{n}"]
+    limit = 1e6 / results["block_us"]
+    lines.append(
+        f"batched, {n} envs, 1 thread: {one:,.0f} env-steps/s = {one / limit:.0%} of the "
+        f"full-block limit {limit:,.0f}/s (1 / {results['block_us']:.2f} us) (target >= 80%)"
+    )
+    lines.append(
+        f"batched, {n} envs, {cores} threads / 1 thread: {many / one:.2f}x "
+        f"(layer {numba.threading_layer()}; target >= 1.7)"
+    )
     return lines
 
 
@@ -310,14 +390,11 @@ def main(argv: list[str] | None = None) -> None:
             settings.sb3_sizes,
             settings.sb3_timesteps,
         )
-    sections = [
-        header(),
-        single_env_table(settings),
-        simd_table(settings),
-        vector_env_table(settings),
-    ]
-    for lines in sections:
-        print("\n".join(lines) + "\n", flush=True)
+    results: dict[str, float] = {}
+    print("\n".join(header()) + "\n", flush=True)
+    for table in (single_env_table, simd_table, vector_env_table):
+        print("\n".join(table(settings, results)) + "\n", flush=True)
+    print("\n".join(target_lines(results)) + "\n", flush=True)
     if not args.no_sb3:
         print("\n".join(sb3_table(settings)), flush=True)
 
