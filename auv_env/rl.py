@@ -43,6 +43,7 @@ __all__ = [
     "TrackingRewardShaping",
     "ZeroPolicy",
     "ZooConfig",
+    "agents_dir",
     "evaluate_returns_batched",
     "evaluate_tracking",
     "incremental_action",
@@ -507,6 +508,14 @@ def load_sb3_files_unsafe(
     return model, vec_normalize
 
 
+def agents_dir() -> Path:
+    """The folder of the shipped agents, package data of ``auv_env`` (``auv_env/agents``; in a
+    checkout ``agents/`` links to it): ``agents_dir() / "ppo"`` holds the shipped PPO."""
+    from importlib import resources
+
+    return Path(str(resources.files("auv_env") / "agents"))
+
+
 def load_metadata(directory: str | Path) -> dict[str, Any]:
     """The ``metadata.json`` written next to a shipped agent (algo, seeds, budget, metrics...)."""
     with open(Path(directory) / METADATA_FILE, encoding="utf-8") as stream:
@@ -532,14 +541,17 @@ class RLPolicy:
         self.observation_dim, self.action_dim = policy.obs_dim, policy.action_dim
 
     @classmethod
-    def load(cls, algo: str, directory: str | Path) -> RLPolicy:
-        """E.g. ``RLPolicy.load("ppo", "agents/ppo")``.
+    def load(cls, algo: str, directory: str | Path | None = None) -> RLPolicy:
+        """E.g. ``RLPolicy.load("ppo")`` (the shipped agent of that name, package data: works
+        from an installed wheel) or ``RLPolicy.load("ppo", "agents/ppo")`` (a folder).
 
         :raises ValueError: ``algo`` is not one of :data:`ALGOS` or not the file's algorithm
         :raises PolicyFileError: the files are missing, malformed or fail their checksum
         """
         if algo not in ALGOS:
             raise ValueError(f"algo={algo!r} is not supported; valid: {list(ALGOS)}")
+        if directory is None:
+            directory = agents_dir() / algo
         policy = load_policy_file(directory)
         if policy.algo != algo:
             raise ValueError(

@@ -1,26 +1,25 @@
 """Hyperparameter search on Ray Tune with the Optuna sampler: RKHS-MRAC settings, or PPO's.
 
-Every trial is scored on held-out episodes that the comparison (``scripts/compare.py``) never
-runs: reset seeds from 100 up (the comparison uses 0, 1, 2), a re-timed paper-exp2-like
-manoeuvre and shortened ``random`` episodes.
+Every trial, whatever its target, is scored with the benchmark's one objective on the
+benchmark's tuning episodes (``auv_bench.tuning.tuning_score``): the mean normalised score
+(0 = the fixed-gain controller on the same episode, 1 = the reward's upper bound; higher is
+better) over ``auv_bench.protocol.TUNING_EPISODES`` (two jittered paper-like episodes and six
+``random`` ones, all from the tuning seed range, none of them a test episode), with the
+benchmark's fin servo. The test episodes are refused by ``auv_bench.protocol.require_purpose``.
 
 * ``--target mrac`` (default) samples the settings of ``RKHSMRAC.from_env`` (:data:`MRAC_SPACE`:
   gamma_f, dead zone, number of grid centres and the extent of their box, gain box, M_x). The
-  score is the mean reference-model tracking error ``mean_error_norm_ref``
-  (``auv_env.evaluation.episode_metrics``) over the episodes, plus ``--saturation-weight`` x the
-  mean fraction of saturated steps, plus ``--termination-weight`` x the fraction of episodes that
-  failed. The paper's settings and the previous hand-tuned best are the first two trials.
+  paper's settings and the defaults are the first trials.
 * ``--target ppo`` samples PPO's learning_rate, n_steps, batch_size, hidden-layer width and
   ent_coef (:data:`PPO_SPACE`) on top of ``hyperparams/ppo.yml``, trains each trial for
-  ``--timesteps`` env steps (stable-baselines3, CPU, one torch thread) and scores the mean
-  absolute pitch and yaw error in degrees (``auv_env.rl.evaluate_tracking``) on held-out
-  ``random`` seeds, plus ``--termination-weight`` x 10 x the fraction of failed episodes.
+  ``--timesteps`` env steps (stable-baselines3, CPU, one torch thread) and scores the trained
+  policy the same way.
 
-Results: ``<out>/<target>.json`` (search space, trials, wall time, best configuration and, for
-mrac, the ``controller_kwargs`` that the comparison's "rkhs-mrac (best)" row reads) and a short
-``<out>/<target>.md``.
+Results: ``<out>/<target>.json`` (objective, search space, tuning episodes, trials, wall and CPU
+time, best configuration and, for mrac, the ``controller_kwargs`` that the benchmark's
+"rkhs-mrac (tuned)" row reads) and a short ``<out>/<target>.md``.
 
-    python scripts/search.py --time-budget-s 900                    # the MRAC search (README)
+    python scripts/search.py --time-budget-s 1800                   # the MRAC search (README)
     python scripts/search.py --target ppo --trials 8 --timesteps 200000
     python scripts/search.py --ray auto ...                         # on a running cluster
 """
@@ -75,36 +74,6 @@ PPO_SPACE: dict[str, tuple[str, tuple, str]] = {
 }
 
 
-@dataclass
-class Episodes:
-    """The held-out episodes every MRAC trial runs (none of them is in the comparison)."""
-
-    seeds: list[int] = field(default_factory=lambda: [100, 101, 102])  # random-scenario seeds
-    exp2_duration_s: float = 400.0  # re-timed paper-exp2-like manoeuvre (seed: seeds[0])
-    random_duration_s: float = 200.0
-
-    def runs(self) -> list[tuple[str, dict, dict, int]]:
-        """(label, env kwargs, reset options, seed) of each episode."""
-        exp2 = ("exp2-like", {"scenario": "paper-exp2"}, exp2_like(self.exp2_duration_s))
-        runs = [(*exp2, self.seeds[0])]
-        options = {"duration_s": self.random_duration_s}
-        runs += [(f"random s{s}", {"scenario": "random"}, options, s) for s in self.seeds]
-        return runs
-
-
-def exp2_like(duration_s: float) -> dict:
-    """paper-exp2's kind of manoeuvre, re-timed so it is not the comparison's: pitch +-5 deg
-    every 40 s, yaw +-10 deg every 60 s, buoyancy +1 % -> -1 % at half time (reset options)."""
-    times = np.unique(np.r_[np.arange(0.0, duration_s, 40.0), np.arange(0.0, duration_s, 60.0)])
-    pitch = np.where((times // 40.0) % 2 == 0, 5.0, -5.0) * DEG
-    yaw = np.where((times // 60.0) % 2 == 0, 10.0, -10.0) * DEG
-    commands = [
-        [float(t), 0.0, float(p), float(y)] for t, p, y in zip(times, pitch, yaw, strict=True)
-    ]
-    buoyancy = [[0.0, 0.01], [duration_s / 2.0, -0.01]]
-    return {"commands": commands, "buoyancy": buoyancy, "duration_s": float(duration_s)}
-
-
 # ---------------------------------------------------------------------- MRAC trials
 def mrac_kwargs(config: dict) -> dict:
     """``RKHSMRAC.from_env`` keyword arguments of a sampled configuration (JSON-ready)."""
@@ -124,82 +93,54 @@ def mrac_kwargs(config: dict) -> dict:
 
 
 def score_mrac(config: dict, settings: dict) -> dict:
-    """Run the RKHS-MRAC of ``config`` on every held-out episode and return its score.
+    """The tuning objective of the RKHS-MRAC of ``config`` (``auv_bench.tuning``).
 
     :param config: a point of :data:`MRAC_SPACE`
-    :param settings: ``episodes`` (an :class:`Episodes` as a dict), ``saturation_weight``,
-        ``termination_weight``
+    :param settings: unused (the tuning episodes are the protocol's)
     """
-    import gymnasium as gym
+    from auv_bench.controllers import ControllerSpec, _MRAC
+    from auv_bench.tuning import tuning_score
 
-    import auv_env  # noqa: F401
-    import controllers
-    from auv_env.evaluation import episode_metrics, run_episode
-
-    episodes = Episodes(**settings["episodes"])
-    reference = controllers.FixedGain.from_env(gym.make("AUVAttitude-v0")).discrete_reference
-    kwargs = mrac_kwargs(config)
-    errors, saturated, failed = [], [], []
     start = time.perf_counter()
-    for _, env_kwargs, options, seed in episodes.runs():
-        env = gym.make("AUVAttitude-v0", **env_kwargs)
-        try:
-            policy = controllers.RKHSMRAC.from_env(env, **kwargs)
-        except ValueError as err:  # e.g. gamma_f above the sampled-data limit
-            env.close()
-            return _rejected(settings, str(err), time.perf_counter() - start)
-        trace = run_episode(env, policy, seed=seed, options=options)
-        env.close()
-        m = episode_metrics(trace, reference.a_d, reference.b_d_r)
-        finite = math.isfinite(m["mean_error_norm_ref"])
-        errors.append(m["mean_error_norm_ref"] if finite else 1.0)
-        saturated.append(m["saturated_fraction"])
-        failed.append(float(m["terminated"]) if finite else 1.0)
-    out = {
-        "mean_error_norm_ref": float(np.mean(errors)),
-        "saturated_fraction": float(np.mean(saturated)),
-        "terminated_fraction": float(np.mean(failed)),
-        "episode_wall_s": time.perf_counter() - start,
-    }
-    out["score"] = (
-        out["mean_error_norm_ref"]
-        + settings["saturation_weight"] * out["saturated_fraction"]
-        + settings["termination_weight"] * out["terminated_fraction"]
-    )
+    spec = ControllerSpec("trial", _MRAC("rkhs", True, **mrac_kwargs(config)))
+    try:
+        out = tuning_score(spec)
+    except ValueError as err:  # e.g. gamma_f above the sampled-data limit
+        return _rejected(str(err), time.perf_counter() - start)
+    out.pop("episodes")
+    out["episode_wall_s"] = time.perf_counter() - start
     return out
 
 
-def _rejected(settings: dict, reason: str, wall_s: float) -> dict:
-    """The score of a configuration the controller refuses to build: the worst possible (every
-    episode failed), with the reason, so the search learns to avoid it."""
-    out = {
-        "mean_error_norm_ref": 1.0,
+def _rejected(reason: str, wall_s: float) -> dict:
+    """The score of a configuration the controller refuses to build: below any real trial (a
+    controller that fails every episode scores about -1), with the reason, so the search
+    learns to avoid it."""
+    return {
+        "score": -10.0,
         "saturated_fraction": 1.0,
         "terminated_fraction": 1.0,
         "episode_wall_s": wall_s,
         "rejected": reason,
     }
-    out["score"] = 1.0 + settings["saturation_weight"] + settings["termination_weight"]
-    return out
 
 
 # ---------------------------------------------------------------------- PPO trials
 def score_ppo(config: dict, settings: dict) -> dict:
-    """Train PPO with ``config`` on top of the zoo file and score it on held-out seeds.
+    """Train PPO with ``config`` on top of the zoo file and score it on the tuning episodes.
 
     The training chain and the raw-observation evaluation policy are train_rl's own
     (``make_train_env``, ``sb3_policy``), so a trial trains exactly as ``train_rl.py`` does.
 
     :param config: a point of :data:`PPO_SPACE`
     :param settings: ``hyperparams`` (ppo.yml), ``scripts`` (directory of train_rl.py),
-        ``timesteps``, ``n_envs`` (None: the file's), ``vec``, ``seed``, ``eval_seeds``,
-        ``eval_duration_s``, ``termination_weight``
+        ``timesteps``, ``n_envs`` (None: the file's), ``vec``, ``seed``
     """
     import stable_baselines3
     import torch
 
     import auv_env  # noqa: F401
-    from auv_env.rl import evaluate_tracking, load_hyperparams, zoo_to_sb3
+    from auv_env.rl import load_hyperparams, zoo_to_sb3
 
     if settings["scripts"] not in sys.path:
         sys.path.insert(0, settings["scripts"])
@@ -226,22 +167,15 @@ def score_ppo(config: dict, settings: dict) -> dict:
     )
     model.learn(total_timesteps=settings["timesteps"])
     train_env.close()
-    metrics = evaluate_tracking(
-        sb3_policy(model, vec_normalize, zoo),
-        settings["eval_seeds"],
-        duration_s=settings["eval_duration_s"],
-    ).summary()
-    pitch, yaw = metrics["mean_abs_pitch_error_deg"], metrics["mean_abs_yaw_error_deg"]
-    failed = metrics["terminated_episodes"] / metrics["episodes"]
-    return {
-        "score": 0.5 * (pitch + yaw) + settings["termination_weight"] * 10.0 * failed,
-        "mean_abs_pitch_error_deg": pitch,
-        "mean_abs_yaw_error_deg": yaw,
-        "mean_reward": metrics["mean_reward"],
-        "terminated_fraction": failed,
-        "timesteps": int(model.num_timesteps),
-        "train_eval_wall_s": time.perf_counter() - start,
-    }
+    from auv_bench.controllers import ControllerSpec
+    from auv_bench.tuning import tuning_score
+
+    policy = sb3_policy(model, vec_normalize, zoo)
+    out = tuning_score(ControllerSpec("trial", lambda env, run: policy))
+    out.pop("episodes")
+    out["timesteps"] = int(model.num_timesteps)
+    out["train_eval_wall_s"] = time.perf_counter() - start
+    return out
 
 
 def _trial(config: dict, target: str, settings: dict) -> None:
@@ -267,15 +201,8 @@ class Args:
     out: Path = ROOT / "results" / "search"  # <out>/<target>.json and .md
     ray: str = ""  # "": RAY_ADDRESS if set, else a new local Ray; or a cluster address
     concurrent: int | None = None  # trials at once (None: one per CPU of the cluster)
-    saturation_weight: float = 0.05
-    termination_weight: float = 1.0
-    seeds: list[int] = field(default_factory=lambda: [100, 101, 102])
-    exp2_duration_s: float = 400.0
-    random_duration_s: float = 200.0
     timesteps: int = 50_000  # ppo: env steps per trial
     n_envs: int | None = 8  # ppo: training envs (None: the zoo file's)
-    eval_seeds: list[int] = field(default_factory=lambda: [20_000, 20_001, 20_002])
-    eval_duration_s: float = 200.0  # ppo: length of each evaluation episode
     hyperparams: Path = ROOT / "hyperparams" / "ppo.yml"
     argv: list[str] = field(default_factory=list)  # as given, for the report
 
@@ -305,17 +232,8 @@ def parse_args(argv: list[str] | None = None) -> Args:
         "RAY_ADDRESS if set, else a new local Ray on this machine's CPUs",
     )
     p.add_argument("--concurrent", type=int, default=None, help="trials at once (default: CPUs)")
-    p.add_argument("--saturation-weight", type=float, default=defaults.saturation_weight)
-    p.add_argument("--termination-weight", type=float, default=defaults.termination_weight)
-    p.add_argument(
-        "--seeds", type=int, nargs="+", default=defaults.seeds, help="mrac: random-episode seeds"
-    )
-    p.add_argument("--exp2-duration-s", type=float, default=defaults.exp2_duration_s)
-    p.add_argument("--random-duration-s", type=float, default=defaults.random_duration_s)
     p.add_argument("--timesteps", type=int, default=defaults.timesteps, help="ppo: steps/trial")
     p.add_argument("--n-envs", type=int, default=defaults.n_envs, help="ppo: training envs")
-    p.add_argument("--eval-seeds", type=int, nargs="+", default=defaults.eval_seeds)
-    p.add_argument("--eval-duration-s", type=float, default=defaults.eval_duration_s)
     p.add_argument("--hyperparams", type=Path, default=defaults.hyperparams, help="ppo: zoo file")
     ns = p.parse_args(argv)
     _check(p, ns)
@@ -330,42 +248,26 @@ def _check(p: argparse.ArgumentParser, ns: argparse.Namespace) -> None:
         p.error(f"--trials must be >= 1, got {ns.trials}")
     if ns.concurrent is not None and ns.concurrent < 1:
         p.error(f"--concurrent must be >= 1, got {ns.concurrent}")
-    for name in ("saturation_weight", "termination_weight"):
-        if not getattr(ns, name) >= 0.0:
-            p.error(f"--{name.replace('_', '-')} must be >= 0, got {getattr(ns, name)}")
-    for name in ("exp2_duration_s", "random_duration_s", "eval_duration_s"):
-        if not getattr(ns, name) > 0.0:
-            p.error(f"--{name.replace('_', '-')} must be > 0 seconds, got {getattr(ns, name)}")
-    used = {0, 1, 2}  # the comparison's reset seeds
-    for name in ("seeds", "eval_seeds"):
-        if used & set(getattr(ns, name)):
-            p.error(
-                f"--{name.replace('_', '-')} {getattr(ns, name)} must not contain the "
-                f"comparison's seeds {sorted(used)}"
-            )
     if ns.timesteps < 1 or (ns.n_envs is not None and ns.n_envs < 1):
         p.error(f"--timesteps and --n-envs must be >= 1, got {ns.timesteps}, {ns.n_envs}")
 
 
 def trial_settings(args: Args) -> dict:
-    """The plain settings every trial of ``args.target`` receives."""
+    """The plain settings every trial of ``args.target`` receives, and the tuning episodes
+    (recorded in the report; the trials read them from the protocol)."""
+    from auv_bench.protocol import FIN_RATE_LIMIT_DPS, TUNING_EPISODES
+
+    common = {"episodes": TUNING_EPISODES.as_dict(), "fin_rate_limit_dps": FIN_RATE_LIMIT_DPS}
     if args.target == "mrac":
-        episodes = Episodes(args.seeds, args.exp2_duration_s, args.random_duration_s)
-        return {
-            "episodes": asdict(episodes),
-            "saturation_weight": args.saturation_weight,
-            "termination_weight": args.termination_weight,
-        }
+        return common
     return {
+        **common,
         "hyperparams": str(args.hyperparams),
         "scripts": str(Path(__file__).resolve().parent),
         "timesteps": args.timesteps,
         "n_envs": args.n_envs,
         "vec": "batched",  # train_rl's default training env
         "seed": args.seed,
-        "eval_seeds": list(args.eval_seeds),
-        "eval_duration_s": args.eval_duration_s,
-        "termination_weight": args.termination_weight,
     }
 
 
@@ -381,7 +283,7 @@ def run_search(args: Args) -> dict:
     ship_scripts_by_value(_trial)
     space, points = TARGETS[args.target]
     settings = trial_settings(args)
-    searcher = OptunaSearch(metric="score", mode="min", seed=args.seed, points_to_evaluate=points)
+    searcher = OptunaSearch(metric="score", mode="max", seed=args.seed, points_to_evaluate=points)
     storage = tempfile.mkdtemp(prefix="auv_search_")
     tuner = tune.Tuner(
         tune.with_parameters(_trial, target=args.target, settings=settings),
@@ -410,7 +312,7 @@ def run_search(args: Args) -> dict:
     ]
     if not trials:
         raise RuntimeError(f"no trial of the {args.target} search finished; see {storage}")
-    trials.sort(key=lambda t: t["score"])
+    trials.sort(key=lambda t: -t["score"])  # best first
     return _report(args, space, points, settings, trials, wall, ray.cluster_resources())
 
 
@@ -445,7 +347,7 @@ def _report(args, space, points, settings, trials, wall, resources) -> dict:
     best = trials[0]
     report = {
         "target": args.target,
-        "objective": OBJECTIVES[args.target],
+        "objective": _objective(),
         "space": {k: {"distribution": kind, "arguments": list(a), "meaning": doc}
                   for k, (kind, a, doc) in space.items()},
         "sampler": f"Optuna TPE via ray.tune.search.optuna.OptunaSearch, seed {args.seed}",
@@ -471,18 +373,12 @@ def _trial_seconds(trial: dict) -> float:
     return float(trial.get("episode_wall_s", trial.get("train_eval_wall_s", 0.0)))
 
 
-OBJECTIVES = {
-    "mrac": (
-        "mean over the held-out episodes of mean_error_norm_ref (auv_env.evaluation) "
-        "+ saturation_weight x mean saturated_fraction + termination_weight x fraction of "
-        "failed episodes (a diverged episode counts an error of 1.0); lower is better"
-    ),
-    "ppo": (
-        "mean of the mean absolute pitch and yaw errors in degrees "
-        "(auv_env.rl.evaluate_tracking) on the held-out seeds + termination_weight x 10 x "
-        "fraction of failed episodes; lower is better"
-    ),
-}
+def _objective() -> str:
+    from auv_bench.tuning import OBJECTIVE
+
+    return OBJECTIVE
+
+
 
 
 def write_markdown(report: dict, path: Path) -> None:

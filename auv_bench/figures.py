@@ -189,3 +189,57 @@ def make_figures(
         _error_figure(traces, scen, a_d, b_d, out / f"fig_errors_{scen}.png", span)
     _event_figure(traces, "paper-exp2", a_d, b_d, out / "fig_event_paper-exp2.png")
     _centers_figure(sweep, out / "fig_centers.png")
+
+
+def profile_figure(summary: dict, path: Path) -> bool:
+    """The performance profile of the benchmark score: for each controller, the fraction of its
+    test episodes (every scenario weighted alike) that score above tau, with its 95 % band."""
+    profile = summary.get("profile") or {}
+    if not profile:
+        return False
+    fig, ax = plt.subplots(figsize=(8, 4.4))
+    for ctrl, prof in profile.items():
+        taus = np.asarray(prof["taus"])
+        line = ax.plot(taus, prof["fraction"], lw=1.4, label=ctrl)[0]
+        ax.fill_between(taus, prof["low"], prof["high"], color=line.get_color(), alpha=0.18, lw=0)
+    ax.set_xlabel("benchmark score tau (0 = fixed gain, 1 = ideal)")
+    ax.set_ylabel("fraction of episodes with score > tau")
+    ax.set_title("Performance profile over the test scenarios (95 % bootstrap bands)")
+    ax.set_xlim(-0.5, 1.0)
+    ax.set_ylim(0.0, 1.02)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="lower left")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return True
+
+
+def scores_figure(summary: dict, path: Path) -> bool:
+    """Mean benchmark score per test scenario and controller with its 95 % interval."""
+    from auv_bench.protocol import TEST_SCENARIOS
+
+    per = summary.get("per_scenario") or {}
+    scenarios = [s for s in TEST_SCENARIOS if s in per]
+    if not scenarios:
+        return False
+    controllers = list(dict.fromkeys(c for s in scenarios for c in per[s]))
+    fig, ax = plt.subplots(figsize=(10, 4.4))
+    width = 0.8 / max(1, len(controllers))
+    x = np.arange(len(scenarios))
+    for k, ctrl in enumerate(controllers):
+        cells = [per[s].get(ctrl, {}).get("score") for s in scenarios]
+        mean = np.array([c["mean"] if c and c["mean"] is not None else np.nan for c in cells])
+        low = np.array([c["low"] if c and c["low"] is not None else np.nan for c in cells])
+        high = np.array([c["high"] if c and c["high"] is not None else np.nan for c in cells])
+        ax.bar(x + (k - (len(controllers) - 1) / 2) * width, mean, width, label=ctrl,
+               yerr=[mean - low, high - mean], capsize=2, error_kw={"lw": 0.8})  # fmt: skip
+    ax.set_xticks(x, scenarios)
+    ax.set_ylabel("mean score (0 = fixed gain, 1 = ideal)")
+    ax.set_title("Benchmark score per test scenario (95 % bootstrap intervals)")
+    ax.grid(alpha=0.3, axis="y")
+    ax.legend(fontsize=7, ncol=4, loc="upper center", bbox_to_anchor=(0.5, -0.1), frameon=False)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return True

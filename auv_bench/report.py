@@ -1,0 +1,411 @@
+"""From the rows of a run to the score, the statistics, the tables and the summary.
+
+* **Score.** Each row gets ``score`` (:func:`auv_bench.protocol.normalised_score`) from the
+  fixed-gain row of the same (scenario, episode seed): of this run, or of the committed
+  reference rows when only a user's controller was run.
+* **Statistics** (:mod:`auv_bench.stats`). Per scenario and controller, every metric's mean with
+  a 95 % two-level bootstrap interval over training seeds and episodes; over the test scenarios,
+  the IQM and the mean of the score with a stratified bootstrap (runs are training seeds, the
+  same agent in every scenario); the probability that each RL agent improves on each MRAC; the
+  performance profile. The reproduction rows (the exact paper schedules, deterministic) are
+  reported apart and never enter an interval.
+* **Failures are counted where they happen:** terminated episodes "k/n" per cell, and the
+  buoyancy-event recovery as "recovered k/n" next to the mean time of those that did.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from collections import defaultdict
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from auv_bench import stats
+from auv_bench.controllers import RL_AGENTS, SCORE_REFERENCE
+from auv_bench.protocol import (
+    FIN_RATE_LIMIT_DPS,
+    REPRODUCTION_SCENARIOS,
+    SUITE,
+    TEST_SCENARIOS,
+    normalised_score,
+    reward_upper_bound_per_step,
+)
+
+__all__ = [
+    "add_scores",
+    "read_rows",
+    "summarise",
+    "write_csv",
+    "write_tables",
+    "TABLE_METRICS",
+]
+
+#: the columns of metrics.csv that identify a run; every other column is a metric
+KEY_COLUMNS = ("scenario", "controller", "seed", "training_seed")
+
+#: (metric, label, unit, digits, higher is better): every metric of the tables, in order
+TABLE_METRICS: tuple[tuple[str, str, str, int, bool], ...] = (
+    ("score", "score", "0 = fixed gain, 1 = ideal", 3, True),
+    ("episode_return", "env return", "", 0, True),
+    ("mean_error_norm_ref", "‖e‖ vs ref. model", "rad, rad/s", 4, False),
+    ("mean_error_norm_cmd", "‖attitude − command‖", "°", 2, False),
+    ("rms_roll_deg", "RMS roll error", "°", 2, False),
+    ("rms_pitch_deg", "RMS pitch error", "°", 2, False),
+    ("rms_yaw_deg", "RMS yaw error", "°", 2, False),
+    ("overshoot_pitch_pct", "pitch overshoot", "%", 1, False),
+    ("overshoot_yaw_pct", "yaw overshoot", "%", 1, False),
+    ("settling_pitch_s", "pitch settling (5 %)", "s", 1, False),
+    ("settling_yaw_s", "yaw settling (5 %)", "s", 1, False),
+    ("event_peak_pitch_dev_deg", "event peak pitch dev.", "°", 2, False),
+    ("event_recovery_s", "event recovery", "s", 1, False),
+    ("rms_fin_deg", "RMS fin", "°", 2, False),
+    ("mean_fin_rate_dps", "fin rate", "°/s", 1, False),
+    ("saturated_fraction", "saturated", "fraction", 3, False),
+    ("mean_function_error", "‖f̂ − f‖", "rad", 4, False),
+    ("compute_us_per_step", "compute per step", "µs", 0, False),
+)
+
+
+# ------------------------------------------------------------------ rows
+def read_rows(path: str | Path) -> list[dict[str, Any]]:
+    """Rows of a metrics.csv, numbers as floats (``training_seed`` as int or "")."""
+    rows = []
+    with open(path, newline="", encoding="utf-8") as handle:
+        for raw in csv.DictReader(handle):
+            row: dict[str, Any] = {}
+            for key, value in raw.items():
+                if key in ("scenario", "controller"):
+                    row[key] = value
+                elif key in ("seed", "training_seed"):
+                    row[key] = int(value) if value not in ("", None) else ""
+                else:
+                    row[key] = float(value) if value not in ("", None) else float("nan")
+            rows.append(row)
+    return rows
+
+
+def write_csv(rows: Sequence[dict[str, Any]], path: str | Path) -> None:
+    """One row per episode run, in the order given."""
+    fields = list(rows[0])
+    for row in rows:
+        fields += [k for k in row if k not in fields]
+    with open(path, "w", newline="", encoding="utf-8") as handle:
+        writer = csv.DictWriter(handle, fieldnames=fields)
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+def add_scores(rows: list[dict[str, Any]], references: Iterable[dict[str, Any]] = ()) -> None:
+    """Set every row's ``reference_return`` and ``score`` in place, from the fixed-gain row of
+    the same (scenario, seed) among ``rows`` or else ``references``.
+
+    :raises ValueError: a row whose episode has no fixed-gain return anywhere
+    """
+    ref: dict[tuple[str, int], float] = {}
+    for row in (*references, *rows):
+        if row["controller"] == SCORE_REFERENCE:
+            ref[(row["scenario"], int(row["seed"]))] = float(row["episode_return"])
+    upper = reward_upper_bound_per_step()
+    for row in rows:
+        key = (row["scenario"], int(row["seed"]))
+        if key not in ref:
+            raise ValueError(
+                f"no {SCORE_REFERENCE} return for scenario {key[0]!r}, seed {key[1]}: run "
+                f"{SCORE_REFERENCE!r} too, or add rows to the reference results it can read"
+            )
+        row["reference_return"] = ref[key]
+        row["score"] = normalised_score(
+            float(row["episode_return"]), ref[key], int(row["full_steps"]), upper
+        )
+
+
+def _matrix(rows: list[dict[str, Any]], metric: str) -> np.ndarray:
+    """(runs, episodes) of ``metric``: runs = training seeds in order, episodes = seeds."""
+    runs = sorted({r["training_seed"] for r in rows}, key=lambda s: (s == "", s))
+    seeds = sorted({int(r["seed"]) for r in rows})
+    index = {(r["training_seed"], int(r["seed"])): float(r[metric]) for r in rows}
+    return np.array([[index.get((run, s), np.nan) for s in seeds] for run in runs])
+
+
+def _groups(rows: Iterable[dict[str, Any]]) -> dict[str, dict[str, list[dict[str, Any]]]]:
+    out: dict[str, dict[str, list[dict[str, Any]]]] = defaultdict(lambda: defaultdict(list))
+    for row in rows:
+        out[row["scenario"]][row["controller"]].append(row)
+    return out
+
+
+def _cell(rows: list[dict[str, Any]], metric: str, n_boot: int) -> dict[str, Any]:
+    """A metric's mean and 95 % interval over the finite episodes of a group (an episode with a
+    NaN metric, e.g. no command step or no event, is left out and counted)."""
+    x = _matrix(rows, metric)
+    finite = np.isfinite(x)
+    n_total = int(x.size)
+    n_finite = int(finite.sum())
+    if n_finite == 0:
+        return {"mean": None, "low": None, "high": None, "n": 0, "n_total": n_total}
+    if n_finite < n_total:
+        # keep the episodes that are finite in every run (pairing), else pool per run
+        cols = finite.all(axis=0)
+        x = x[:, cols] if cols.any() else x[:, finite.any(axis=0)]
+        x = np.where(np.isfinite(x), x, np.nanmean(x))
+    if x.size == 1 or n_boot == 0:
+        m = float(np.mean(x))
+        return {"mean": m, "low": m, "high": m, "n": n_finite, "n_total": n_total}
+    out = stats.mean_interval(x, n_boot=n_boot, seed=0)
+    return {
+        "mean": out["mean"],
+        "low": out["low"],
+        "high": out["high"],
+        "n": n_finite,
+        "n_total": n_total,
+    }
+
+
+def summarise(rows: list[dict[str, Any]], n_boot: int = 2000) -> dict[str, Any]:
+    """Everything the tables show, JSON-ready: per (scenario, controller) every metric's
+    interval, the failure counts, and over the test scenarios the aggregate score, the
+    probabilities of improvement and the performance profile."""
+    groups = _groups(rows)
+    per: dict[str, dict[str, Any]] = {}
+    for scen in _ordered(groups):
+        per[scen] = {}
+        for ctrl, group in groups[scen].items():
+            reproduction = SUITE[scen].reproduction if scen in SUITE else False
+            boot = 0 if reproduction else n_boot
+            entry: dict[str, Any] = {
+                metric: _cell(group, metric, boot) for metric, *_ in TABLE_METRICS
+            }
+            runs = sorted({r["training_seed"] for r in group}, key=lambda s: (s == "", s))
+            entry["runs"] = [r for r in runs if r != ""]
+            entry["episodes"] = len({int(r["seed"]) for r in group})
+            entry["terminated"] = int(sum(r["terminated"] > 0 for r in group))
+            with_event = [r for r in group if math.isfinite(r["event_peak_pitch_dev_deg"])]
+            entry["events"] = len(with_event)
+            entry["recovered"] = int(sum(math.isfinite(r["event_recovery_s"]) for r in with_event))
+            per[scen][ctrl] = entry
+    return {
+        "per_scenario": per,
+        "aggregate": _aggregate(groups, n_boot),
+        "improvement": _improvement(groups, n_boot),
+        "profile": _profile(groups, n_boot),
+    }
+
+
+def _ordered(groups: dict[str, Any]) -> list[str]:
+    known = [s for s in SUITE if s in groups]
+    return known + sorted(s for s in groups if s not in SUITE)
+
+
+def _score_sets(groups: dict[str, Any]) -> dict[str, dict[str, np.ndarray]]:
+    """controller -> {test scenario: (runs, episodes) scores}, for the controllers that ran
+    every test scenario present."""
+    scenarios = [s for s in TEST_SCENARIOS if s in groups]
+    controllers = [c for c in _controllers(groups) if all(c in groups[s] for s in scenarios)]
+    return {c: {s: _matrix(groups[s][c], "score") for s in scenarios} for c in controllers}
+
+
+def _controllers(groups: dict[str, Any]) -> list[str]:
+    seen: dict[str, None] = {}
+    for scen in _ordered(groups):
+        for ctrl in groups[scen]:
+            seen.setdefault(ctrl)
+    return list(seen)
+
+
+def _aggregate(groups: dict[str, Any], n_boot: int) -> dict[str, Any]:
+    out = {}
+    for ctrl, scores in _score_sets(groups).items():
+        if not scores:
+            continue
+        out[ctrl] = {
+            st: stats.aggregate_interval(scores, statistic=st, n_boot=n_boot, seed=0)
+            for st in ("iqm", "mean")
+        }
+    return out
+
+
+def _improvement(groups: dict[str, Any], n_boot: int) -> dict[str, dict[str, Any]]:
+    """P(X > Y) of each RL agent X over each model-based controller Y (and of each other
+    controller over the others when no RL agent ran)."""
+    sets = _score_sets(groups)
+    learned = [c for c in sets if c in RL_AGENTS or c not in _MODEL_BASED_NAMES]
+    model = [c for c in sets if c in _MODEL_BASED_NAMES]
+    out: dict[str, dict[str, Any]] = {}
+    for x in learned:
+        for y in model:
+            out.setdefault(x, {})[y] = stats.probability_of_improvement(
+                sets[x], sets[y], n_boot=n_boot, seed=0
+            )
+    return out
+
+
+_MODEL_BASED_NAMES = (
+    "rkhs-mrac (paper)",
+    "rkhs-mrac (defaults)",
+    "rkhs-mrac (tuned)",
+    "classic-mrac",
+    "fixed-gain",
+)
+
+#: thresholds of the performance profile
+PROFILE_TAUS = tuple(np.round(np.linspace(-0.5, 1.0, 61), 3).tolist())
+
+
+def _profile(groups: dict[str, Any], n_boot: int) -> dict[str, Any]:
+    return {
+        ctrl: stats.performance_profile(scores, list(PROFILE_TAUS), n_boot=n_boot, seed=0)
+        for ctrl, scores in _score_sets(groups).items()
+    }
+
+
+# ------------------------------------------------------------------ tables
+def _fmt(value: float | None, digits: int) -> str:
+    if value is None or not math.isfinite(value):
+        return "–"
+    return f"{value:.{digits}f}"
+
+
+def _fmt_cell(cell: dict[str, Any], digits: int, interval: bool) -> str:
+    if cell["mean"] is None:
+        return "–"
+    text = _fmt(cell["mean"], digits)
+    if interval and cell["low"] != cell["high"]:
+        text += f" [{_fmt(cell['low'], digits)}, {_fmt(cell['high'], digits)}]"
+    if 0 < cell["n"] < cell["n_total"]:
+        text += f" ({cell['n']}/{cell['n_total']})"
+    return text
+
+
+def _label(ctrl: str, entry: dict[str, Any]) -> str:
+    n = len(entry.get("runs", []))
+    return f"{ctrl} ({n} seeds)" if n > 1 else ctrl
+
+
+def scenario_table(scen: str, ctrls: dict[str, Any], interval: bool = True) -> list[str]:
+    """One scenario: metrics as rows, controllers as columns (every metric, every failure)."""
+    names = list(ctrls)
+    lines = [
+        "| metric | " + " | ".join(_label(c, ctrls[c]) for c in names) + " |",
+        "|---" * (len(names) + 1) + "|",
+    ]
+    for metric, label, unit, digits, higher in TABLE_METRICS:
+        means = {c: ctrls[c][metric]["mean"] for c in names if ctrls[c][metric]["mean"] is not None}
+        best = None
+        if means and metric != "compute_us_per_step":
+            best = (max if higher else min)(means, key=means.get)
+        cells = []
+        for c in names:
+            text = _fmt_cell(ctrls[c][metric], digits, interval)
+            cells.append(f"**{text}**" if c == best and len(means) > 1 else text)
+        head = f"{label} ({unit})" if unit else label
+        lines.append(f"| {head} | " + " | ".join(cells) + " |")
+    lines.append(
+        "| terminated | "
+        + " | ".join(f"{ctrls[c]['terminated']}/{_n_runs(ctrls[c])}" for c in names)
+        + " |"
+    )
+    if any(ctrls[c]["events"] for c in names):
+        lines.append(
+            "| recovered from the event | "
+            + " | ".join(f"{ctrls[c]['recovered']}/{ctrls[c]['events']}" for c in names)
+            + " |"
+        )
+    return lines + [""]
+
+
+def _n_runs(entry: dict[str, Any]) -> int:
+    return max(1, len(entry["runs"])) * entry["episodes"]
+
+
+def aggregate_table(summary: dict[str, Any]) -> list[str]:
+    agg = summary["aggregate"]
+    lines = [
+        "| controller | IQM score [95 % CI] | mean score [95 % CI] | runs × scenarios |",
+        "|---|---|---|---|",
+    ]
+    order = sorted(agg, key=lambda c: -agg[c]["iqm"]["estimate"])
+    for ctrl in order:
+        iqm, mean = agg[ctrl]["iqm"], agg[ctrl]["mean"]
+        lines.append(
+            f"| {ctrl} | {iqm['estimate']:.3f} [{iqm['low']:.3f}, {iqm['high']:.3f}] | "
+            f"{mean['estimate']:.3f} [{mean['low']:.3f}, {mean['high']:.3f}] | "
+            f"{iqm['n_runs']} × {iqm['n_tasks']} |"
+        )
+    return lines + [""]
+
+
+def improvement_table(summary: dict[str, Any]) -> list[str]:
+    imp = summary["improvement"]
+    if not imp:
+        return []
+    others = list(next(iter(imp.values())))
+    lines = [
+        "| P(row > column) [95 % CI] | " + " | ".join(others) + " |",
+        "|---" * (len(others) + 1) + "|",
+    ]
+    for x, row in imp.items():
+        cells = [f"{row[y]['estimate']:.2f} [{row[y]['low']:.2f}, {row[y]['high']:.2f}]" for y in others]
+        lines.append(f"| {x} | " + " | ".join(cells) + " |")
+    return lines + [""]
+
+
+def write_tables(summary: dict[str, Any], path: str | Path, preamble: Sequence[str] = ()) -> str:
+    """The markdown report of a run (and return it): the aggregate, the probabilities of
+    improvement, then one table per scenario with every metric, the reproduction rows last."""
+    per = summary["per_scenario"]
+    lines = list(preamble)
+    if summary["aggregate"]:
+        lines += [
+            "**All test scenarios** (the benchmark score: 0 = fixed gain on the same episode, "
+            "1 = the reward's upper bound; interquartile mean and mean over runs × scenarios "
+            "with 95 % stratified bootstrap intervals; a run is a training seed)",
+            "",
+        ]
+        lines += aggregate_table(summary)
+    imp = improvement_table(summary)
+    if imp:
+        lines += [
+            "**Probability of improvement** (the chance that the row scores higher than the "
+            "column on a test episode drawn at random, training seeds drawn at random; "
+            "averaged over the test scenarios)",
+            "",
+            *imp,
+        ]
+    for scen, ctrls in per.items():
+        desc = SUITE[scen].description if scen in SUITE else ""
+        n = max(e["episodes"] for e in ctrls.values())
+        if scen in REPRODUCTION_SCENARIOS:
+            head = f"**{scen}** ({desc}; one deterministic episode, no interval)"
+        else:
+            head = f"**{scen}** ({desc}; {n} episodes, mean [95 % CI])"
+        lines += [head, ""]
+        lines += scenario_table(scen, ctrls, interval=scen not in REPRODUCTION_SCENARIOS)
+    text = "\n".join(lines)
+    Path(path).write_text(text, encoding="utf-8")
+    return text
+
+
+def protocol_note() -> list[str]:
+    """What every table was run under, in two sentences."""
+    return [
+        f"Every controller ran with the same actuator: fins within ±20° and a servo rate limit of "
+        f"{FIN_RATE_LIMIT_DPS:g} °/s per fin (`fin_rate_limit_dps`), the same raw observations, "
+        "noise and episodes. Intervals: 95 % bootstrap over training seeds and episodes "
+        "(`auv_bench.stats`); a cell's (k/n) counts the episodes where the metric exists.",
+        "",
+    ]
+
+
+def write_summary(summary: dict[str, Any], path: str | Path, **extra: Any) -> None:
+    Path(path).write_text(json.dumps({**summary, **extra}, indent=1, default=_json), "utf-8")
+
+
+def _json(value: Any) -> Any:
+    if isinstance(value, np.generic):
+        return value.item()
+    raise TypeError(f"not JSON-serialisable: {value!r}")
