@@ -1,0 +1,1 @@
+"""Benchmark protocol: adaptive controllers against RL agents on the AUV attitude task."""
