@@ -131,6 +131,8 @@ def run_episodes(
         policy = controller.build(design, run)
     finally:
         design.close()
+    if hasattr(policy, "batch_matmul"):  # an MRAC: the whole batch's u(z) in one matrix product
+        policy.batch_matmul = True
     estimates_f = getattr(policy, "basis", None) is not None and hasattr(policy, "kernel_input")
     env = AUVAttitudeVectorEnv(n, **scenario.env_kwargs_with_servo())
     try:

@@ -549,6 +549,21 @@ class KernelBasis(BasisFunctions):
         kx = self.kernel_vector(x)
         return kx, np.dot(self._inverse, kx)
 
+    def kernel_vectors_and_cardinals(
+        self, points: ArrayLike, cardinals: bool = True
+    ) -> tuple[FloatArray, FloatArray]:
+        """(k(x_m), u(x_m)) for a batch of points as rows: one kernel matrix and one matrix
+        product (rounding-level differences from :meth:`kernel_vector_and_cardinal`).
+
+        :param points: points (M, d).
+        :param cardinals: compute u (else the second array has shape (M, 0)).
+        :return: shapes (M, N) and (M, N) (or (M, 0)).
+        """
+        k = self.kernel_matrix(points)
+        if not cardinals:
+            return k, np.empty((k.shape[0], 0))
+        return k, k @ self._inverse  # rows (Ks^{-1} k_m)^T: the inverse is symmetric
+
     def kernel_matrix(self, points: ArrayLike) -> FloatArray:
         """[k(x_m, xi_i)]_{m i} for many points (``kernel.scalar(points, centers)``).
 

@@ -365,6 +365,21 @@ class MRACPolicy:
             return (action if np.ndim(observation) == 1 else action[None]), new
         return step.batch(obs, st)
 
+    @property
+    def batch_matmul(self) -> bool:
+        """Whether a batch of n envs gets k(z) and u(z) from one kernel matrix and one matrix
+        product (False, the default: n matrix-vector products, bit for bit n single-env steps).
+        True is several times faster for large N and n (the benchmark sets it); the results
+        then differ from the single-env steps at the rounding level. Single-env steps are
+        unaffected. Only the dense basis has the batched form."""
+        return self._step.batch_matmul
+
+    @batch_matmul.setter
+    def batch_matmul(self, value: bool) -> None:
+        if not isinstance(value, bool | np.bool_):
+            raise ValueError(f"batch_matmul must be True or False, got {value!r}")
+        self._step.batch_matmul = bool(value)
+
     def tracking_error(self, state: MRACState, observation: ArrayLike) -> Array:
         """e = x - x_r (9) for observations taken after the step that produced ``state``.
 

@@ -87,6 +87,10 @@ class LawStep:
         self.kernel_vector_and_cardinal = (
             None if basis is None else basis.kernel_vector_and_cardinal
         )
+        # batches: k(z) and u(z) of all envs at once (one kernel matrix and one matrix product),
+        # when the basis offers it and ``batch_matmul`` is set (see :meth:`batch`)
+        self.kernel_vectors_and_cardinals = getattr(basis, "kernel_vectors_and_cardinals", None)
+        self.batch_matmul = False
         self.adapt_coefficients = bool(adapt_coefficients)
         self.adapt_gains = bool(adapt_gains)
         # empty stand-ins for unused arguments and outputs (nothing is ever written to them)
@@ -203,6 +207,12 @@ class LawStep:
     def batch(self, obs: Array, st: MRACState) -> tuple[np.ndarray, MRACState]:
         """Step for a batch of n envs: the compiled law of :meth:`one`, env after env.
 
+        With ``batch_matmul`` (``MRACPolicy.batch_matmul``) and a basis that offers
+        ``kernel_vectors_and_cardinals``, k(z) and u(z) of the whole batch come from one kernel
+        matrix and one (n, N) x (N, N) matrix product instead of n matrix-vector products: the
+        same law, several times faster for large N and n, but not bit for bit the n single-env
+        steps (BLAS sums a matrix product in another order; rounding-level differences).
+
         k(z) (and u(z) for envs outside the dead zone whose coefficients adapt) come from the
         basis for each env, as in the single-env step; then one compiled call steps every env
         (``law.step_batch``). A new parameter array is made only if some env updated it (the
@@ -220,7 +230,10 @@ class LawStep:
         any_outside = bool(np.any(outside == _OUTSIDE_DEAD_ZONE))
         adapt_coef = self.adapt_coefficients
         n_centres = self.n_centres
-        if self.has_kernel:
+        if self.has_kernel and self.batch_matmul and self.kernel_vectors_and_cardinals:
+            need_card = outside == _OUTSIDE_DEAD_ZONE if adapt_coef else np.zeros(n, bool)
+            kvecs, cards = self.kernel_vectors_and_cardinals(z, bool(need_card.any()))
+        elif self.has_kernel:
             kvecs = np.empty((n, n_centres))
             need_card = outside == _OUTSIDE_DEAD_ZONE if adapt_coef else np.zeros(n, bool)
             cards = np.empty((n, n_centres if need_card.any() else 0))

@@ -1,0 +1,227 @@
+"""The benchmark protocol (auv_bench): seed ranges, suite, score, runner and bring-your-own."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import auv_env  # noqa: F401
+from auv_bench import protocol
+from auv_bench.controllers import ControllerSpec, from_factory, load_factory, reference_specs
+from auv_bench.protocol import (
+    SEED_RANGES,
+    SUITE,
+    TEST_SCENARIOS,
+    TUNING_EPISODES,
+    normalised_score,
+    require_purpose,
+)
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+# ------------------------------------------------------------------ seed ranges
+def test_seed_ranges_are_disjoint_and_the_check_catches_an_overlap():
+    spans = sorted(SEED_RANGES.values())
+    for (a0, a1), (b0, b1) in zip(spans, spans[1:], strict=False):
+        assert a0 < a1 <= b0 < b1
+    with pytest.raises(ValueError, match="overlap"):
+        protocol._check_disjoint({"a": (0, 10), "b": (5, 20)})
+
+
+def test_every_declared_episode_lies_in_its_purpose():
+    for scen in SUITE.values():
+        seeds = protocol.episode_seeds(scen)
+        assert all(protocol.purpose_of(s) == "test" for s in seeds)
+        assert len(seeds) == scen.episodes
+    for _, seeds, _ in TUNING_EPISODES.entries:
+        assert all(protocol.purpose_of(s) == "tuning" for s in seeds)
+
+
+def test_a_search_or_selection_refuses_test_seeds():
+    test_seed = SEED_RANGES["test"][0]
+    with pytest.raises(ValueError, match=rf"seed {test_seed} is not a tuning seed.*'test'"):
+        require_purpose([30_000, test_seed], "tuning", "search episodes")
+    with pytest.raises(ValueError, match="not an integer"):
+        require_purpose([True], "tuning")
+    with pytest.raises(ValueError, match="purpose"):
+        require_purpose([1], "testing")
+    with pytest.raises(ValueError, match="is not a tuning seed"):
+        protocol.TuningEpisodes(entries=(("random", (SEED_RANGES["test"][0],), {}),))
+
+
+def test_suite_replicates_every_test_scenario_and_keeps_the_paper_rows_apart():
+    assert set(protocol.REPRODUCTION_SCENARIOS) == {"paper-exp1", "paper-exp2"}
+    for name in TEST_SCENARIOS:
+        assert SUITE[name].episodes >= (50 if name == "random" else 20), name
+    for name in protocol.REPRODUCTION_SCENARIOS:
+        assert SUITE[name].episodes == 1
+
+
+# ------------------------------------------------------------------ score
+def test_score_is_zero_at_the_reference_and_one_at_the_upper_bound():
+    upper = protocol.reward_upper_bound_per_step()
+    assert upper == pytest.approx(1.0)
+    assert normalised_score(500.0, 500.0, 2000) == 0.0
+    assert normalised_score(2000.0, 500.0, 2000) == 1.0
+    assert normalised_score(1250.0, 500.0, 2000) == pytest.approx(0.5)
+    assert normalised_score(-100.0, 500.0, 2000) < 0
+    with pytest.raises(ValueError, match="episode_return"):
+        normalised_score(float("nan"), 500.0, 2000)
+    with pytest.raises(ValueError, match="upper bound"):
+        normalised_score(10.0, 2000.0, 2000)
+
+
+def test_add_scores_needs_a_fixed_gain_row_of_the_same_episode():
+    from auv_bench.report import add_scores
+
+    rows = [{"scenario": "random", "controller": "mine", "seed": 7, "episode_return": 1.0,
+             "full_steps": 2000}]  # fmt: skip
+    with pytest.raises(ValueError, match="no fixed-gain return for scenario 'random', seed 7"):
+        add_scores(rows)
+    ref = [{"scenario": "random", "controller": "fixed-gain", "seed": 7, "episode_return": 0.0}]
+    add_scores(rows, ref)
+    assert rows[0]["score"] == pytest.approx(1.0 / 2000.0)
+
+
+# ------------------------------------------------------------------ runner
+def test_batched_runner_gives_the_single_env_episodes():
+    """The runner steps a scenario's episodes as one batch; each row equals the single env's
+    run of that episode through auv_env.evaluation.run_episode (the same metrics)."""
+    from auv_bench.runner import reference_matrices, run_episodes
+    from auv_env.evaluation import episode_metrics, run_episode
+
+    spec = reference_specs(["classic-mrac"])[0]
+    seeds = [SEED_RANGES["test"][0], SEED_RANGES["test"][0] + 1]
+    options = {"duration_s": 30.0}
+    rows, _ = run_episodes(spec, None, "random", seeds, options)
+    env = gym.make("AUVAttitude-v0", **SUITE["random"].env_kwargs_with_servo())
+    policy = spec.build(env, None)
+    for row, seed in zip(rows, seeds, strict=True):
+        single = episode_metrics(run_episode(env, policy, seed, options), *reference_matrices())
+        for key, value in single.items():
+            if key == "compute_us_per_step":
+                continue
+            assert row[key] == value or (math.isnan(row[key]) and math.isnan(value)), key
+    assert rows[0]["episode_return"] != rows[1]["episode_return"]
+
+
+def test_a_terminated_episode_is_kept_and_counted():
+    """A controller that drives the vehicle out of its envelope: the episode ends, its row says
+    terminated, and its score is measured against the whole episode."""
+    from auv_bench.report import add_scores
+    from auv_bench.runner import run_episodes
+
+    class FullDive:
+        def predict(self, obs, state=None, episode_start=None, deterministic=True):
+            action = np.zeros((np.atleast_2d(obs).shape[0], 3), np.float32)
+            action[:, 1] = -1.0  # elevator at its limit: the pitch leaves the envelope
+            action[:, 0] = 1.0
+            return action, state
+
+    seeds = [SEED_RANGES["test"][0]]
+    rows, _ = run_episodes(ControllerSpec("dive", lambda env, run: FullDive()), None, "random",
+                           seeds, {"duration_s": 200.0})  # fmt: skip
+    fixed, _ = run_episodes(reference_specs(["fixed-gain"])[0], None, "random", seeds,
+                            {"duration_s": 200.0})  # fmt: skip
+    assert rows[0]["terminated"] == 1.0 and rows[0]["steps"] < rows[0]["full_steps"] == 2000
+    add_scores(rows, fixed)
+    assert rows[0]["score"] < 0
+
+
+# ------------------------------------------------------------------ bring your own controller
+class _Hold:
+    """A user's controller defined here: the ideal fixed gains (the score's own 0)."""
+
+    def __init__(self, env):
+        import controllers
+
+        self.inner = controllers.FixedGain.from_env(env)
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        return self.inner.predict(obs, state, episode_start, deterministic)
+
+
+def _reference_available(quick: bool) -> bool:
+    from auv_bench.api import reference_dir
+
+    return (reference_dir(quick) / "metrics.csv").is_file()
+
+
+@pytest.mark.slow
+def test_a_users_controller_runs_beside_the_committed_reference_rows():
+    from auv_bench import evaluate
+
+    if not _reference_available(quick=True):
+        pytest.skip("no committed quick reference")
+    result = evaluate(_Hold, name="my-fixed-gain", quick=True, scenarios=["random"],
+                      progress=False, n_boot=200)  # fmt: skip
+    mine = [r for r in result.rows if r["controller"] == "my-fixed-gain"]
+    assert len(mine) == SUITE["random"].quick_episodes
+    # the same controller as the reference's 0: it reproduces the committed returns
+    for row in mine:
+        assert row["score"] == pytest.approx(0.0, abs=1e-6)
+    names = {r["controller"] for r in result.rows}
+    assert {"fixed-gain", "rkhs-mrac (defaults)", "ppo"} <= names  # read, not re-run
+    assert "my-fixed-gain" in result.summary["per_scenario"]["random"]
+
+
+def test_factories_are_loaded_and_checked():
+    spec = from_factory("examples.pd_controller:make_policy", name="pd")
+    assert spec.name == "pd" and spec.runs == (None,)
+    env = gym.make("AUVAttitude-v0")
+    action, _ = spec.build(env, None).predict(np.zeros((2, 18), np.float32))
+    assert action.shape == (2, 3)
+    for bad, match in (("nocolon", "MODULE:FACTORY"), ("no_such_module_x:f", "cannot import"),
+                       ("examples.pd_controller:nope", "no attribute")):  # fmt: skip
+        with pytest.raises(ValueError, match=match):
+            load_factory(bad)
+    with pytest.raises(ValueError, match="reference controller"):
+        from_factory(_Hold, name="fixed-gain")
+    with pytest.raises(TypeError, match="no predict"):
+        from_factory(lambda env: object()).build(env, None)
+    with pytest.raises(ValueError, match="factory\\(env, run\\)"):
+        from_factory(_Hold, runs=[0, 1])
+
+
+@pytest.mark.slow
+def test_auv_bench_command_with_a_policy_from_the_current_folder(tmp_path):
+    if not _reference_available(quick=True):
+        pytest.skip("no committed quick reference")
+    (tmp_path / "my_ctrl.py").write_text((ROOT / "examples" / "pd_controller.py").read_text())
+    proc = subprocess.run(
+        [sys.executable, "-m", "auv_bench", "--quick", "--policy", "pd=my_ctrl:make_policy",
+         "--scenarios", "random", "paper-exp1", "--out", "out", "--no-progress", "--n-boot", "200"],
+        cwd=tmp_path, capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert "| pd |" in proc.stdout
+    table = (tmp_path / "out" / "table.md").read_text()
+    assert "| metric | " in table and "pd" in table and "ppo (3 seeds)" in table
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["run"]["controllers_run"] == ["pd"]
+
+
+# ------------------------------------------------------------------ the committed results
+def test_committed_results_replicate_every_test_scenario():
+    from auv_bench.api import reference_dir
+    from auv_bench.report import read_rows
+
+    path = reference_dir() / "metrics.csv"
+    if not path.is_file():
+        pytest.skip("no committed reference results")
+    rows = read_rows(path)
+    for scen in TEST_SCENARIOS:
+        for ctrl in {r["controller"] for r in rows}:
+            mine = [r for r in rows if r["scenario"] == scen and r["controller"] == ctrl]
+            runs = {r["training_seed"] for r in mine}
+            assert len(mine) == SUITE[scen].episodes * len(runs), (scen, ctrl)
+            returns = [r["episode_return"] for r in mine if r["training_seed"] == min(runs)]
+            assert len(set(returns)) == len(returns), (scen, ctrl)  # episodes differ
