@@ -39,7 +39,9 @@ The two-level bootstrap
 Both the training seeds and the test episodes are random samples: another set of seeds would
 give other agents, another set of episode seeds other initial conditions and disturbances. An
 interval that resamples only runs (rliable) ignores the second source, one that resamples only
-episodes ignores the first. Each bootstrap replicate therefore draws, with replacement,
+episodes ignores the first. (rliable's stratified bootstrap also resamples the runs of each
+task independently, as if a seed's results on different tasks were unrelated.) Each bootstrap
+replicate therefore draws, with replacement,
 
 1. ``n_runs`` run indices, once for all tasks (run ``i`` is the same agent on every task, so a
    good seed stays good on every task of a replicate);
@@ -54,7 +56,11 @@ bootstrap for crossed random effects, Owen, Ann. Appl. Stat. 1(2), 2007); resamp
 independently within each run would average it out over the runs and give too narrow an
 interval. The pigeonhole bootstrap is slightly conservative for the run-by-episode
 interaction; with few runs the percentile interval still under-covers, as any bootstrap of a
-handful of values does (about 3 runs: expect clearly less than the nominal coverage).
+handful of values does. In simulations of ``mean_interval`` (run effect, shared episode effect
+and noise, all normal) the 95 % interval covered the mean 93-97 % of the time with 8-30 runs
+or 1 run and 20-50 episodes, but with a dominant run effect (sd 1 against episode sd 0.3 and
+noise sd 1, 30 episodes) only about 79 % with 3 runs, 87 % with 5 and 92 % with 10: report
+the number of runs with every interval.
 
 With ``n_runs = 1`` step 1 is trivial and the bootstrap reduces to an episode bootstrap; the
 interval then describes that one trained agent (or a controller without training seeds) over
@@ -66,7 +72,8 @@ always computed on the original data. ``performance_profile``'s band is pointwis
 
 The resampling is vectorised: a replicate is a vector of resampling counts per run and per
 episode, and each statistic that is linear in the scores (means, fractions, the paired
-comparison) is a weighted sum computed for all replicates at once.
+comparison) is a weighted sum computed for all replicates at once; the IQM is taken per
+replicate on the rebuilt run-by-task matrix (``trim_mean`` along an axis).
 """
 
 from __future__ import annotations
@@ -190,7 +197,7 @@ def _percentile(stats: np.ndarray, confidence: float) -> tuple[np.ndarray, np.nd
 
 def _run_means_boot(x: np.ndarray, episode_counts: np.ndarray) -> np.ndarray:
     """Mean over the resampled episodes of every original run: ``(n_boot, n_runs)``."""
-    return episode_counts @ x.T / x.shape[1]
+    return (x @ episode_counts.T).T / x.shape[1]
 
 
 # --------------------------------------------------------------------------- estimators
@@ -353,8 +360,8 @@ def probability_of_improvement(
         n_episodes = a.shape[1]
         point[m] = wins.mean()
         we = _counts(_indices(rng, n_episodes, n_boot), n_episodes)
-        per_pair = we @ wins.reshape(nx * ny, n_episodes).T  # (n_boot, nx * ny)
-        per_pair = per_pair.reshape(n_boot, nx, ny)
+        # resampled-episode win counts of every (X run, Y run) pair: (n_boot, nx, ny)
+        per_pair = (wins.reshape(nx * ny, n_episodes) @ we.T).T.reshape(n_boot, nx, ny)
         boot += np.einsum("bi,bij,bj->b", wx, per_pair, wy) / (nx * ny * n_episodes)
     boot /= len(tasks)
     low, high = _percentile(boot, confidence)
@@ -394,11 +401,9 @@ def performance_profile(
         above = (a[:, :, None] > taus).astype(float)  # (n_runs, n_episodes, n_taus)
         point += above.mean(axis=(0, 1))
         we = _counts(_indices(rng, n_episodes, n_boot), n_episodes)
-        # resampled-episode counts above each tau, per original run: (n_boot, n_runs, n_taus)
-        per_run = (we @ above.transpose(1, 0, 2).reshape(n_episodes, -1)).reshape(
-            n_boot, n_runs, taus.size
-        )
-        boot += np.einsum("br,brt->bt", wr, per_run) / (n_runs * n_episodes)
+        # weight of each (run, episode) score in each replicate: (n_boot, n_runs * n_episodes)
+        weights = (wr[:, :, None] * we[:, None, :]).reshape(n_boot, -1)
+        boot += weights @ above.reshape(-1, taus.size) / (n_runs * n_episodes)
     point /= len(tasks)
     boot /= len(tasks)
     low, high = _percentile(boot, confidence)
