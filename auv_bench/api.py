@@ -248,6 +248,13 @@ def _parse(argv: Sequence[str] | None) -> argparse.Namespace:
         action="store_true",
         help="also write metrics.csv and summary.json as the package's reference results",
     )
+    p.add_argument(
+        "--readme",
+        type=Path,
+        default=None,
+        metavar="PATH",
+        help="also put the tables into PATH's generated block (the project's README.md)",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--n-boot", type=int, default=2000, help="bootstrap replications")
     ns = p.parse_args(argv)
@@ -269,7 +276,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     ns = _parse(argv)
     out = ns.out or Path("results") / ("quick" if ns.quick else "")
-    sys.path.insert(0, os.getcwd())  # MODULE of --policy may be a file in the current folder
+    sys.path.append(os.getcwd())  # MODULE of --policy may be a file in the current folder
     specs = []
     for item in ns.policy:
         label, _, target = item.rpartition("=") if "=" in item else ("", "", item)
@@ -296,6 +303,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         ran = [r for r in result.rows if r["controller"] in REFERENCE_CONTROLLERS]
         report.write_csv(ran, ref / "metrics.csv")
         print(f"wrote the reference results {ref}/metrics.csv")
+    if ns.readme is not None:
+        from auv_bench import report
+
+        report.splice_readme(ns.readme, (out / "table.md").read_text(encoding="utf-8"))
+        print(f"updated the tables of {ns.readme}")
     from auv_bench.report import aggregate_table
 
     print()

@@ -57,12 +57,13 @@ MRAC_SPACE: dict[str, tuple[str, tuple, str]] = {
     "gain_box": ("uniform", (0.25, 2.0), "Kx, Kr box half-width / largest ideal gain"),
     "m_x": ("loguniform", (0.3, 30.0), "diagonal of M_x in (10)"),
 }
-#: the first trials: the paper's settings and the previous hand-tuned best (gamma_f = 80)
+#: the first trials: the paper's settings and the best of the previous search (on its own
+#: objective, before the benchmark score and the fin servo)
 MRAC_POINTS = [
     {"gamma_f": 20.0, "dead_zone": 0.002, "n_centers": 1458, "box_scale": 1.0, "gain_box": 1.0,
      "m_x": 3.0},
-    {"gamma_f": 80.0, "dead_zone": 0.002, "n_centers": 1458, "box_scale": 1.0, "gain_box": 1.0,
-     "m_x": 3.0},
+    {"gamma_f": 108.11, "dead_zone": 3.202e-4, "n_centers": 243, "box_scale": 0.733,
+     "gain_box": 1.5715, "m_x": 0.6061},
 ]  # fmt: skip
 
 PPO_SPACE: dict[str, tuple[str, tuple, str]] = {

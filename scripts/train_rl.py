@@ -122,7 +122,18 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         value = getattr(args, name)
         if value is not None and value < 1:
             parser.error(f"--{name.replace('_', '-')} must be >= 1, got {value}")
+    from auv_bench.protocol import require_purpose
+
+    for name in ("eval_seeds", "report_seeds"):  # selection never sees a test episode
+        try:
+            require_purpose(getattr(args, name), "selection", f"--{name.replace('_', '-')}")
+        except ValueError as err:
+            parser.error(str(err))
     args.seeds = args.seeds or [0]
+    try:  # a training seed k seeds the training envs k, k + 1, ...: all in the training range
+        require_purpose([k + 999 for k in args.seeds], "training", "--seeds (+ envs)")
+    except ValueError as err:
+        parser.error(str(err))
     if len(set(args.seeds)) != len(args.seeds):
         parser.error(f"--seeds must be distinct, got {args.seeds}")
     return args

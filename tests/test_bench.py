@@ -225,3 +225,30 @@ def test_committed_results_replicate_every_test_scenario():
             assert len(mine) == SUITE[scen].episodes * len(runs), (scen, ctrl)
             returns = [r["episode_return"] for r in mine if r["training_seed"] == min(runs)]
             assert len(set(returns)) == len(returns), (scen, ctrl)  # episodes differ
+
+
+def test_mrac_batch_matmul_is_the_same_law_to_rounding():
+    """policy.batch_matmul: u(z) of the whole batch from one matrix product. Over 300 steps of
+    4 envs its actions agree with the per-env (bit-for-bit) batch to 1e-9, and it changes
+    nothing for one env."""
+    import controllers
+    from auv_env.vector_env import AUVAttitudeVectorEnv
+
+    def actions(matmul: bool, n: int) -> np.ndarray:
+        env = AUVAttitudeVectorEnv(n, scenario="random")
+        policy = controllers.RKHSMRAC.from_env(gym.make("AUVAttitude-v0"), n_centers=243)
+        policy.batch_matmul = matmul
+        obs, _ = env.reset(seed=list(range(30_000, 30_000 + n)))
+        state, out = None, []
+        for _ in range(300):
+            action, state = policy.predict(obs, state=state)
+            out.append(action)
+            obs, *_ = env.step(action)
+        return np.array(out)
+
+    exact, fast = actions(False, 4), actions(True, 4)
+    assert np.max(np.abs(exact - fast)) < 1e-9
+    assert np.max(np.abs(exact)) > 0.05  # the episodes do move the fins
+    assert np.array_equal(actions(False, 1), actions(True, 1))
+    with pytest.raises(ValueError, match="batch_matmul"):
+        controllers.RKHSMRAC.from_env(gym.make("AUVAttitude-v0"), n_centers=27).batch_matmul = 1
