@@ -50,7 +50,9 @@ def reference_rows(quick: bool = False) -> list[dict[str, Any]]:
     path = reference_dir(quick) / "metrics.csv"
     if not path.is_file():
         mode = "auv-bench --quick" if quick else "auv-bench"
-        raise FileNotFoundError(f"no reference results {path}; make them with {mode} --save-reference")
+        raise FileNotFoundError(
+            f"no reference results {path}; make them with {mode} --save-reference"
+        )
     return read_rows(path)
 
 

@@ -73,7 +73,9 @@ class ControllerSpec:
         if not isinstance(self.name, str) or not self.name.strip():
             raise ValueError(f"controller name must be a non-empty string, got {self.name!r}")
         if not callable(self.build):
-            raise ValueError(f"controller {self.name!r}: build must be callable, got {self.build!r}")
+            raise ValueError(
+                f"controller {self.name!r}: build must be callable, got {self.build!r}"
+            )
         if len(self.runs) == 0:
             raise ValueError(f"controller {self.name!r}: runs must name at least one run")
 
@@ -263,7 +265,9 @@ def load_factory(target: str) -> Callable[..., Any]:
     try:
         obj: Any = importlib.import_module(module_name)
     except ImportError as err:
-        raise ValueError(f"--policy {target!r}: cannot import module {module_name!r}: {err}") from err
+        raise ValueError(
+            f"--policy {target!r}: cannot import module {module_name!r}: {err}"
+        ) from err
     for part in attr.split("."):
         if not hasattr(obj, part):
             raise ValueError(f"--policy {target!r}: {module_name!r} has no attribute {attr!r}")

@@ -232,8 +232,8 @@ class TuningEpisodes:
 
     entries: tuple[tuple[str, tuple[int, ...], Mapping[str, Any]], ...] = field(
         default_factory=lambda: (
-            ("paper-like", (30_000, 30_001), MappingProxyType({})),
-            ("random", (30_100, 30_101, 30_102, 30_103, 30_104, 30_105), MappingProxyType({})),
+            ("paper-like", (30_000, 30_001), {}),
+            ("random", (30_100, 30_101, 30_102, 30_103, 30_104, 30_105), {}),
         )
     )
 

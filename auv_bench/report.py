@@ -349,7 +349,9 @@ def improvement_table(summary: dict[str, Any]) -> list[str]:
         "|---" * (len(others) + 1) + "|",
     ]
     for x, row in imp.items():
-        cells = [f"{row[y]['estimate']:.2f} [{row[y]['low']:.2f}, {row[y]['high']:.2f}]" for y in others]
+        cells = [
+            f"{row[y]['estimate']:.2f} [{row[y]['low']:.2f}, {row[y]['high']:.2f}]" for y in others
+        ]
         lines.append(f"| {x} | " + " | ".join(cells) + " |")
     return lines + [""]
 

@@ -148,7 +148,9 @@ def run_episodes(
         state, start = None, np.ones(n, dtype=bool)
         while running.any():
             t0 = time.perf_counter()
-            action, state = policy.predict(obs, state=state, episode_start=start, deterministic=True)
+            action, state = policy.predict(
+                obs, state=state, episode_start=start, deterministic=True
+            )
             compute.append(time.perf_counter() - t0)
             start = ~running  # an ended sub-env is autoreset: its state starts afresh
             action = np.asarray(action, dtype=np.float32).reshape(n, -1)
@@ -173,7 +175,9 @@ def run_episodes(
         t = int(length[i]) + 1  # rows 0..T: after reset, after each step
         command = np.unwrap(stacked["command"][:t, i], axis=0)
         trace = Trace(
-            time_s=stacked["time_s"][:t, i] if stacked["time_s"].ndim == 2 else stacked["time_s"][:t],
+            time_s=stacked["time_s"][:t, i]
+            if stacked["time_s"].ndim == 2
+            else stacked["time_s"][:t],
             attitude=command + stacked["tracking_error"][:t, i],
             rates=stacked["euler_rates"][:t, i],
             command=command,

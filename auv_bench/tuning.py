@@ -66,7 +66,9 @@ def tuning_score(
         fixed = _fixed_returns(scenario, seeds, options)
         rows, _ = run_episodes(controller, run, scenario, seeds, dict(options) or None)
         for row in rows:
-            s = normalised_score(row["episode_return"], fixed[row["seed"]], row["full_steps"], upper)
+            s = normalised_score(
+                row["episode_return"], fixed[row["seed"]], row["full_steps"], upper
+            )
             scores.append(s)
             saturated.append(row["saturated_fraction"])
             terminated.append(row["terminated"])

@@ -1,7 +1,7 @@
-"""Speed-up of ``compare.py --ray`` over the in-process comparison, measured in the same run.
+"""Speed-up of ``auv-bench --ray`` over the in-process benchmark, measured in the same run.
 
-Runs one fixed subset of the comparison (``--quick``; the four MRAC controllers on four
-scenarios, a three-point centre sweep and the bound check: 20 tasks) in-process, then on Ray,
+Runs one fixed subset of the benchmark (``--quick``; the four MRAC controllers and fixed gain
+on four scenarios: 20 jobs) in-process, then on Ray,
 checks that both wrote the same metrics apart from the timing columns, and prints the two wall
 times and their ratio. The Ray time includes starting one actor per CPU and its warm-up, not ``ray.init``
 (printed separately).
@@ -18,7 +18,6 @@ import contextlib
 import csv
 import io
 import os
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -27,20 +26,17 @@ SUBSET = [
     "--quick",
     "--controllers",
     "rkhs-mrac (paper)",
-    "rkhs-mrac (best)",
+    "rkhs-mrac (tuned)",
     "classic-mrac",
     "fixed-gain",
     "--scenarios",
     "paper-exp1",
-    "paper-exp2",
+    "paper-like",
     "random",
     "buoyancy-2pct",
-    "--sweep",
-    "243",
-    "729",
-    "1458",
+    "--no-progress",
 ]
-TIMING_COLUMNS = ("wall_s", "compute_us_per_step")
+TIMING_COLUMNS = ("compute_us_per_step",)
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -56,12 +52,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 
 
 def timed_compare(argv: list[str]) -> float:
-    """Wall time of ``compare.main(argv)``, its output kept out of the way."""
-    import compare
+    """Wall time of ``auv_bench.main(argv)``, its output kept out of the way."""
+    from auv_bench import main as bench
 
     start = time.perf_counter()
     with contextlib.redirect_stdout(io.StringIO()):
-        assert compare.main(argv) == 0
+        assert bench(argv) == 0
     return time.perf_counter() - start
 
 
@@ -83,7 +79,6 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     import ray
 
-    sys.path.insert(0, str(Path(__file__).resolve().parent))
     load = os.getloadavg()[0]  # other jobs on the machine slow both runs
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp)

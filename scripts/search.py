@@ -40,7 +40,6 @@ from typing import Any
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-import numpy as np  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 DEG = math.pi / 180.0
@@ -93,19 +92,28 @@ def mrac_kwargs(config: dict) -> dict:
     }
 
 
+def _episodes(settings: dict):
+    """The tuning episodes a trial runs: the protocol's, as recorded in ``settings``."""
+    from auv_bench.protocol import TuningEpisodes
+
+    return TuningEpisodes(
+        tuple((e["scenario"], tuple(e["seeds"]), e["options"]) for e in settings["episodes"])
+    )
+
+
 def score_mrac(config: dict, settings: dict) -> dict:
     """The tuning objective of the RKHS-MRAC of ``config`` (``auv_bench.tuning``).
 
     :param config: a point of :data:`MRAC_SPACE`
-    :param settings: unused (the tuning episodes are the protocol's)
+    :param settings: ``episodes``: the tuning episodes (:func:`trial_settings`)
     """
-    from auv_bench.controllers import ControllerSpec, _MRAC
+    from auv_bench.controllers import _MRAC, ControllerSpec
     from auv_bench.tuning import tuning_score
 
     start = time.perf_counter()
     spec = ControllerSpec("trial", _MRAC("rkhs", True, **mrac_kwargs(config)))
     try:
-        out = tuning_score(spec)
+        out = tuning_score(spec, episodes=_episodes(settings))
     except ValueError as err:  # e.g. gamma_f above the sampled-data limit
         return _rejected(str(err), time.perf_counter() - start)
     out.pop("episodes")
@@ -172,7 +180,9 @@ def score_ppo(config: dict, settings: dict) -> dict:
     from auv_bench.tuning import tuning_score
 
     policy = sb3_policy(model, vec_normalize, zoo)
-    out = tuning_score(ControllerSpec("trial", lambda env, run: policy))
+    out = tuning_score(
+        ControllerSpec("trial", lambda env, run: policy), episodes=_episodes(settings)
+    )
     out.pop("episodes")
     out["timesteps"] = int(model.num_timesteps)
     out["train_eval_wall_s"] = time.perf_counter() - start
@@ -202,6 +212,7 @@ class Args:
     out: Path = ROOT / "results" / "search"  # <out>/<target>.json and .md
     ray: str = ""  # "": RAY_ADDRESS if set, else a new local Ray; or a cluster address
     concurrent: int | None = None  # trials at once (None: one per CPU of the cluster)
+    tuning_duration_s: float | None = None  # shorten every tuning episode (smoke tests only)
     timesteps: int = 50_000  # ppo: env steps per trial
     n_envs: int | None = 8  # ppo: training envs (None: the zoo file's)
     hyperparams: Path = ROOT / "hyperparams" / "ppo.yml"
@@ -233,6 +244,13 @@ def parse_args(argv: list[str] | None = None) -> Args:
         "RAY_ADDRESS if set, else a new local Ray on this machine's CPUs",
     )
     p.add_argument("--concurrent", type=int, default=None, help="trials at once (default: CPUs)")
+    p.add_argument(
+        "--tuning-duration-s",
+        type=float,
+        default=None,
+        help="shorten every tuning episode to this many seconds (a smoke test; the report "
+        "records it; default: the protocol's episodes as they are)",
+    )
     p.add_argument("--timesteps", type=int, default=defaults.timesteps, help="ppo: steps/trial")
     p.add_argument("--n-envs", type=int, default=defaults.n_envs, help="ppo: training envs")
     p.add_argument("--hyperparams", type=Path, default=defaults.hyperparams, help="ppo: zoo file")
@@ -249,6 +267,8 @@ def _check(p: argparse.ArgumentParser, ns: argparse.Namespace) -> None:
         p.error(f"--trials must be >= 1, got {ns.trials}")
     if ns.concurrent is not None and ns.concurrent < 1:
         p.error(f"--concurrent must be >= 1, got {ns.concurrent}")
+    if ns.tuning_duration_s is not None and not ns.tuning_duration_s > 0:
+        p.error(f"--tuning-duration-s must be > 0 seconds, got {ns.tuning_duration_s}")
     if ns.timesteps < 1 or (ns.n_envs is not None and ns.n_envs < 1):
         p.error(f"--timesteps and --n-envs must be >= 1, got {ns.timesteps}, {ns.n_envs}")
 
@@ -258,7 +278,11 @@ def trial_settings(args: Args) -> dict:
     (recorded in the report; the trials read them from the protocol)."""
     from auv_bench.protocol import FIN_RATE_LIMIT_DPS, TUNING_EPISODES
 
-    common = {"episodes": TUNING_EPISODES.as_dict(), "fin_rate_limit_dps": FIN_RATE_LIMIT_DPS}
+    episodes = TUNING_EPISODES.as_dict()
+    if args.tuning_duration_s is not None:
+        for entry in episodes:
+            entry["options"] = {**entry["options"], "duration_s": args.tuning_duration_s}
+    common = {"episodes": episodes, "fin_rate_limit_dps": FIN_RATE_LIMIT_DPS}
     if args.target == "mrac":
         return common
     return {
@@ -378,8 +402,6 @@ def _objective() -> str:
     from auv_bench.tuning import OBJECTIVE
 
     return OBJECTIVE
-
-
 
 
 def write_markdown(report: dict, path: Path) -> None:

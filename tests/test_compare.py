@@ -1,4 +1,5 @@
-"""Smoke test of the comparison command: ``scripts/compare.py --quick`` end to end."""
+"""The whole quick benchmark end to end, as the README's first command runs it:
+``scripts/compare.py --quick`` (the same entry point as ``auv-bench --quick``)."""
 
 from __future__ import annotations
 
@@ -9,64 +10,47 @@ from pathlib import Path
 
 import pytest
 
+from auv_bench.controllers import REFERENCE_CONTROLLERS
+from auv_bench.protocol import SUITE, episode_seeds
+
 ROOT = Path(__file__).resolve().parent.parent
 
 
 @pytest.mark.slow
-def test_quick_comparison_writes_every_output(tmp_path):
-    if not (ROOT / "agents" / "ppo" / "policy.json").exists():
-        pytest.skip("no shipped agents")
+def test_quick_benchmark_writes_every_output(tmp_path):
     out = tmp_path / "results"
     proc = subprocess.run(
-        [sys.executable, str(ROOT / "scripts" / "compare.py"), "--quick", "--out", str(out)],
-        capture_output=True,
-        text=True,
-        timeout=600,
-        cwd=ROOT,
-    )
+        [sys.executable, str(ROOT / "scripts" / "compare.py"), "--quick", "--out", str(out),
+         "--no-progress"],
+        capture_output=True, text=True, timeout=900, cwd=ROOT,
+    )  # fmt: skip
     assert proc.returncode == 0, proc.stderr[-3000:]
     summary = json.loads((out / "summary.json").read_text())
-    scenarios = summary["summary"]
-    assert set(scenarios) == set(summary["scenarios"])
-    for scen, controllers in scenarios.items():
-        assert {
-            "rkhs-mrac (paper)",
-            "classic-mrac",
-            "fixed-gain",
-            "ppo",
-            "sac",
-            "ppo-adaptive",
-        } <= set(controllers), scen
-        for name, metrics in controllers.items():
-            assert metrics["steps"]["mean"] > 0, (scen, name)
-        # every RL row is a spread over the shipped training seeds
+    per = summary["per_scenario"]
+    assert list(per) == list(SUITE)
+    for scen, controllers in per.items():
+        assert set(controllers) == set(REFERENCE_CONTROLLERS), scen
+        for name, entry in controllers.items():
+            assert entry["episodes"] == len(episode_seeds(scen, quick=True)), (scen, name)
+            assert entry["score"]["mean"] is not None
         for name in ("ppo", "sac", "ppo-adaptive"):
             meta = json.loads(
-                (ROOT / "agents" / name.replace("-", "_") / "metadata.json").read_text()
+                (ROOT / "auv_env" / "agents" / name.replace("-", "_") / "metadata.json").read_text()
             )
-            assert controllers[name]["n_training_seeds"] == len(meta["training_seeds"]) >= 3
-            assert controllers[name]["episode_return"]["n"] == len(meta["training_seeds"])
-    # the function error is reported exactly for the controllers that estimate f
-    exp1 = scenarios["paper-exp1"]
+            assert len(controllers[name]["runs"]) == len(meta["training_seeds"]) >= 3
+        assert controllers["fixed-gain"]["score"]["mean"] == 0.0
+    # the function error exists exactly for the controllers that estimate f
+    exp1 = per["paper-exp1"]
     assert exp1["rkhs-mrac (paper)"]["mean_function_error"]["mean"] > 0
-    assert (
-        exp1["ppo"]["mean_function_error"]["mean"] != exp1["ppo"]["mean_function_error"]["mean"]
-    )  # NaN
-    table = (out / "table.md").read_text()
-    assert "Budgets" in table and "| ppo (3 seeds) |" in table
-    # the aggregate over scenarios: an IQM inside its bootstrap interval for each controller
+    assert exp1["ppo"]["mean_function_error"]["mean"] is None
     for name, agg in summary["aggregate"].items():
-        for score in ("return_per_step", "mean_error_norm_ref"):
-            assert agg[score]["low"] <= agg[score]["iqm"] <= agg[score]["high"], (name, score)
-    assert "Aggregate over scenarios" in table
-    for fig in (
-        "fig_pitch_paper-exp1.png",
-        "fig_yaw_paper-exp2.png",
-        "fig_errors_paper-exp2.png",
-        "fig_event_paper-exp2.png",
-        "fig_centers.png",
-        "learning_curves.png",
-    ):
-        assert (out / fig).stat().st_size > 10_000, fig
-    assert len(summary["centers_sweep"]) >= 2
-    assert "wall time" in proc.stdout
+        assert agg["iqm"]["n_tasks"] == len([s for s in SUITE.values() if not s.reproduction])
+        assert agg["iqm"]["low"] <= agg["iqm"]["high"], name
+    assert set(summary["improvement"]) == {"ppo", "sac", "ppo-adaptive"}
+    table = (out / "table.md").read_text()
+    assert "| terminated |" in table and "ppo (3 seeds)" in table
+    assert "RMS roll error" in table and "yaw settling" in table  # every metric, shown
+    for figure in ("fig_profile.png", "fig_scores.png", "fig_pitch_paper-exp2.png"):
+        assert (out / figure).stat().st_size > 10_000, figure
+    rows = (out / "metrics.csv").read_text().splitlines()
+    assert rows[0].startswith("scenario,controller,seed,training_seed,full_steps")

@@ -60,12 +60,12 @@ def _read_rows(path: Path) -> list[dict]:
         return list(csv.DictReader(handle))
 
 
-def _compare(*argv: str) -> None:
-    """``scripts/compare.py`` as a user runs it, with one BLAS thread: the MRAC's numpy
-    products round differently with two threads than with one (Ray workers get one)."""
+def _bench(*argv: str) -> None:
+    """``auv-bench`` as a user runs it, with one BLAS thread: the MRAC's numpy products round
+    differently with two threads than with one (Ray workers get one)."""
     env = {**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
     proc = subprocess.run(
-        [sys.executable, str(ROOT / "scripts" / "compare.py"), *argv],
+        [sys.executable, "-m", "auv_bench", "--no-progress", "--n-boot", "100", *argv],
         capture_output=True,
         text=True,
         cwd=ROOT,
@@ -76,24 +76,20 @@ def _compare(*argv: str) -> None:
 
 
 @pytest.mark.slow
-def test_compare_on_ray_matches_serial(tmp_path):
-    sys.path.insert(0, str(ROOT / "scripts"))
-    import compare
-
-    # the MRAC controllers cover the builders, the search result and the compiled step; the RL
-    # agents go through the same run_one (tests/test_compare.py runs them)
-    controllers = ["rkhs-mrac (paper)", "rkhs-mrac (best)", "fixed-gain"]
-    base = ["--quick", "--scenarios", "paper-exp2", "random", "--sweep", "243"]
-    base += ["--controllers", *controllers]
-    _compare(*base, "--out", str(tmp_path / "serial"))
-    _compare(*base, "--out", str(tmp_path / "ray"), "--ray")
+def test_benchmark_on_ray_matches_serial(tmp_path):
+    # the MRACs cover the builders, the search result and the compiled law; an RL agent covers
+    # the training seeds; fixed gain is the score's reference
+    controllers = ["rkhs-mrac (paper)", "rkhs-mrac (tuned)", "fixed-gain", "sac"]
+    base = ["--quick", "--scenarios", "paper-exp2", "random", "--controllers", *controllers]
+    _bench(*base, "--out", str(tmp_path / "serial"))
+    _bench(*base, "--out", str(tmp_path / "ray"), "--ray")
 
     serial = _read_rows(tmp_path / "serial" / "metrics.csv")
     on_ray = _read_rows(tmp_path / "ray" / "metrics.csv")
-    ran = [c for c in controllers if c != "rkhs-mrac (best)" or compare.SEARCH_RESULT.is_file()]
-    expected = [(s, c) for s in ("paper-exp2", "random") for c in ran]
-    assert [(r["scenario"], r["controller"]) for r in serial] == expected
-    assert list(serial[0]) == list(on_ray[0])
+    assert {(r["scenario"], r["controller"]) for r in serial} == {
+        (s, c) for s in ("paper-exp2", "random") for c in controllers
+    }
+    assert len(serial) == len(on_ray) and list(serial[0]) == list(on_ray[0])
     for a, b in zip(serial, on_ray, strict=True):
         assert {k: v for k, v in a.items() if k not in TIMING_COLUMNS} == {
             k: v for k, v in b.items() if k not in TIMING_COLUMNS
@@ -101,9 +97,4 @@ def test_compare_on_ray_matches_serial(tmp_path):
     summaries = [
         json.loads((tmp_path / name / "summary.json").read_text()) for name in ("serial", "ray")
     ]
-    sweeps = [
-        [{k: v for k, v in p.items() if k not in TIMING_COLUMNS} for p in s["centers_sweep"]]
-        for s in summaries
-    ]
-    assert sweeps[0] == sweeps[1] and len(sweeps[0]) == 1
-    assert summaries[0]["ultimate_bound"] == summaries[1]["ultimate_bound"]
+    assert summaries[0]["aggregate"] == summaries[1]["aggregate"]

@@ -1,5 +1,6 @@
-"""scripts/search.py: held-out episodes, argument checks, and tiny MRAC and PPO searches on a
-local Ray of 2 CPUs (Ray Tune with the Optuna sampler)."""
+"""scripts/search.py: every target scored with the benchmark score on the tuning episodes,
+argument checks, and tiny MRAC and PPO searches on a local Ray of 2 CPUs (Ray Tune with the
+Optuna sampler)."""
 
 from __future__ import annotations
 
@@ -8,7 +9,6 @@ import math
 import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -17,30 +17,23 @@ sys.path.insert(0, str(ROOT / "scripts"))
 import search  # noqa: E402
 
 
-def test_held_out_episodes_are_not_the_comparisons():
-    import compare
+def test_trials_run_the_protocols_tuning_episodes_and_none_of_its_test_episodes():
+    from auv_bench.protocol import TUNING_EPISODES, purpose_of
 
-    runs = search.Episodes().runs()
-    assert all(seed >= 100 for *_, seed in runs)  # the comparison uses reset seeds 0, 1, 2
-    for label, env_kwargs, options, _ in runs:
-        for scen, (kwargs, scen_options, _) in compare.SCENARIOS.items():
-            assert (env_kwargs, options) != (kwargs, scen_options), (label, scen)
-    options = search.exp2_like(400.0)
-    times = np.array([row[0] for row in options["commands"]])
-    pitch = np.rad2deg([row[2] for row in options["commands"]])
-    # re-timed: the pitch command flips every 40 s (the paper scenarios: 50 s)
-    flips = times[1:][np.diff(np.sign(pitch)) != 0]
-    assert np.allclose(np.diff(flips), 40.0) and options["buoyancy"][1] == [200.0, -0.01]
+    settings = search.trial_settings(search.parse_args([]))
+    assert settings["episodes"] == TUNING_EPISODES.as_dict()
+    seeds = [s for e in settings["episodes"] for s in e["seeds"]]
+    assert seeds and all(purpose_of(s) == "tuning" for s in seeds)
+    short = search.trial_settings(search.parse_args(["--tuning-duration-s", "30"]))
+    assert all(e["options"] == {"duration_s": 30.0} for e in short["episodes"])
 
 
 @pytest.mark.parametrize(
     "argv, message",
     [
-        (["--seeds", "1", "100"], "--seeds"),
-        (["--eval-seeds", "0"], "--eval-seeds"),
         (["--trials", "0"], "--trials"),
-        (["--random-duration-s", "-5"], "--random-duration-s"),
-        (["--saturation-weight", "nan"], "--saturation-weight"),
+        (["--tuning-duration-s", "-5"], "--tuning-duration-s"),
+        (["--concurrent", "0"], "--concurrent"),
     ],
 )
 def test_bad_arguments_are_errors_that_name_them(argv, message, capsys):
@@ -59,59 +52,58 @@ def local_ray():
 
 
 @pytest.mark.slow
-def test_mrac_search_reports_its_best_trial_and_the_comparison_reads_it(local_ray, tmp_path):
-    import compare
+def test_mrac_search_reports_its_best_trial_and_the_benchmark_reads_it(local_ray, tmp_path):
     import gymnasium as gym
 
-    argv = ["--trials", "3", "--time-budget-s", "0", "--seeds", "100", "--out", str(tmp_path)]
-    argv += ["--exp2-duration-s", "20", "--random-duration-s", "10"]
+    from auv_bench.controllers import _Searched
+    from auv_bench.tuning import OBJECTIVE
+
+    argv = ["--trials", "3", "--time-budget-s", "0", "--out", str(tmp_path)]
+    argv += ["--tuning-duration-s", "15"]
     assert search.main(argv) == 0
     report = json.loads((tmp_path / "mrac.json").read_text())
+    assert report["objective"] == OBJECTIVE
     assert set(report["space"]) == set(search.MRAC_SPACE)
     assert report["trials_finished"] == 3 and report["wall_time_s"] > 0
     scores = [t["score"] for t in report["trials"]]
-    assert report["best"]["score"] == min(scores) and all(math.isfinite(s) for s in scores)
-    for trial in report["trials"]:  # the objective is what the report says it is
-        expected = trial["mean_error_norm_ref"] + 0.05 * trial["saturated_fraction"]
-        assert trial["score"] == pytest.approx(expected + trial["terminated_fraction"])
+    assert report["best"]["score"] == max(scores) and all(math.isfinite(s) for s in scores)
     assert all(p in [t["config"] for t in report["trials"]] for p in search.MRAC_POINTS)
     assert "| gamma_f" in (tmp_path / "mrac.md").read_text()
 
-    policy = compare._searched_mrac(tmp_path / "mrac.json")(gym.make("AUVAttitude-v0"), None)
+    policy = _Searched(tmp_path / "mrac.json")(gym.make("AUVAttitude-v0"), None)
     assert policy.n_centres == report["best"]["config"]["n_centers"]
     assert policy.settings.gamma_f == pytest.approx(report["best"]["config"]["gamma_f"])
     with pytest.raises(FileNotFoundError, match="scripts/search.py"):
-        compare._searched_mrac(tmp_path / "missing.json")(gym.make("AUVAttitude-v0"), None)
+        _Searched(tmp_path / "missing.json")(gym.make("AUVAttitude-v0"), None)
 
 
 @pytest.mark.slow
-def test_ppo_search_trains_and_scores_on_held_out_seeds(local_ray, tmp_path):
+def test_ppo_search_trains_and_scores_on_the_tuning_episodes(local_ray, tmp_path):
     pytest.importorskip("stable_baselines3")
     argv = ["--target", "ppo", "--trials", "2", "--time-budget-s", "0", "--out", str(tmp_path)]
-    argv += ["--timesteps", "1024", "--n-envs", "2", "--eval-seeds", "20000"]
-    argv += ["--eval-duration-s", "20"]
+    argv += ["--timesteps", "1024", "--n-envs", "2", "--tuning-duration-s", "15"]
     assert search.main(argv) == 0
     report = json.loads((tmp_path / "ppo.json").read_text())
     assert report["trials_finished"] == 2 and set(report["space"]) == set(search.PPO_SPACE)
     for trial in report["trials"]:
-        assert trial["timesteps"] >= 1024
-        assert trial["score"] >= 0.5 * (
-            trial["mean_abs_pitch_error_deg"] + trial["mean_abs_yaw_error_deg"]
-        )
-    assert report["best"]["score"] == min(t["score"] for t in report["trials"])
+        assert trial["timesteps"] >= 1024 and math.isfinite(trial["score"])
+    assert report["best"]["score"] == max(t["score"] for t in report["trials"])
 
 
-def test_a_setting_the_controller_rejects_scores_as_the_worst_trial():
-    """gamma_f = 300 is above the sampled-data limit (controllers.mrac.MAX_SAMPLED_GAIN): the
-    trial is not an error that stops the search but the worst score, with the reason."""
-    from dataclasses import asdict
+def test_score_is_the_benchmark_score_and_a_rejected_setting_scores_below_any_trial():
+    """A trial's score is the mean normalised score of its tuning episodes; gamma_f = 300 is
+    above the sampled-data limit (controllers.mrac.MAX_SAMPLED_GAIN): not an error that stops
+    the search but a score below any real trial, with the reason."""
+    from auv_bench.controllers import _MRAC, ControllerSpec
+    from auv_bench.tuning import tuning_score
 
-    config = dict(search.MRAC_POINTS[1], gamma_f=300.0)
-    settings = {"episodes": asdict(search.Episodes()), "saturation_weight": 0.05,
-                "termination_weight": 1.0}  # fmt: skip
-    out = search.score_mrac(config, settings)
-    assert "gamma_f=300.0" in out["rejected"]
-    assert out["score"] == pytest.approx(2.05)
-    good = search.score_mrac(search.MRAC_POINTS[1], dict(settings, episodes=asdict(
-        search.Episodes(seeds=[100], exp2_duration_s=60.0, random_duration_s=30.0))))  # fmt: skip
-    assert "rejected" not in good and good["score"] < out["score"]
+    settings = search.trial_settings(search.parse_args(["--tuning-duration-s", "20"]))
+    out = search.score_mrac(dict(search.MRAC_POINTS[1], gamma_f=300.0), settings)
+    assert "gamma_f=300.0" in out["rejected"] and out["score"] == -10.0
+    good = search.score_mrac(search.MRAC_POINTS[0], settings)
+    assert "rejected" not in good and -1.0 < good["score"] <= 1.0
+    # the fixed-gain controller is the score's 0 on every tuning episode
+    fixed = tuning_score(
+        ControllerSpec("fg", _MRAC("fixed", False)), episodes=search._episodes(settings)
+    )
+    assert all(e["score"] == 0.0 for e in fixed["episodes"])
