@@ -353,3 +353,96 @@ def test_block_lane_does_not_depend_on_its_neighbours():
     state_derivative_block(sb, pb, ab, dsb, LANES)
     assert np.array_equal(dsb[0::LANES], first)
     assert np.isnan(dsb[7 * LANES + 1])
+
+
+# ----------------------------------------------------------------------------- fin rate limit
+def test_block_lanes_with_rate_limits_are_bitwise_single_vehicles():
+    """Lanes with and without a rate limit, with and without a lag, in one block: each lane is
+    exactly its own block of one, and the lanes without a limit are exactly the old model."""
+    fleet = _mixed_fleet(LANES, seed=8)
+    rates = [0.0 if k % 4 == 0 else (10.0 + 20.0 * k) * DEG for k in range(LANES)]
+    assert {v[5] > 0 for v, r in zip(fleet, rates, strict=True) if r > 0} == {False, True}
+    sb, pb, ab, _, work = new_block()
+    for lane, (vehicle, rate) in enumerate(zip(fleet, rates, strict=True)):
+        pack_lane(lane, *vehicle, sb, pb, ab, rate)
+    rk4_block(sb, pb, ab, LANES, 0.01, 7, work)
+    for lane, ((state, pv, beta, thrust, fin_cmd, tau), rate) in enumerate(
+        zip(fleet, rates, strict=True)
+    ):
+        expected = state.copy()
+        assert rk4_advance(expected, pv, beta, thrust, fin_cmd, tau, 0.01, 7, rate)
+        got = np.empty(STATE_DIM)
+        unpack_lane(lane, sb, got)
+        assert np.array_equal(got, expected), lane
+        if rate == 0.0:
+            unlimited = state.copy()
+            assert rk4_advance(unlimited, pv, beta, thrust, fin_cmd, tau, 0.01, 7)
+            assert np.array_equal(got, unlimited), lane
+
+
+def _fin_vehicle(fins=(0.0,) * 4):
+    params = vehicle_params("vt690_rev12")
+    state = make_state(position=(0, 0, 100), velocity=(1.5, 0, 0, 0, 0, 0), fins=fins)
+    return state, pack_params(params), 0.0, params.thrust(1.5)
+
+
+@pytest.mark.parametrize("tau", [0.0, 0.05])
+def test_rate_limit_holds_at_every_substep(tau):
+    """Random fin commands changing every 10 substeps: no fin moves by more than R h in any
+    substep, the limit is active in some, and a fin within reach lands on its command."""
+    rate, h = 40 * DEG, 0.01
+    state, pv, beta, thrust = _fin_vehicle()
+    rng = np.random.default_rng(2)
+    largest, reached = 0.0, 0
+    for _ in range(60):
+        cmd = np.clip(rng.uniform(-25, 25, 4) * DEG, -20 * DEG, 20 * DEG)
+        for _ in range(10):
+            before = state[13:17].copy()
+            assert rk4_advance(state, pv, beta, thrust, cmd, tau, h, 1, rate)
+            step = np.abs(state[13:17] - before)
+            assert np.all(step <= rate * h * (1 + 1e-12)), step / (rate * h)
+            largest = max(largest, float(step.max()))
+            reached += int(np.sum(state[13:17] == cmd))
+    assert largest == pytest.approx(rate * h, rel=1e-12)  # the limit was active
+    if tau == 0.0:
+        assert reached > 0  # within reach the fin takes the command itself, no overshoot
+
+
+def test_rate_limited_step_is_a_ramp_without_overshoot():
+    """tau = 0, R = 40 deg/s, a 20 deg step on one fin from 0: the fin moves R h at the start
+    of every substep (0.4 deg), so it is at 0.4 k deg after k substeps until it reaches 20 deg
+    exactly, and then holds it."""
+    rate, h = 40 * DEG, 0.01
+    state, pv, beta, thrust = _fin_vehicle()
+    cmd = np.array([0.0, 0.0, 20 * DEG, 0.0])
+    for k in range(1, 71):
+        assert rk4_advance(state, pv, beta, thrust, cmd, 0.0, h, 1, rate)
+        assert state[15] == pytest.approx(min(0.4 * k, 20.0) * DEG, abs=1e-13), k
+        assert state[15] <= 20 * DEG
+        assert state[13] == state[14] == state[16] == 0.0
+    assert state[15] == 20 * DEG
+
+
+def test_rate_limited_lag_follows_the_rate_limited_first_order_servo():
+    """tau > 0: the fin obeys fin' = clamp((cmd - fin) / tau, -R, R). From 0 towards 20 deg
+    with R = 40 deg/s and tau = 0.05 s it slews at R until cmd - fin = R tau (t1 = 0.45 s, a
+    substep boundary, where the discrete model is exact), then decays exponentially."""
+    rate, tau, h, c = 40.0, 0.05, 0.01, 20.0
+    t1 = (c - rate * tau) / rate
+    state, pv, beta, thrust = _fin_vehicle()
+    cmd = np.array([0.0, 0.0, c * DEG, 0.0])
+    for k in range(1, 101):
+        assert rk4_advance(state, pv, beta, thrust, cmd, tau, h, 1, rate * DEG)
+        t = k * h
+        exact = rate * t if t <= t1 + 1e-12 else c - rate * tau * np.exp(-(t - t1) / tau)
+        assert state[15] / DEG == pytest.approx(exact, abs=1e-10), k
+
+
+@pytest.mark.parametrize("tau", [0.0, 0.05])
+def test_huge_rate_limit_is_exactly_no_limit(tau):
+    for vehicle in _mixed_fleet(5, seed=4):
+        state, pv, beta, thrust, fin_cmd, _ = vehicle
+        limited, free = state.copy(), state.copy()
+        assert rk4_advance(limited, pv, beta, thrust, fin_cmd, tau, 0.01, 10, 1e6 * DEG)
+        assert rk4_advance(free, pv, beta, thrust, fin_cmd, tau, 0.01, 10)
+        assert np.array_equal(limited, free)

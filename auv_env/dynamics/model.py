@@ -287,7 +287,11 @@ A_FIN = 3  # 4 rows: commanded physical fins, rad
 A_SLIP = 7  # scratch: side-slip angle atan2(-v, u) of the state being differentiated
 A_DECAY_HALF = 8  # scratch of rk4_block: exp(-dt / (2 tau)) of the fin lag
 A_DECAY_FULL = 9  # scratch of rk4_block: exp(-dt / tau)
-AUX_ROWS = 10
+A_RATE = 10  # fin rate (slew) limit, rad/s (0: none)
+A_STEP_HALF = 11  # scratch of rk4_block: largest fin move in half a substep, rate dt / 2
+A_STEP_FULL = 12  # scratch of rk4_block: largest fin move in a substep, rate dt (inf: none)
+A_SLOWED = 13  # output of rk4_block: 1.0 if the rate limit slowed a fin of the lane, else 0.0
+AUX_ROWS = 14
 _RK4_ROWS = 5 * STATE_DIM  # k1, k2, k3, k4 and the stage state
 
 
@@ -304,8 +308,11 @@ def new_block() -> tuple:
 
 
 @njit(cache=True)
-def pack_lane(lane, s, pv, beta, thrust, fin_cmd, fin_time_constant, sb, pb, ab):
-    """Copy one vehicle's state, parameters and inputs into lane ``lane`` of a block."""
+def pack_lane(
+    lane, s, pv, beta, thrust, fin_cmd, fin_time_constant, sb, pb, ab, fin_rate_limit=0.0
+):
+    """Copy one vehicle's state, parameters and inputs into lane ``lane`` of a block
+    (``fin_rate_limit``: the fins' slew limit, rad/s; 0 for none, see :func:`rk4_block`)."""
     for i in range(STATE_DIM):
         sb[i * LANES + lane] = s[i]
     for i in range(PARAM_DIM):
@@ -313,6 +320,7 @@ def pack_lane(lane, s, pv, beta, thrust, fin_cmd, fin_time_constant, sb, pb, ab)
     ab[A_BETA * LANES + lane] = beta
     ab[A_THRUST * LANES + lane] = thrust
     ab[A_TAU * LANES + lane] = fin_time_constant
+    ab[A_RATE * LANES + lane] = fin_rate_limit
     for k in range(4):
         ab[(A_FIN + k) * LANES + lane] = fin_cmd[k]
 
@@ -561,6 +569,64 @@ def _exact_fins(sb, ab, n, decay_row, out):
             out[row + b] = exact if lagging else out[row + b]
 
 
+@njit(cache=True)
+def _towards(start, target, max_step):
+    """``start`` moved towards ``target`` by at most ``max_step`` (>= 0; inf: no limit), and
+    whether the limit was active. Within reach the result is ``target`` itself (bitwise, not
+    ``start + (target - start)``); a NaN passes through as NaN."""
+    delta = target - start
+    if delta > max_step:
+        return start + max_step, True
+    if delta < -max_step:
+        return start - max_step, True
+    return target, False
+
+
+@njit(cache=True)
+def _slew_fins(sb, ab, n):
+    """Fin rows of ``sb`` at the start of a substep for the lanes with a rate limit and no lag:
+    each fin moves towards its command by at most ``rate dt`` (and is then held for the
+    substep); other lanes are left as they are. Marks the lanes it slowed in ``A_SLOWED``."""
+    L = LANES
+    for k in range(4):
+        row, cmd_row = (13 + k) * L, (A_FIN + k) * L
+        for b in range(n):
+            slewing = ab[A_RATE * L + b] > 0.0 and ab[A_TAU * L + b] <= 0.0
+            fin = sb[row + b]
+            moved, slowed = _towards(fin, ab[cmd_row + b], ab[A_STEP_FULL * L + b])
+            sb[row + b] = moved if slewing else fin
+            if slewing and slowed:
+                ab[A_SLOWED * L + b] = 1.0
+
+
+@njit(cache=True)
+def _exact_fins_limited(sb, ab, n, decay_row, step_row, out):
+    """:func:`_exact_fins` with the rate limit: the exact lag value at the stage time t, moved
+    from the substep's start fin by at most ``rate t`` (``ab[step_row]``; inf for lanes without
+    a limit, which then get exactly :func:`_exact_fins`'s value). Marks slowed lanes."""
+    L = LANES
+    for k in range(4):
+        row, cmd_row = (13 + k) * L, (A_FIN + k) * L
+        for b in range(n):
+            lagging = ab[A_TAU * L + b] > 0.0
+            cmd = ab[cmd_row + b]
+            start = sb[row + b]
+            exact = cmd + (start - cmd) * ab[decay_row * L + b]
+            moved, slowed = _towards(start, exact, ab[step_row * L + b])
+            out[row + b] = moved if lagging else out[row + b]
+            if lagging and slowed:
+                ab[A_SLOWED * L + b] = 1.0
+
+
+@njit(cache=True)
+def _lag_fins(sb, ab, n, decay_row, step_row, out, any_rate):
+    """The fin rows of a stage (or of the substep's end) for the lanes with a fin lag."""
+    if any_rate:
+        _exact_fins_limited(sb, ab, n, decay_row, step_row, out)
+    else:
+        _exact_fins(sb, ab, n, decay_row, out)
+
+
 @njit(cache=True, error_model="numpy")
 def rk4_block(sb, pb, ab, n, dt, n_substeps, work):
     """Advance lanes 0..n-1 of ``sb`` in place by ``n_substeps`` classical RK4 steps of ``dt``,
@@ -572,7 +638,22 @@ def rk4_block(sb, pb, ab, n, dt, n_substeps, work):
     (tau > 0) the fin states are not integrated by RK4 but set to the exact solution of the
     linear lag at the stage times (0, dt/2, dt) and at the end of the substep, so the lag is
     stable and exact for every tau > 0 (RK4 on ``fin' = -fin / tau`` is unstable for
-    dt / tau > 2.785); the rest of the state sees those exact fin angles."""
+    dt / tau > 2.785); the rest of the state sees those exact fin angles.
+
+    Fin rate limit R (``A_RATE`` > 0; a servo slew limit, on top of the lag), per substep:
+
+    * tau = 0: at the start of the substep each fin moves towards its command by
+      clamp(cmd - fin, -R dt, +R dt) and is held for the substep (it reaches the command
+      exactly once within R dt of it);
+    * tau > 0: at the stage times t = dt/2 and dt the fin is the exact lag value lag(t) from
+      the substep's start fin f0, moved from f0 by at most R t:
+      f0 + clamp(lag(t) - f0, -R t, +R t); the end value starts the next substep (a discrete
+      form of fin' = clamp((cmd - fin) / tau, -R, R)).
+
+    So no fin moves by more than R dt in a substep. ``ab[A_SLOWED]`` is set to 1.0 for the lanes
+    where the limit was active at some substep (0.0 otherwise). Lanes without a rate limit
+    (``A_RATE`` = 0) run exactly the arithmetic they ran before the limit existed; with no such
+    lane in the block the limit's code is not entered at all."""
     L = LANES
     size = STATE_DIM * L
     k1, k2, k3, k4 = (
@@ -583,41 +664,51 @@ def rk4_block(sb, pb, ab, n, dt, n_substeps, work):
     )
     stage = work[4 * size : 5 * size]
     any_lag = False
+    any_rate = False
+    half = 0.5 * dt
     for b in range(n):
         tau = ab[A_TAU * L + b]
-        if tau <= 0.0:  # instantaneous fins: the fin states jump to the command
-            for k in range(4):
-                sb[(13 + k) * L + b] = ab[(A_FIN + k) * L + b]
+        rate = ab[A_RATE * L + b]
+        limited = rate > 0.0
+        any_rate = any_rate or limited
+        ab[A_SLOWED * L + b] = 0.0
+        ab[A_STEP_HALF * L + b] = rate * half if limited else math.inf
+        ab[A_STEP_FULL * L + b] = rate * dt if limited else math.inf
+        if tau <= 0.0:
+            if not limited:  # instantaneous fins: the fin states jump to the command
+                for k in range(4):
+                    sb[(13 + k) * L + b] = ab[(A_FIN + k) * L + b]
             ab[A_DECAY_HALF * L + b] = 0.0
             ab[A_DECAY_FULL * L + b] = 0.0
         else:
             any_lag = True
             ab[A_DECAY_HALF * L + b] = math.exp(-0.5 * dt / tau)
             ab[A_DECAY_FULL * L + b] = math.exp(-dt / tau)
-    half = 0.5 * dt
     sixth = dt / 6.0
     for _ in range(n_substeps):
+        if any_rate:  # rate-limited fins without a lag move now and are held for the substep
+            _slew_fins(sb, ab, n)
         state_derivative_block(sb, pb, ab, k1, n)
         for i in range(STATE_DIM):
             for b in range(n):
                 stage[i * L + b] = sb[i * L + b] + half * k1[i * L + b]
         if any_lag:
-            _exact_fins(sb, ab, n, A_DECAY_HALF, stage)
+            _lag_fins(sb, ab, n, A_DECAY_HALF, A_STEP_HALF, stage, any_rate)
         state_derivative_block(stage, pb, ab, k2, n)
         for i in range(STATE_DIM):
             for b in range(n):
                 stage[i * L + b] = sb[i * L + b] + half * k2[i * L + b]
         if any_lag:
-            _exact_fins(sb, ab, n, A_DECAY_HALF, stage)
+            _lag_fins(sb, ab, n, A_DECAY_HALF, A_STEP_HALF, stage, any_rate)
         state_derivative_block(stage, pb, ab, k3, n)
         for i in range(STATE_DIM):
             for b in range(n):
                 stage[i * L + b] = sb[i * L + b] + dt * k3[i * L + b]
         if any_lag:
-            _exact_fins(sb, ab, n, A_DECAY_FULL, stage)
+            _lag_fins(sb, ab, n, A_DECAY_FULL, A_STEP_FULL, stage, any_rate)
         state_derivative_block(stage, pb, ab, k4, n)
         if any_lag:  # the substep's end fins, from its start state (before sb is updated)
-            _exact_fins(sb, ab, n, A_DECAY_FULL, stage)
+            _lag_fins(sb, ab, n, A_DECAY_FULL, A_STEP_FULL, stage, any_rate)
         for i in range(STATE_DIM):
             for b in range(n):
                 j = i * L + b
@@ -658,12 +749,14 @@ def state_derivative(s, pv, buoyancy_fraction, thrust, fin_cmd, fin_time_constan
 
 
 @njit(cache=True)
-def rk4_advance(s, pv, beta, thrust, fin_cmd, fin_time_constant, dt, n_substeps):
+def rk4_advance(
+    s, pv, beta, thrust, fin_cmd, fin_time_constant, dt, n_substeps, fin_rate_limit=0.0
+):
     """Advance one vehicle's ``s`` in place by ``n_substeps`` RK4 steps of ``dt`` with the fin
-    command held (:func:`rk4_block` on a block of one lane). Returns False if the state
-    stopped being finite."""
+    command held (:func:`rk4_block` on a block of one lane; ``fin_rate_limit``: the fins' slew
+    limit in rad/s, 0 for none). Returns False if the state stopped being finite."""
     sb, pb, ab, _, work = new_block()
-    pack_lane(0, s, pv, beta, thrust, fin_cmd, fin_time_constant, sb, pb, ab)
+    pack_lane(0, s, pv, beta, thrust, fin_cmd, fin_time_constant, sb, pb, ab, fin_rate_limit)
     rk4_block(sb, pb, ab, 1, dt, n_substeps, work)
     unpack_lane(0, sb, s)
     for i in range(s.shape[0]):
