@@ -82,7 +82,31 @@ class AUVAttitudeEnv(gym.Env):
     Each physical fin (top = -rudder + roll, bottom = rudder + roll, port = elevator + roll,
     starboard = -elevator + roll) is clipped to +-20 deg and the virtual commands actually
     produced are reconstructed from the clipped fins. Actions outside [-1, 1] are clipped to
-    [-1, 1]; a NaN/inf action or one of the wrong shape raises ``ValueError``.
+    [-1, 1]; a NaN/inf action or one of the wrong shape raises ``ValueError``. Optionally the
+    fins follow their clipped commands with a lag and/or at a limited rate (see "Fin servo").
+
+    ## Fin servo
+
+    By default the fins are ideal: each fin takes its clipped command at the start of the control
+    period and holds it. ``fin_time_constant`` = tau > 0 adds a first-order lag
+    fin' = (cmd - fin) / tau, integrated exactly. ``fin_rate_limit_dps`` = R adds a servo rate
+    (slew) limit on each of the four physical fins, applied in every RK4 substep of length
+    h = ``physics_dt``:
+
+    * without a lag, at the start of each substep every fin moves towards its clipped command by
+      clamp(cmd - fin, -R h, +R h) and is held for the substep, so a step command is followed
+      as a ramp at R (40 deg/s: 4 deg per 0.1 s control period) without overshoot;
+    * with a lag, at the RK4 stage times t = h/2 and h of a substep the fin is the exact lag
+      solution from the substep's start fin f0, moved from f0 by at most R t:
+      f0 + clamp(lag(t) - f0, -R t, +R t) (a discrete form of fin' = clamp((cmd - fin) / tau,
+      -R, R)); the lag acts on the fin's actual position.
+
+    Either way no fin moves by more than R h in a substep (R x ``control_dt`` in a control
+    period). The value of the rate limit is the user's choice, not a specification of the VT
+    690 (40 deg/s, the comparison benchmark's value, is such a choice); ``None`` (default)
+    leaves the fins exactly as without it. With a lag or a rate limit, ``info["fins_rad"]``, ``info["applied_virtual_rad"]`` and the
+    observation's previous applied entries (15-17) are the fin positions reached at the end of
+    the control period, i.e. what was really applied.
 
     ## Observation space
 
@@ -155,6 +179,8 @@ class AUVAttitudeEnv(gym.Env):
     | control_dt | 0.1 | control period, s |
     | physics_dt | 0.01 | RK4 step, s (must divide control_dt) |
     | fin_time_constant | 0.0 | first-order fin lag, s (0: ideal fins; integrated exactly) |
+    | fin_rate_limit_dps | None | fin rate (slew) limit, deg/s, > 0, or None (none); see "Fin servo" |
+    |   |   | (the value is the user's choice, not a vehicle specification) |
     | sensor_noise | 0.0 | multiplier of the sensor-noise standard deviations |
     | hydro_perturbation | 0.0 | each reset multiplies every hydrodynamic coefficient by U(1 - p, 1 + p) |
     | max_attitude_deg | 60.0 | roll/pitch envelope for termination |
@@ -167,7 +193,9 @@ class AUVAttitudeEnv(gym.Env):
     ## Info
 
     ``time_s``, ``command`` (rad), ``tracking_error`` (attitude - command, rad), ``error_norm``,
-    ``fins_rad`` (top, bottom, port, starboard), ``applied_virtual_rad``, ``saturated``,
+    ``fins_rad`` (top, bottom, port, starboard, at the end of the step), ``applied_virtual_rad``
+    (reconstructed from them), ``saturated`` (a fin at its position limit), ``rate_limited`` (the
+    rate limit slowed some fin during the step; always False without ``fin_rate_limit_dps``),
     ``buoyancy_fraction``, ``buoyancy_event`` (a change at this step), ``command_changed``,
     ``depth_m``, ``f_true`` (the true matched uncertainty f of the paper's eq. (26)/(27) at the
     current state, in rad of fin; diagnostics only), the true ``attitude_rad`` and
@@ -190,6 +218,7 @@ class AUVAttitudeEnv(gym.Env):
         control_dt: float = 0.1,
         physics_dt: float = 0.01,
         fin_time_constant: float = 0.0,
+        fin_rate_limit_dps: float | None = None,
         sensor_noise: float = 0.0,
         hydro_perturbation: float = 0.0,
         max_attitude_deg: float = 60.0,
@@ -228,6 +257,7 @@ class AUVAttitudeEnv(gym.Env):
         ):
             if not _real(name, value) >= 0:
                 raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+        fin_rate_limit_dps = _check_rate_limit(fin_rate_limit_dps)
         if not (0.0 <= _real("hydro_perturbation", hydro_perturbation) < 1.0):
             raise ValueError(f"hydro_perturbation must be in [0, 1), got {hydro_perturbation!r}")
         if not (0.0 < _real("max_attitude_deg", max_attitude_deg) < 89.0):
@@ -246,6 +276,10 @@ class AUVAttitudeEnv(gym.Env):
         self.physics_dt = float(physics_dt)
         self.n_substeps = int(round(n_sub))
         self.fin_time_constant = float(fin_time_constant)
+        #: the fins' rate (slew) limit, deg/s, or None: no limit
+        self.fin_rate_limit_dps = fin_rate_limit_dps
+        # the kernel's form of it: rad/s, 0.0 for none
+        self._fin_rate_rad = 0.0 if fin_rate_limit_dps is None else math.radians(fin_rate_limit_dps)
         self.sensor_noise = float(sensor_noise)
         self.hydro_perturbation = float(hydro_perturbation)
         self.max_attitude_rad = float(np.deg2rad(max_attitude_deg))
@@ -351,6 +385,7 @@ class AUVAttitudeEnv(gym.Env):
             action,
             self.fin_limit_rad,
             self.fin_time_constant,
+            self._fin_rate_rad,
             self.physics_dt,
             self.n_substeps,
             self.max_attitude_rad,
@@ -523,6 +558,7 @@ def step_info(
         "reward_smoothness": real(diag[..., 19]),
         "attitude_envelope_exceeded": flag(diag[..., 22] == 0.0),
         "numerical_failure": flag(diag[..., 21] == 0.0),
+        "rate_limited": flag(diag[..., 23] != 0.0),
     }
 
 
@@ -549,6 +585,21 @@ def _real(name: str, value: Any) -> float:
     out = float(value)
     if not math.isfinite(out):
         raise ValueError(f"{name} must be finite, got {value!r}")
+    return out
+
+
+def _check_rate_limit(value: Any) -> float | None:
+    """``fin_rate_limit_dps`` as a float (or None: no limit)."""
+    if value is None:
+        return None
+    allowed = "None (no rate limit) or a finite number > 0 (deg/s)"
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ValueError(
+            f"fin_rate_limit_dps must be {allowed}, got {value!r} ({type(value).__name__})"
+        )
+    out = float(value)
+    if not (math.isfinite(out) and out > 0):
+        raise ValueError(f"fin_rate_limit_dps must be {allowed}, got {value!r}")
     return out
 
 

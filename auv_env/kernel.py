@@ -1,10 +1,11 @@
 """The compiled control step shared by the single env and the batched vector env.
 
-A step advances each vehicle by one control period: fin mixing and clipping, RK4 substeps,
-measurement, envelope and divergence checks, observation and reward. Vehicles are processed in
-lane blocks (:data:`auv_env.dynamics.model.LANES` at a time): the RK4 substeps and the right-hand
-side run vectorised across the vehicles of a block, the cheap per-vehicle rest runs one vehicle
-after the other. The single env is a block of one (:func:`control_step`); the batched env loops
+A step advances each vehicle by one control period: fin mixing and clipping, RK4 substeps
+(with the optional fin lag and fin rate limit), measurement, envelope and divergence checks,
+observation and reward. Vehicles are processed in lane blocks
+(:data:`auv_env.dynamics.model.LANES` at a time): the RK4 substeps and the right-hand side run
+vectorised across the vehicles of a block, the cheap per-vehicle rest runs one vehicle after the
+other. The single env is a block of one (:func:`control_step`); the batched env loops
 over blocks inside compiled code (:func:`control_step_batch`), so a batch pays no per-vehicle
 Python overhead and both envs run the same code and produce the same numbers, bit for bit.
 """
@@ -17,6 +18,7 @@ import numpy as np
 from numba import njit, prange
 
 from auv_env.dynamics.model import (
+    A_SLOWED,
     LANES,
     STATE_DIM,
     new_block,
@@ -52,8 +54,9 @@ INFO_SLICES = {
     "reward": 20,
     "numerical_ok": 21,
     "envelope_ok": 22,
+    "rate_limited": 23,
 }
-INFO_DIM = 23
+INFO_DIM = 24
 
 
 def pack_reward(weights) -> np.ndarray:
@@ -199,6 +202,7 @@ def _control_block(
     actions,
     limits,
     fin_taus,
+    fin_rates,
     dt,
     n_sub,
     max_att,
@@ -223,7 +227,9 @@ def _control_block(
     for b in range(n):
         i = start + b
         _mix_clip(actions[i], limits[i], fins)
-        pack_lane(b, states[i], pvs[i], betas[i], thrusts[i], fins, fin_taus[i], sb, pb, ab)
+        pack_lane(
+            b, states[i], pvs[i], betas[i], thrusts[i], fins, fin_taus[i], sb, pb, ab, fin_rates[i]
+        )
     rk4_block(sb, pb, ab, n, dt, n_sub, work)
     # the accelerations of the new states for the measurement: the fins held in the state
     # (with the fin lag on, only the fin rows of the derivative would differ; they are not used)
@@ -262,6 +268,7 @@ def _control_block(
             obs[i],
             info[i],
         )
+        info[i, 23] = ab[A_SLOWED * LANES + b]  # rate_limited
 
 
 @njit(cache=True)
@@ -273,6 +280,7 @@ def control_step(
     action,
     limit,
     fin_tau,
+    fin_rate,
     dt,
     n_sub,
     max_att,
@@ -288,6 +296,9 @@ def control_step(
     info,
 ):
     """Advance one vehicle by one control period and fill ``obs`` and ``info``.
+
+    ``fin_tau`` is the first-order fin lag, s, and ``fin_rate`` the fins' rate (slew) limit,
+    rad/s (0 for none, each; see :func:`auv_env.dynamics.model.rk4_block`).
 
     ``prev_action`` (3,) is read for the smoothness term and then overwritten with the applied
     normalised fins. On a numerical failure the state is restored to its value at the start of
@@ -307,6 +318,7 @@ def control_step(
         action[None, :],
         np.full(1, limit),
         np.full(1, fin_tau),
+        np.full(1, fin_rate),
         dt,
         n_sub,
         max_att,
@@ -334,6 +346,7 @@ def control_step_batch(
     actions,
     limits,
     fin_taus,
+    fin_rates,
     dt,
     n_sub,
     max_att,
@@ -370,6 +383,7 @@ def control_step_batch(
             actions,
             limits,
             fin_taus,
+            fin_rates,
             dt,
             n_sub,
             max_att,
@@ -396,6 +410,7 @@ def control_step_batch_serial(
     actions,
     limits,
     fin_taus,
+    fin_rates,
     dt,
     n_sub,
     max_att,
@@ -426,6 +441,7 @@ def control_step_batch_serial(
             actions,
             limits,
             fin_taus,
+            fin_rates,
             dt,
             n_sub,
             max_att,

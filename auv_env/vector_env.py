@@ -92,8 +92,9 @@ class AUVAttitudeVectorEnv(VectorEnv):
     each with a boolean ``"_key"`` mask (Gymnasium's vector convention).
 
     :param num_envs: number of vehicles n (>= 1)
-    :param vehicle, scenario, speed, control_dt, physics_dt, fin_time_constant, sensor_noise,
-        hydro_perturbation, max_attitude_deg, reward_weights: as :class:`AUVAttitudeEnv`
+    :param vehicle, scenario, speed, control_dt, physics_dt, fin_time_constant,
+        fin_rate_limit_dps, sensor_noise, hydro_perturbation, max_attitude_deg, reward_weights:
+        as :class:`AUVAttitudeEnv`
     :param render_mode: ``None`` or ``"rgb_array"`` (``render()`` returns one frame per sub-env)
     :param autoreset_mode: an :class:`~gymnasium.vector.AutoresetMode` or its value string
     :param max_episode_steps: truncate each episode after this many steps (what ``TimeLimit``
@@ -117,6 +118,7 @@ class AUVAttitudeVectorEnv(VectorEnv):
         control_dt: float = 0.1,
         physics_dt: float = 0.01,
         fin_time_constant: float = 0.0,
+        fin_rate_limit_dps: float | None = None,
         sensor_noise: float = 0.0,
         hydro_perturbation: float = 0.0,
         max_attitude_deg: float = 60.0,
@@ -149,6 +151,7 @@ class AUVAttitudeVectorEnv(VectorEnv):
             control_dt=control_dt,
             physics_dt=physics_dt,
             fin_time_constant=fin_time_constant,
+            fin_rate_limit_dps=fin_rate_limit_dps,
             sensor_noise=sensor_noise,
             hydro_perturbation=hydro_perturbation,
             max_attitude_deg=max_attitude_deg,
@@ -185,6 +188,16 @@ class AUVAttitudeVectorEnv(VectorEnv):
     def fin_limit_rad(self) -> float:
         """Per-fin deflection limit, rad (the action unit)."""
         return self._template.fin_limit_rad
+
+    @property
+    def fin_time_constant(self) -> float:
+        """First-order fin lag, s (0: ideal fins)."""
+        return self._template.fin_time_constant
+
+    @property
+    def fin_rate_limit_dps(self) -> float | None:
+        """The fins' rate (slew) limit, deg/s, or None: no limit."""
+        return self._template.fin_rate_limit_dps
 
     @property
     def speed(self) -> float:
@@ -278,6 +291,7 @@ class AUVAttitudeVectorEnv(VectorEnv):
             actions,
             self._limits,
             self._fin_taus,
+            self._fin_rates,
             template.physics_dt,
             template.n_substeps,
             template.max_attitude_rad,
@@ -356,6 +370,7 @@ class AUVAttitudeVectorEnv(VectorEnv):
         self._thrusts = np.full(n, template._thrust)
         self._limits = np.full(n, template.fin_limit_rad)
         self._fin_taus = np.full(n, template.fin_time_constant)
+        self._fin_rates = np.full(n, template._fin_rate_rad)
         self._design_bs = np.tile(template._design_b, (n, 1))
         self._commands = np.zeros((n, 3))
         self._noise = np.zeros((n, 9))

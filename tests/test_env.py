@@ -308,14 +308,18 @@ _PLAIN_PYTHON_RUN = """
 import json, sys
 import numpy as np, gymnasium as gym, auv_env
 out = {}
-for tau in (0.0, 0.05):
-    env = gym.make("AUVAttitude-v0", fin_time_constant=tau, hydro_perturbation=0.2)
+for tau, rate in ((0.0, None), (0.05, None), (0.0, 40.0), (0.05, 40.0)):
+    env = gym.make(
+        "AUVAttitude-v0", fin_time_constant=tau, fin_rate_limit_dps=rate, hydro_perturbation=0.2
+    )
     rows = [env.reset(seed=3)[0]]
     for a in ([0.3, -0.2, 0.5], [-1.0, 0.4, 0.1], [0.0, 1.2, -0.7]):
-        obs, reward, *_ = env.step(np.array(a, dtype=np.float32))
-        rows += [obs, [reward]]
-    out[str(tau)] = np.concatenate(rows).astype(np.float64).tolist()
-envs = gym.make_vec("AUVAttitude-v0", num_envs=3, fin_time_constant=0.05)
+        obs, reward, _, _, info = env.step(np.array(a, dtype=np.float32))
+        rows += [obs, [reward, info["rate_limited"]]]
+    out[f"{tau} {rate}"] = np.concatenate(rows).astype(np.float64).tolist()
+envs = gym.make_vec(
+    "AUVAttitude-v0", num_envs=3, fin_time_constant=0.05, fin_rate_limit_dps=30.0
+)
 envs.reset(seed=1)
 obs, rewards, *_ = envs.step(np.full((3, 3), 0.4, dtype=np.float32))
 out["vec"] = np.concatenate([obs.ravel(), rewards]).astype(np.float64).tolist()
@@ -347,3 +351,131 @@ def test_plain_python_mode_runs_the_same_numbers():
     assert plain.keys() == compiled.keys()
     for key in compiled:
         assert np.array_equal(plain[key], compiled[key]), key
+
+
+# ----------------------------------------------------------------------------- fin rate limit
+RATE_DPS = 40.0
+
+
+def _full_rollout(env, seed: int, n: int, actions: np.ndarray, options=None) -> list:
+    """Every output of a seeded run (reset and steps, autoresetting), infos included."""
+    out = [env.reset(seed=seed, options=options)]
+    for k in range(n):
+        out.append(env.step(actions[k]))
+        if out[-1][2] or out[-1][3]:
+            out.append(env.reset())
+    return out
+
+
+def _assert_same_run(a: list, b: list) -> None:
+    from gymnasium.utils.env_checker import data_equivalence
+
+    assert len(a) == len(b)
+    for t, (x, y) in enumerate(zip(a, b, strict=True)):
+        assert data_equivalence(x, y, exact=True), t
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        dict(scenario="random"),
+        dict(scenario="random-2pct", fin_time_constant=0.05, sensor_noise=1.0),
+        dict(scenario="random", hydro_perturbation=0.3, max_attitude_deg=10.0),
+    ],
+)
+def test_no_rate_limit_is_the_env_without_the_argument(kwargs):
+    """fin_rate_limit_dps=None is bit for bit the env built without it (obs, rewards, flags,
+    every info entry), over episode ends; rate_limited is then always False."""
+    actions = np.random.default_rng(3).uniform(-1.2, 1.2, size=(300, 3))
+    plain = _full_rollout(make(**kwargs), 5, 300, actions)
+    explicit = _full_rollout(make(fin_rate_limit_dps=None, **kwargs), 5, 300, actions)
+    _assert_same_run(plain, explicit)
+    assert not any(out[-1]["rate_limited"] for out in explicit)
+    assert make(**kwargs).unwrapped.fin_rate_limit_dps is None
+
+
+@pytest.mark.parametrize("tau", [0.0, 0.05])
+def test_huge_rate_limit_equals_the_unlimited_env(tau):
+    actions = np.random.default_rng(4).uniform(-1.2, 1.2, size=(200, 3))
+    kwargs = dict(scenario="random", fin_time_constant=tau, max_attitude_deg=10.0)
+    free = _full_rollout(make(**kwargs), 6, 200, actions)
+    limited = _full_rollout(make(fin_rate_limit_dps=1e6, **kwargs), 6, 200, actions)
+    _assert_same_run(free, limited)
+
+
+def test_rate_limited_step_ramps_at_the_limit_without_overshoot():
+    """R = 40 deg/s, a 20 deg step from 0 on the elevator channel (port +20, starboard -20
+    deg): the fins ramp by R x 0.1 s = 4 deg per control period, reach 20 deg after 0.5 s and
+    hold it; info and the observation report the fins reached."""
+    env = make(scenario="paper-exp1", fin_rate_limit_dps=RATE_DPS)
+    assert env.unwrapped.fin_rate_limit_dps == RATE_DPS
+    _, info = env.reset(seed=0, options={"buoyancy": [[0.0, 0.0]]})
+    assert np.array_equal(info["fins_rad"], np.zeros(4))  # the neutral trim: fins at 0
+    assert not info["rate_limited"]
+    step = np.array([0.0, 1.0, 0.0], dtype=np.float32)
+    for k in range(1, 11):
+        obs, _, _, _, info = env.step(step)
+        expected = min(4.0 * k, 20.0) * DEG
+        fins = info["fins_rad"]
+        np.testing.assert_allclose(fins, [0.0, 0.0, expected, -expected], rtol=0, atol=1e-12)
+        assert np.all(np.abs(fins) <= 20 * DEG)  # never beyond the command
+        np.testing.assert_allclose(
+            info["applied_virtual_rad"], [0.0, expected, 0.0], rtol=0, atol=1e-12
+        )
+        np.testing.assert_allclose(obs[15:18], [0.0, expected / (20 * DEG), 0.0], atol=1e-6)
+        assert info["rate_limited"] == (k <= 5), k
+        if k >= 6:  # held at the command, which is the position limit
+            assert fins[2] == 20 * DEG and info["saturated"]
+        else:
+            assert info["saturated"] == (k == 5), k
+
+
+@pytest.mark.parametrize("tau", [0.0, 0.05])
+def test_rate_limit_holds_for_every_fin_in_a_random_run(tau):
+    env = make(scenario="random", fin_rate_limit_dps=RATE_DPS, fin_time_constant=tau)
+    _, info = env.reset(seed=1)
+    bound = RATE_DPS * DEG * env.unwrapped.control_dt + 1e-12
+    rng = np.random.default_rng(5)
+    fins, largest, n_limited = info["fins_rad"], 0.0, 0
+    for _ in range(400):
+        _, _, terminated, truncated, info = env.step(rng.uniform(-1, 1, 3))
+        moved = np.abs(info["fins_rad"] - fins)
+        assert np.all(moved <= bound), moved.max() / bound
+        np.testing.assert_allclose(
+            info["applied_virtual_rad"], auv_env.fins.unmix(info["fins_rad"]), atol=1e-15
+        )
+        largest, n_limited = max(largest, moved.max()), n_limited + info["rate_limited"]
+        fins = info["fins_rad"]
+        if terminated or truncated:
+            _, info = env.reset()
+            fins = info["fins_rad"]
+    assert largest > 0.99 * RATE_DPS * DEG * 0.1 and n_limited > 100
+
+
+@pytest.mark.parametrize("tau", [0.0, 0.05])
+def test_checkers_pass_with_the_rate_limit(tau):
+    sb3_env_checker = pytest.importorskip("stable_baselines3.common.env_checker")
+    env = make(scenario="random", fin_rate_limit_dps=RATE_DPS, fin_time_constant=tau)
+    single = auv_env.AUVAttitudeEnv(fin_rate_limit_dps=RATE_DPS, fin_time_constant=tau)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        gym_check_env(env.unwrapped, skip_render_check=True)
+        sb3_env_checker.check_env(single, warn=True)
+
+
+@pytest.mark.parametrize(
+    "value", [0, 0.0, -40.0, float("nan"), float("inf"), -float("inf"), True, "40", np.bool_(1)]
+)
+def test_bad_rate_limits_raise(value):
+    pattern = r"fin_rate_limit_dps must be None \(no rate limit\) or a finite number > 0"
+    with pytest.raises(ValueError, match=pattern) as raised:
+        auv_env.AUVAttitudeEnv(fin_rate_limit_dps=value)
+    assert repr(value) in str(raised.value)
+    with pytest.raises(ValueError, match="fin_rate_limit_dps"):
+        gym.make("AUVAttitude-v0", fin_rate_limit_dps=value)
+
+
+def test_rate_limit_accepts_real_numbers():
+    for value in (40, 40.0, np.float32(40.0), np.int64(40), 1e-3, 1e6):
+        env = auv_env.AUVAttitudeEnv(fin_rate_limit_dps=value)
+        assert type(env.fin_rate_limit_dps) is float and env.fin_rate_limit_dps == float(value)

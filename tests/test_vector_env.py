@@ -37,6 +37,12 @@ CASES = {
     "paper-exp2": ({"scenario": "paper-exp2"}, {"duration_s": 2.5}, 30),
     "noise-perturbed": ({"sensor_noise": 1.0, "hydro_perturbation": 0.2}, {"duration_s": 1.5}, 40),
     "envelope": ({"max_attitude_deg": 5.0}, None, None),  # random actions terminate episodes
+    "rate-limited": ({"fin_rate_limit_dps": 40.0}, SCRIPTED, None),
+    "rate-limited-lag": (
+        {"fin_rate_limit_dps": 25.0, "fin_time_constant": 0.05, "sensor_noise": 1.0},
+        {"duration_s": 1.5},
+        None,
+    ),
 }
 
 
@@ -84,6 +90,9 @@ def test_make_vec_returns_the_native_class_with_declared_autoreset():
     )
     assert same_step.metadata["autoreset_mode"] == AutoresetMode.SAME_STEP
     assert same_step.unwrapped.scenario_name == "paper-exp1"
+    assert envs.unwrapped.fin_rate_limit_dps is None
+    limited = gym.make_vec("AUVAttitude-v0", num_envs=2, fin_rate_limit_dps=40)
+    assert limited.unwrapped.fin_rate_limit_dps == 40.0
 
 
 def test_spaces_dtypes_and_batch_shapes():
@@ -128,7 +137,7 @@ def test_matches_sync_vector_env_step_by_step(case, mode):
         "reset",
     )
     rng = np.random.default_rng(0)
-    n_done = n_switches = 0
+    n_done = n_switches = n_limited = 0
     for t in range(150):
         actions = random_actions(rng, N_ENVS)
         out, ref = batched.step(actions), reference.step(actions)
@@ -136,17 +145,25 @@ def test_matches_sync_vector_env_step_by_step(case, mode):
             assert_same(out[k], ref[k], f"{name} at step {t}")
         n_done += int(np.sum(out[2] | out[3]))
         n_switches += int(np.sum(out[4]["buoyancy_event"]) + np.sum(out[4]["command_changed"]))
+        n_limited += int(np.sum(out[4]["rate_limited"]))
     assert n_done >= 2, "the case must exercise episode ends"
+    assert (n_limited > 0) == ("fin_rate_limit_dps" in kwargs), "the rate limit must act"
     if options is SCRIPTED:
         assert n_switches >= 4 * N_ENVS, "the scripted case must exercise schedule switches"
 
 
-def test_batch_over_several_lane_blocks_matches_sync_and_any_thread_count():
+@pytest.mark.parametrize("rate_limit", [None, 40.0])
+def test_batch_over_several_lane_blocks_matches_sync_and_any_thread_count(rate_limit):
     """A batch of two full SIMD lane blocks plus a partial one, vehicles with perturbed
-    coefficients, lagging fins and noise: identical to SyncVectorEnv, with one numba thread or
-    all of them (the blocks are spread over threads)."""
+    coefficients, lagging fins (with and without the fin rate limit) and noise: identical to
+    SyncVectorEnv, with one numba thread or all of them (the blocks are spread over threads)."""
     n = 2 * LANES + 5
-    kwargs = {"hydro_perturbation": 0.3, "sensor_noise": 1.0, "fin_time_constant": 0.05}
+    kwargs = {
+        "hydro_perturbation": 0.3,
+        "sensor_noise": 1.0,
+        "fin_time_constant": 0.05,
+        "fin_rate_limit_dps": rate_limit,
+    }
     options = {"duration_s": 3.0}
     rng = np.random.default_rng(4)
     actions = [random_actions(rng, n) for _ in range(40)]
@@ -168,12 +185,15 @@ def test_batch_over_several_lane_blocks_matches_sync_and_any_thread_count():
         numba.set_num_threads(threads)
     # the lanes really differ (otherwise equal lanes could hide a mix-up between them)
     assert len({tuple(row) for row in batched[-1][0]}) == n
+    limited = np.concatenate([out[4]["rate_limited"] for out in batched[1:]])
+    assert limited.any() == (rate_limit is not None)
 
 
-def test_sub_env_i_is_a_single_env_seeded_s_plus_i():
+@pytest.mark.parametrize("rate_limit", [None, 40.0])
+def test_sub_env_i_is_a_single_env_seeded_s_plus_i(rate_limit):
     """Written out by hand: env i of the batch against its own single env, whose episode ends
     are followed (next-step autoreset) by env.reset() with the generator it already has."""
-    kwargs = {"sensor_noise": 2.0, "scenario": "paper-exp2"}
+    kwargs = {"sensor_noise": 2.0, "scenario": "paper-exp2", "fin_rate_limit_dps": rate_limit}
     batched = AUVAttitudeVectorEnv(N_ENVS, **kwargs)
     singles = [AUVAttitudeEnv(**kwargs) for _ in range(N_ENVS)]
     obs, _ = batched.reset(seed=SEED, options={"duration_s": 1.0})
@@ -195,6 +215,8 @@ def test_sub_env_i_is_a_single_env_seeded_s_plus_i():
             assert np.array_equal(got[0], expected[0]), (t, i)
             assert got[1:] == expected[1:], (t, i)
             assert np.array_equal(info["attitude_rad"][i], expected_info["attitude_rad"])
+            assert np.array_equal(info["fins_rad"][i], expected_info["fins_rad"])
+            assert info["rate_limited"][i] == expected_info["rate_limited"]
             assert info["time_s"][i] == expected_info["time_s"]
             ended[i] = bool(expected[2] or expected[3])
     assert info["time_s"].max() > 1.0, "episodes must have restarted with default options"
@@ -354,6 +376,8 @@ def test_bad_inputs_raise_value_errors_naming_the_argument():
         ({"render_mode": "human"}, "render_mode"),
         ({"speed": -1.0}, "speed"),
         ({"max_episode_steps": 0}, "max_episode_steps"),
+        ({"fin_rate_limit_dps": 0.0}, "fin_rate_limit_dps"),
+        ({"fin_rate_limit_dps": "40"}, "fin_rate_limit_dps"),
     )
     for kwargs, name in bad:
         with pytest.raises(ValueError, match=name):
