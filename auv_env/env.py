@@ -139,8 +139,8 @@ class AUVAttitudeEnv(gym.Env):
       default 60 deg; ``info["attitude_envelope_exceeded"]``) or a numerical failure (a state that
       is not finite or a rate/velocity beyond the observation bounds;
       ``info["numerical_failure"]``). The returned observation then is the last valid one.
-    * ``truncated``: the scenario's duration is over (1300 s for the paper scenarios, 200 s for
-      ``random``; ``reset(options={"duration_s": ...})`` changes it).
+    * ``truncated``: the scenario's duration is over (1300 s for the paper and paper-like
+      scenarios, 200 s for ``random``; ``reset(options={"duration_s": ...})`` changes it).
 
     Depth is not controlled and there is no free surface: the vehicle starts 100 m deep and the
     water is modelled as unbounded (with +-1 % buoyancy it climbs or sinks by tens of metres over
@@ -149,15 +149,19 @@ class AUVAttitudeEnv(gym.Env):
 
     ## Scenarios (``scenario=`` or ``reset(options={"scenario": ...})``)
 
-    * ``paper-exp1``: pitch commands alternating +-5 deg (every 50 s), yaw +-10 deg (every 75 s),
-      buoyancy +1 %, 1300 s (paper sec IV-C, experiment 1).
-    * ``paper-exp2``: the same, buoyancy switching from +1 % to -1 % at 650 s (experiment 2).
-    * ``random`` (default): seeded random step commands (pitch within +-20 deg, heading steps
-      within +-60 deg, dwell 10-40 s), random initial heading, buoyancy in +-1 % with random
-      events, 200 s.
-    * ``random-2pct``: the same commands with buoyancy in +-2 % and twice the event rate (one
-      change per 100 s on average): the domain-randomised training task of the adaptive RL
-      agent (with ``hydro_perturbation=0.3``).
+    Every random draw comes from the env's ``np_random``: the same reset seed gives the same
+    episode, bit for bit (``auv_env.task.scenarios`` gives the exact distributions).
+
+    | name | what |
+    |------|------|
+    | ``paper-exp1`` | pitch commands alternating +-5 deg (every 50 s), yaw +-10 deg (every 75 s), buoyancy +1 %, 1300 s (paper sec IV-C, experiment 1) |
+    | ``paper-exp2`` | the same, buoyancy switching from +1 % to -1 % at 650 s (experiment 2) |
+    | ``paper-like`` | experiment 2 with jitter, 1300 s: pitch +-A_theta, A_theta ~ U(3, 7) deg per episode, alternating (first sign random), each dwell U(40, 60) s; yaw +-A_psi about heading 0, A_psi ~ U(7, 13) deg, alternating (first sign random), each dwell U(60, 90) s; roll 0; buoyancy +b0 until t_s ~ U(550, 750) s, then -b1, with b0, b1 ~ U(0.5 %, 1.5 %) |
+    | ``paper-like-2pct`` | the same with b0, b1 ~ U(1.5 %, 2.5 %) (the out-of-distribution +-2 % change; the same seed gives the same commands and t_s as ``paper-like``) |
+    | ``random`` (default) | seeded random step commands (pitch within +-20 deg, heading steps within +-60 deg, dwell 10-40 s), random initial heading, buoyancy in +-1 % with random events, 200 s |
+    | ``random-2pct`` | the same commands with buoyancy in +-2 % and twice the event rate (one change per 100 s on average): the domain-randomised training task of the adaptive RL agent (with ``hydro_perturbation=0.3``) |
+
+    The paper and paper-like scenarios start trimmed at heading 0 with no attitude offset.
 
     Scripted episodes: ``reset(options={"commands": [[t, roll, pitch, yaw], ...],
     "buoyancy": [[t, fraction], ...], "duration_s": T, "initial_heading": psi0})``. Roll and
@@ -179,8 +183,7 @@ class AUVAttitudeEnv(gym.Env):
     | control_dt | 0.1 | control period, s |
     | physics_dt | 0.01 | RK4 step, s (must divide control_dt) |
     | fin_time_constant | 0.0 | first-order fin lag, s (0: ideal fins; integrated exactly) |
-    | fin_rate_limit_dps | None | fin rate (slew) limit, deg/s, > 0, or None (none); see "Fin servo" |
-    |   |   | (the value is the user's choice, not a vehicle specification) |
+    | fin_rate_limit_dps | None | fin rate (slew) limit, deg/s, > 0, or None (none; see "Fin servo"): the value is the user's choice, not a vehicle specification |
     | sensor_noise | 0.0 | multiplier of the sensor-noise standard deviations |
     | hydro_perturbation | 0.0 | each reset multiplies every hydrodynamic coefficient by U(1 - p, 1 + p) |
     | max_attitude_deg | 60.0 | roll/pitch envelope for termination |
@@ -203,7 +206,8 @@ class AUVAttitudeEnv(gym.Env):
 
     ## Version history
 
-    * v0: initial release.
+    * v0: initial release. Added since, with the defaults unchanged: ``fin_rate_limit_dps``
+      (with ``info["rate_limited"]``) and the ``paper-like`` / ``paper-like-2pct`` scenarios.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 10}

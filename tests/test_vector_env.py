@@ -37,6 +37,7 @@ CASES = {
     "paper-exp2": ({"scenario": "paper-exp2"}, {"duration_s": 2.5}, 30),
     "noise-perturbed": ({"sensor_noise": 1.0, "hydro_perturbation": 0.2}, {"duration_s": 1.5}, 40),
     "envelope": ({"max_attitude_deg": 5.0}, None, None),  # random actions terminate episodes
+    "paper-like-2pct": ({"scenario": "paper-like-2pct"}, {"duration_s": 1.0}, 25),
     "rate-limited": ({"fin_rate_limit_dps": 40.0}, SCRIPTED, None),
     "rate-limited-lag": (
         {"fin_rate_limit_dps": 25.0, "fin_time_constant": 0.05, "sensor_noise": 1.0},

@@ -1,8 +1,22 @@
-"""Scenarios: the paper's two experiments and a seeded random task for training.
+"""Scenarios: the paper's two experiments, jittered versions of experiment 2 and a seeded random
+task for training.
 
 A scenario fixes the episode length, the attitude commands (roll, pitch, yaw in rad), the
 buoyancy schedule and the initial condition. All randomness comes from the generator passed in
-(the env's ``np_random``).
+(the env's ``np_random``): the same reset seed gives the same episode, bit for bit.
+
+| name | duration | commands | buoyancy | initial condition |
+|------|----------|----------|----------|-------------------|
+| ``paper-exp1`` | 1300 s | pitch +-5 deg alternating every 50 s (+ first), yaw +-10 deg every 75 s (+ first), roll 0 | +1 % | trimmed, heading 0 |
+| ``paper-exp2`` | 1300 s | as ``paper-exp1`` | +1 %, -1 % from 650 s | trimmed, heading 0 |
+| ``paper-like`` | 1300 s | pitch +-A_theta, A_theta ~ U(3, 7) deg once per episode, alternating, first sign random, each dwell i.i.d. U(40, 60) s; yaw +-A_psi about heading 0, A_psi ~ U(7, 13) deg, alternating, first sign random, each dwell i.i.d. U(60, 90) s; roll 0 | +b0 until t_s, then -b1; b0, b1 ~ U(0.5 %, 1.5 %), t_s ~ U(550, 750) s | trimmed, heading 0 |
+| ``paper-like-2pct`` | 1300 s | as ``paper-like`` | as ``paper-like`` with b0, b1 ~ U(1.5 %, 2.5 %) (the out-of-distribution +-2 % change) | trimmed, heading 0 |
+| ``random`` | 200 s | pitch ~ U(-20, 20) deg, heading steps ~ U(-60, 60) deg from a heading ~ U(-pi, pi), each dwell U(10, 40) s, roll 0 | U(-1 %, 1 %), then Poisson(1) events at U(20, 180) s, each to a new U(-1 %, 1 %) | trimmed, then roll and pitch offset U(-2, 2) deg, heading as drawn |
+| ``random-2pct`` | 200 s | as ``random`` | as ``random`` within +-2 %, Poisson(2) events | as ``random`` |
+
+All distributions are independent. ``paper-like`` and ``paper-like-2pct`` draw in the same
+order, so the same seed gives both the same commands and switch time t_s; only the buoyancy
+magnitudes differ (the same uniform draws, mapped to the other range).
 """
 
 from __future__ import annotations
@@ -17,7 +31,7 @@ from auv_env.task.schedules import PiecewiseConstant, wrap_angle
 
 __all__ = ["SCENARIOS", "Scenario", "make_scenario"]
 
-SCENARIOS = ("paper-exp1", "paper-exp2", "random", "random-2pct")
+SCENARIOS = ("paper-exp1", "paper-exp2", "random", "random-2pct", "paper-like", "paper-like-2pct")
 
 #: Paper sec IV-C: pitch commands alternate +-5 deg, yaw +-10 deg, 1.5 m/s, buoyancy +1 % -> -1 %
 #: at 650 s in experiment 2. The paper does not give the switching times or the total length;
@@ -26,6 +40,17 @@ PAPER_DURATION_S = 1300.0
 PAPER_PITCH_DEG, PAPER_YAW_DEG = 5.0, 10.0
 PAPER_PITCH_HALF_PERIOD_S, PAPER_YAW_HALF_PERIOD_S = 50.0, 75.0
 PAPER_BUOYANCY_BEFORE, PAPER_BUOYANCY_AFTER, PAPER_SWITCH_S = 0.01, -0.01, 650.0
+#: ``paper-like``: experiment 2 with every constant above jittered, as (low, high) of a uniform
+#: distribution around it. The amplitudes are drawn once per episode, every dwell anew; the
+#: pitch and yaw commands alternate in sign (first sign random), yaw about the initial heading 0.
+PAPER_LIKE_PITCH_DEG = (3.0, 7.0)  # amplitude A_theta, around PAPER_PITCH_DEG
+PAPER_LIKE_YAW_DEG = (7.0, 13.0)  # amplitude A_psi, around PAPER_YAW_DEG
+PAPER_LIKE_PITCH_DWELL_S = (40.0, 60.0)  # each pitch dwell, around PAPER_PITCH_HALF_PERIOD_S
+PAPER_LIKE_YAW_DWELL_S = (60.0, 90.0)  # each yaw dwell, around PAPER_YAW_HALF_PERIOD_S
+PAPER_LIKE_SWITCH_S = (550.0, 750.0)  # buoyancy switch time t_s, around PAPER_SWITCH_S
+PAPER_LIKE_BUOYANCY = (0.005, 0.015)  # b0 before and b1 after the switch: +b0 -> -b1
+#: ``paper-like-2pct``: the same with b0, b1 around 2 %, the out-of-distribution buoyancy change
+PAPER_LIKE_2PCT_BUOYANCY = (0.015, 0.025)
 
 RANDOM_DURATION_S = 200.0
 RANDOM_PITCH_LIMIT_DEG = 20.0  # paper sec IV-B: pitch commands restricted to +-20 deg
@@ -87,6 +112,44 @@ def paper_scenario(name: str) -> Scenario:
             np.array([0.0, PAPER_SWITCH_S]),
             np.array([[PAPER_BUOYANCY_BEFORE], [PAPER_BUOYANCY_AFTER]]),
         )
+    return Scenario(name, duration, commands, buoyancy)
+
+
+def _alternating_random(
+    rng: np.random.Generator, duration: float, dwell_s: tuple[float, float], amplitude: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """+-``amplitude`` alternating in sign (first sign random), each value held for a dwell
+    i.i.d. U(*dwell_s). Draws a fixed number of dwells (enough to cover ``duration`` at the
+    shortest dwell), so that the number of draws does not depend on their values."""
+    sign = 1.0 if rng.integers(0, 2) == 1 else -1.0
+    n = math.ceil(duration / dwell_s[0]) + 1
+    dwells = rng.uniform(dwell_s[0], dwell_s[1], size=n)
+    times = np.concatenate([[0.0], np.cumsum(dwells[:-1])])
+    keep = times < duration
+    signs = np.where(np.arange(n) % 2 == 0, sign, -sign)
+    return times[keep], (amplitude * signs)[keep]
+
+
+def paper_like_scenario(
+    rng: np.random.Generator,
+    buoyancy_range: tuple[float, float] = PAPER_LIKE_BUOYANCY,
+    name: str = "paper-like",
+) -> Scenario:
+    """Paper experiment 2 with jitter (``paper-like``; ``paper-like-2pct`` with
+    ``buoyancy_range=PAPER_LIKE_2PCT_BUOYANCY``): see the module's table.
+
+    Draw order: A_theta, the pitch sign and dwells, A_psi, the yaw sign and dwells, t_s, b0, b1.
+    """
+    duration = PAPER_DURATION_S
+    pitch_amplitude = np.deg2rad(rng.uniform(*PAPER_LIKE_PITCH_DEG))
+    pitch = _alternating_random(rng, duration, PAPER_LIKE_PITCH_DWELL_S, pitch_amplitude)
+    yaw_amplitude = np.deg2rad(rng.uniform(*PAPER_LIKE_YAW_DEG))
+    yaw = _alternating_random(rng, duration, PAPER_LIKE_YAW_DWELL_S, yaw_amplitude)
+    roll = (np.array([0.0]), np.array([0.0]))
+    commands = _merge_commands(duration, [roll, pitch, yaw])
+    switch = rng.uniform(*PAPER_LIKE_SWITCH_S)
+    before, after = rng.uniform(buoyancy_range[0], buoyancy_range[1], size=2)
+    buoyancy = PiecewiseConstant(np.array([0.0, switch]), np.array([[before], [-after]]))
     return Scenario(name, duration, commands, buoyancy)
 
 
@@ -152,8 +215,12 @@ def make_scenario(name: str, rng: np.random.Generator, options: dict | None = No
     name = options.get("scenario", name)
     if name not in SCENARIOS:
         raise ValueError(f"scenario={name!r} is not known; valid scenarios: {list(SCENARIOS)}")
-    if name.startswith("paper"):
+    if name in ("paper-exp1", "paper-exp2"):
         base = paper_scenario(name)
+    elif name == "paper-like":
+        base = paper_like_scenario(rng)
+    elif name == "paper-like-2pct":
+        base = paper_like_scenario(rng, PAPER_LIKE_2PCT_BUOYANCY, name)
     elif name == "random-2pct":
         base = random_scenario(
             rng,
