@@ -22,6 +22,7 @@ _spec = importlib.util.spec_from_file_location("mrac_reference_record", REFERENC
 _record = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(_record)
 CONFIGS, SCENARIO, signals_digest = _record.CONFIGS, _record.SCENARIO, _record.signals_digest
+policy_class = _record.policy_class
 
 
 @pytest.fixture(scope="module")
@@ -42,7 +43,7 @@ def replay(policy, observations):
 
 @pytest.mark.parametrize("name", list(CONFIGS))
 def test_reference_trajectory_is_reproduced_bit_for_bit(name, trajectories):
-    cls, kwargs = CONFIGS[name]
+    cls, kwargs = policy_class(name), CONFIGS[name][1]
     loaded = cls.load(REFERENCE / f"{name}.npz")
     fresh = cls.from_env(gym.make("AUVAttitude-v0", scenario=SCENARIO), **kwargs)
     for policy in (loaded, fresh):

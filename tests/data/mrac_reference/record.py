@@ -1,6 +1,6 @@
 """Record the reference trajectories of tests/test_mrac_rate_limit.py.
 
-Run once from the repository root with the law as it was before the fin rate limit existed
+Run once with the law as it was before the fin rate limit existed
 (``python tests/data/mrac_reference/record.py``): for each controller of :data:`CONFIGS`, a
 seeded 20 s AUVAttitude-v0 episode (scenario ``random``, seed 0, which saturates the fins and
 moves them by up to 0.78 of the limit per step) is run in closed loop; the policy is saved with
@@ -12,24 +12,27 @@ observations through the loaded policy and through a fresh one and compares exac
 from __future__ import annotations
 
 import hashlib
+import sys
 from pathlib import Path
 
-import gymnasium as gym
 import numpy as np
-
-import auv_env  # noqa: F401
-from controllers import RKHSMRAC
-from controllers.baselines import ClassicMRAC, FixedGain
 
 HERE = Path(__file__).resolve().parent
 SCENARIO, SEED, DURATION_S = "random", 0, 20.0
-#: name -> (class, from_env keywords)
+#: name -> (policy class name in controllers, from_env keywords)
 CONFIGS = {
-    "rkhs_hedge": (RKHSMRAC, {"n_centers": 81}),
-    "rkhs_freeze": (RKHSMRAC, {"n_centers": 81, "saturation": "freeze"}),
-    "classic": (ClassicMRAC, {}),
-    "fixed": (FixedGain, {}),
+    "rkhs_hedge": ("RKHSMRAC", {"n_centers": 81}),
+    "rkhs_freeze": ("RKHSMRAC", {"n_centers": 81, "saturation": "freeze"}),
+    "classic": ("ClassicMRAC", {}),
+    "fixed": ("FixedGain", {}),
 }
+
+
+def policy_class(name: str) -> type:
+    """The policy class of a :data:`CONFIGS` entry."""
+    import controllers
+
+    return getattr(controllers, CONFIGS[name][0])
 
 
 def signals_digest(signals: np.ndarray) -> str:
@@ -38,8 +41,13 @@ def signals_digest(signals: np.ndarray) -> str:
 
 
 def record() -> None:
+    import gymnasium as gym
+
+    import auv_env  # noqa: F401
+
     out = {}
-    for name, (cls, kwargs) in CONFIGS.items():
+    for name, (_, kwargs) in CONFIGS.items():
+        cls = policy_class(name)
         env = gym.make("AUVAttitude-v0", scenario=SCENARIO)
         policy = cls.from_env(env, **kwargs)
         obs, _ = env.reset(seed=SEED, options={"duration_s": DURATION_S})
@@ -61,4 +69,5 @@ def record() -> None:
 
 
 if __name__ == "__main__":
+    sys.path.insert(0, str(HERE.parents[2]))  # this checkout's packages, not an installed copy
     record()
