@@ -11,7 +11,13 @@ from __future__ import annotations
 
 from typing import Any, ClassVar
 
-from controllers.mrac import MRACPolicy, MRACSettings, env_design, noise_aware_settings
+from controllers.mrac import (
+    MRACPolicy,
+    MRACSettings,
+    env_design,
+    env_fin_rate_limit,
+    noise_aware_settings,
+)
 
 __all__ = ["ClassicMRAC", "FixedGain"]
 
@@ -27,11 +33,13 @@ class FixedGain(MRACPolicy):
 
         :param env: gym env (wrapped or not) or a VecEnv.
         :param settings: :class:`MRACSettings` fields (``use_kernel`` and ``adapt_gains`` are
-            fixed to False; unknown names are an error).
+            fixed to False; unknown names are an error); ``fin_rate_limit_dps`` defaults to
+            the env's, as in :meth:`controllers.mrac.RKHSMRAC.from_env`.
         """
         for name in ("use_kernel", "adapt_gains"):
             if settings.get(name, False):
                 raise ValueError(f"FixedGain has {name}=False; got {settings[name]!r}")
+        settings.setdefault("fin_rate_limit_dps", env_fin_rate_limit(env))
         opts = MRACSettings.from_dict({**settings, "use_kernel": False, "adapt_gains": False})
         return cls(opts, env_design(env))
 
@@ -53,10 +61,13 @@ class ClassicMRAC(MRACPolicy):
         :param env: gym env (wrapped or not) or a VecEnv.
         :param sensor_noise: the env's ``sensor_noise`` to design the dead zone (and leakage)
             for, as :meth:`controllers.mrac.RKHSMRAC.from_env`.
-        :param settings: :class:`MRACSettings` fields (``use_kernel`` is fixed to False).
+        :param settings: :class:`MRACSettings` fields (``use_kernel`` is fixed to False);
+            ``fin_rate_limit_dps`` defaults to the env's, as in
+            :meth:`controllers.mrac.RKHSMRAC.from_env`.
         """
         if settings.get("use_kernel", False):
             raise ValueError("ClassicMRAC has no kernel term; got use_kernel=True")
+        settings.setdefault("fin_rate_limit_dps", env_fin_rate_limit(env))
         settings = noise_aware_settings(env, sensor_noise, settings)
         opts = MRACSettings.from_dict({**settings, "use_kernel": False})
         return cls(opts, env_design(env))

@@ -39,7 +39,13 @@ def test_strict_paper_with_sensor_noise_only_grows_the_dead_zone():
 
 @pytest.mark.parametrize("key", list(STRICT_PAPER))
 def test_strict_paper_rejects_a_contradicting_setting(key):
-    value = {"rkhs_norm_bound": 5.0, "gain_box": 1.0, "saturation": "hedge", "leakage": 0.1}[key]
+    value = {
+        "rkhs_norm_bound": 5.0,
+        "gain_box": 1.0,
+        "saturation": "hedge",
+        "leakage": 0.1,
+        "fin_rate_limit_dps": 40.0,
+    }[key]
     with pytest.raises(ValueError, match=f"strict_paper=True .*{key}"):
         RKHSMRAC.from_env(_env(), n_centers=27, strict_paper=True, **{key: value})
     with pytest.raises(ValueError, match="strict_paper must be True or False"):

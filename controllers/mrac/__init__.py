@@ -89,6 +89,11 @@ knowledge, not hydrodynamic parameters) and so knows ``u_applied``. ``saturation
 * ``"freeze"``: no adaptation on steps where any fin saturates;
 * ``"none"``: the saturation is ignored (classic MRAC; parameters may wind up).
 
+With ``fin_rate_limit_dps`` (the servos' rate limit R, design knowledge too) the reproduced
+pipeline also clamps each clipped virtual command to within ``(R / 2) dt`` of the previous
+applied one (observation entries 15-17) before mixing, so ``u_applied`` and the hedge include
+the rate limit (:class:`RKHSMRAC` docstring).
+
 Parameter bounds. Optional RKHS-norm projection of f_hat (mrac_notes.md secs 3.6, 5.2): the
 squared norm ``S = ||f_hat||_H^2 = trace(Bk A^T Ks A)`` (with the factorised Ks) is tracked
 exactly in O(1), the Lavretsky-Gibson projection (Gamma-weighted, i.e. radial in the RKHS norm)
@@ -138,6 +143,7 @@ from controllers.mrac.design import (
     _layout,
     applied_virtual_fins,
     env_design,
+    env_fin_rate_limit,
 )
 from controllers.mrac.files import (
     _META_FIELDS,
@@ -165,6 +171,7 @@ from controllers.mrac.settings import (
     MAX_SAMPLED_GAIN,
     NOISE_LEAKAGE,
     NOISE_QUANTILE,
+    PREVIOUS_ACTION_NAMES,
     PRODUCT_KERNEL,
     SATURATION_MODES,
     STATE_NAMES,
@@ -217,6 +224,7 @@ __all__ = [
     "UltimateBound",
     "applied_virtual_fins",
     "env_design",
+    "env_fin_rate_limit",
     "noise_aware_settings",
     "strict_paper_settings",
     "noise_dead_zone",
@@ -243,6 +251,7 @@ _FORMER_MODULE_NAMES = (
     NOISE_LEAKAGE,
     NOISE_QUANTILE,
     PAPER_OUTPUT_MATRIX,
+    PREVIOUS_ACTION_NAMES,
     ReferenceModel,
     SIGNAL_COLUMNS,
     STATE_NAMES,

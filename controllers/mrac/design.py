@@ -12,9 +12,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from controllers.mrac.settings import COMMAND_NAMES, STATE_NAMES, VELOCITY_NAMES
+from controllers.mrac.settings import (
+    COMMAND_NAMES,
+    PREVIOUS_ACTION_NAMES,
+    STATE_NAMES,
+    VELOCITY_NAMES,
+)
 
-__all__ = ["EnvDesign", "applied_virtual_fins", "env_design"]
+__all__ = ["EnvDesign", "applied_virtual_fins", "env_design", "env_fin_rate_limit"]
 
 Array = NDArray[np.float64]
 
@@ -90,20 +95,39 @@ def env_design(env: Any) -> EnvDesign:
     )
 
 
+def env_fin_rate_limit(env: Any) -> float | None:
+    """The fin servo rate limit (deg/s) an env declares, ``fin_rate_limit_dps`` of the
+    unwrapped env (of env 0 of a VecEnv), or None if it declares none.
+
+    :param env: ``gymnasium.Env`` (wrapped or not), a gymnasium vector env or a VecEnv.
+    """
+    if hasattr(env, "get_attr") and hasattr(env, "env_method"):
+        try:
+            return env.get_attr("fin_rate_limit_dps", indices=[0])[0]
+        except AttributeError:
+            return None
+    return getattr(getattr(env, "unwrapped", env), "fin_rate_limit_dps", None)
+
+
 @dataclass(frozen=True)
 class _Layout:
     """Observation indices the hot path gathers."""
 
-    gather: np.ndarray  # (12,) -> [x(6), r(3), u, v, w]
+    gather: np.ndarray  # (12,) -> [x(6), r(3), u, v, w], (15,) -> ... + previous applied (3)
     n_obs: int
 
 
-def _layout(obs_names: Sequence[str]) -> _Layout:
+def _layout(obs_names: Sequence[str], previous_action: bool = False) -> _Layout:
+    """The gather indices; with ``previous_action`` also those of the previous applied
+    (roll, elevator, rudder) (:data:`PREVIOUS_ACTION_NAMES`, read by the fin rate limit)."""
     names = list(obs_names)
     wanted = STATE_NAMES + COMMAND_NAMES + VELOCITY_NAMES
+    if previous_action:
+        wanted += PREVIOUS_ACTION_NAMES
     missing = [n for n in wanted if n not in names]
     if missing:
-        raise ValueError(f"obs_names lacks {missing}; got {tuple(names)}")
+        why = " (fin_rate_limit_dps reads the previous applied commands)" if previous_action else ""
+        raise ValueError(f"obs_names lacks {missing}{why}; got {tuple(names)}")
     return _Layout(
         gather=np.array([names.index(n) for n in wanted], dtype=np.intp), n_obs=len(names)
     )

@@ -2,11 +2,11 @@
 the law.
 
 :func:`kernel_input` and :func:`step_one` are one control step of one env: the heading
-unwrapping, the control law (8), the env's saturation pipeline and the hedge, the exact
-reference-model step, the dead zone, the Kx, Kr step (10), (11) with the box, and the
-coefficient step (28) with the RKHS-norm projection and the hard backstop. The kernel vector
-k(z) and the cardinal vector u(z) come from the policy's basis (:mod:`controllers.basis`)
-between the two calls. A batch runs the same two functions env after env
+unwrapping, the control law (8), the env's saturation pipeline (with the fin rate limit, when
+known) and the hedge, the exact reference-model step, the dead zone, the Kx, Kr step (10),
+(11) with the box, and the coefficient step (28) with the RKHS-norm projection and the hard
+backstop. The kernel vector k(z) and the cardinal vector u(z) come from the policy's basis
+(:mod:`controllers.basis`) between the two calls. A batch runs the same two functions env after env
 (:func:`kernel_inputs`, :func:`step_batch`), as the physics steps its block of one, so a batch
 of n gives bit for bit the results of n single-env steps.
 
@@ -50,7 +50,8 @@ _O_HI = _O_LO + 27  # (9, 3) gain box, upper
 _P_GAIN_LEAK = _O_HI + 27  # sigma dt of the sigma-modification of (10), (11)
 _P_COEF_KEEP = _P_GAIN_LEAK + 1  # 1 - sigma dt, the leakage factor of A in (28)
 _O_IDEAL = _P_COEF_KEEP + 1  # (9, 3) the gains the leakage pulls towards (ideal gains (14))
-_N_CONSTANTS = _O_IDEAL + 27
+_P_RATE_STEP = _O_IDEAL + 27  # largest step of a normalised virtual command per period; 0: off
+_N_CONSTANTS = _P_RATE_STEP + 1
 
 #: Codes returned by :func:`kernel_input`.
 INSIDE_DEAD_ZONE = 1
@@ -81,8 +82,14 @@ def pack_constants(
     gain_leak: float = 0.0,
     coef_keep: float = 1.0,
     ideal_gains: np.ndarray | None = None,
+    rate_step: float | None = None,
 ) -> np.ndarray:
-    """The constant vector :func:`step_one` reads (read-only float64)."""
+    """The constant vector :func:`step_one` reads (read-only float64).
+
+    :param rate_step: the fin rate limit as the largest change of a virtual command
+        (normalised by the fin limit) per control step, > 0, or None for no rate limit (then
+        :func:`step_one` reads only the 12 first ``gather`` indices; with it, 15).
+    """
     out = np.zeros(_N_CONSTANTS)
     out[_P_DEAD_ZONE] = dead_zone
     out[_P_LIMIT] = fin_limit
@@ -108,7 +115,11 @@ def pack_constants(
     out[_P_GAIN_LEAK] = gain_leak
     out[_P_COEF_KEEP] = coef_keep
     if ideal_gains is not None:
-        out[_O_IDEAL:_N_CONSTANTS] = np.asarray(ideal_gains, dtype=float).reshape(-1)
+        out[_O_IDEAL:_P_RATE_STEP] = np.asarray(ideal_gains, dtype=float).reshape(-1)
+    if rate_step is not None:
+        if not (math.isfinite(rate_step) and rate_step > 0.0):
+            raise ValueError(f"rate_step must be None or finite and > 0, got {rate_step!r}")
+        out[_P_RATE_STEP] = rate_step
     out.flags.writeable = False
     return out
 
@@ -121,6 +132,11 @@ def _wrap(angle):
 @njit(cache=True)
 def _clip_unit(value):
     return -1.0 if value < -1.0 else (1.0 if value > 1.0 else value)
+
+
+@njit(cache=True)
+def _clamp(value, lo, hi):
+    return lo if value < lo else (hi if value > hi else value)
 
 
 @njit(cache=True)
@@ -192,8 +208,15 @@ def step_one(
     ``<f_hat, df_hat>_H = c w^T f_hat(z) = c (Bk w)^T (A^T k)`` and
     ``||df_hat||_H^2 = c^2 (k^T u) (w^T Bk w)``.
 
+    With the fin rate limit (``rate_step`` of :func:`pack_constants`), each clipped virtual
+    command is clamped to within ``rate_step`` of the previous applied one (observation,
+    ``gather[12:15]``) before the mixing, so that the hedge hedges the rate limit too; the
+    position-limit flag of "freeze" is unchanged, and a step where the rate limit binds also
+    freezes.
+
     :param obs: (n_obs,) observation (validated).
-    :param gather: (12,) indices of [x(6), r(3), u, v, w].
+    :param gather: (12,) indices of [x(6), r(3), u, v, w]; (15,) with the previous applied
+        (roll, elevator, rudder) appended when the rate limit is on.
     :param signals: (1, 10), counters (1, 2), gains (1, 9, 3), coef_t (1, 3, N): the state.
     :param kvec: (N,) k(z) (unused without the kernel term).
     :param card: (N,) u(z) = Ks^{-1} k(z) (used only if outside and the coefficients adapt).
@@ -251,7 +274,7 @@ def step_one(
             for i in range(3):
                 fj += consts[_O_BK + 3 * j + i] * ka[i]
             u_cmd[j] -= fj  # - f_hat(z), f_hat = Bk A^T k(z)
-    # ---- env action pipeline: clip, mix, clip the fins, reconstruct (hedge)
+    # ---- env action pipeline: clip, (rate limit,) mix, clip the fins, reconstruct (hedge)
     lim = consts[_P_LIMIT]
     inv_lim = consts[_P_INV_LIMIT]
     roll = _clip_unit(u_cmd[0] * inv_lim)
@@ -266,6 +289,27 @@ def step_one(
     h2 = 0.5 * lim * (bottom - top) - u_cmd[2]
     tol = 1e-12 * lim
     saturated = not (-tol < h0 < tol and -tol < h1 < tol and -tol < h2 < tol)
+    rate_step = consts[_P_RATE_STEP]
+    rate_limited = False
+    if rate_step > 0.0:  # each virtual command within rate_step of the previous applied one
+        prev = obs[gather[12]]
+        roll_r = _clip_unit(_clamp(roll, prev - rate_step, prev + rate_step))
+        prev = obs[gather[13]]
+        elev_r = _clip_unit(_clamp(elev, prev - rate_step, prev + rate_step))
+        prev = obs[gather[14]]
+        rud_r = _clip_unit(_clamp(rud, prev - rate_step, prev + rate_step))
+        rate_limited = roll_r != roll or elev_r != elev or rud_r != rud
+        if rate_limited:
+            roll = roll_r
+            elev = elev_r
+            rud = rud_r
+            top = _clip_unit(roll - rud)
+            bottom = _clip_unit(roll + rud)
+            port = _clip_unit(roll + elev)
+            stbd = _clip_unit(roll - elev)
+            h0 = 0.25 * lim * (top + bottom + port + stbd) - u_cmd[0]
+            h1 = 0.5 * lim * (port - stbd) - u_cmd[1]
+            h2 = 0.5 * lim * (bottom - top) - u_cmd[2]
     if consts[_P_HEDGE] == 0.0:
         h0 = 0.0
         h1 = 0.0
@@ -289,7 +333,9 @@ def step_one(
             acc += consts[_O_REF + 12 * k + i] * ref_in[i]
         new_signals[0, k] = acc
     # ---- dead zone and adaptation
-    adapt = outside == OUTSIDE_DEAD_ZONE and not (saturated and consts[_P_FREEZE] != 0.0)
+    adapt = outside == OUTSIDE_DEAD_ZONE and not (
+        (saturated or rate_limited) and consts[_P_FREEZE] != 0.0
+    )
     code = 0
     if adapt:
         code |= ADAPTED

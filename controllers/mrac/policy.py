@@ -22,7 +22,7 @@ from controllers.basis import KernelBasisLike, OutputKernelLike, kernel_expansio
 from controllers.mrac import law as _law
 from controllers.mrac import settings as _settings
 from controllers.mrac.bounds import UltimateBound, dead_zone_lower_bound, ultimate_bound
-from controllers.mrac.design import EnvDesign, _layout, env_design
+from controllers.mrac.design import EnvDesign, _layout, env_design, env_fin_rate_limit
 from controllers.mrac.files import load_policy, save_policy
 from controllers.mrac.kernel_space import basis_for, build_basis
 from controllers.mrac.settings import (
@@ -97,7 +97,9 @@ class MRACPolicy:
         self.settings = settings
         self.design = design
         self.saved_state: MRACState | None = None
-        self._layout = _layout(design.obs_names)
+        self._layout = _layout(
+            design.obs_names, previous_action=settings.fin_rate_limit_dps is not None
+        )
         self._dead_zone = settings.dead_zone
         self._hedge = settings.saturation == "hedge"
         self._freeze = settings.saturation == "freeze"
@@ -203,6 +205,7 @@ class MRACPolicy:
             gain_leak=self._gain_leak,
             coef_keep=self._coef_keep,
             ideal_gains=self._ideal_gains,
+            rate_step=self.rate_step,
         )
         self._step = LawStep(
             consts,
@@ -214,6 +217,15 @@ class MRACPolicy:
         )
 
     # ------------------------------------------------------------------ properties
+    @property
+    def rate_step(self) -> float | None:
+        """Largest change of a virtual command per control step, normalised by the fin limit,
+        ``(R / 2) dt / fin_limit`` with R = ``fin_rate_limit_dps`` in rad/s; None without it."""
+        rate = self.settings.fin_rate_limit_dps
+        if rate is None:
+            return None
+        return 0.5 * math.radians(rate) * self.design.control_dt / self.design.fin_limit_rad
+
     @property
     def n_centres(self) -> int:
         """Number of kernel centres N (0 without kernel term)."""
@@ -596,6 +608,18 @@ class RKHSMRAC(MRACPolicy):
     persistent excitation or projection, at the price of a larger ultimate bound on ||e||,
     ``(||PB|| C + sqrt(||PB||^2 C^2 + lambda_min(Q) sigma D^2)) / lambda_min(Q)``, which is
     (16) at sigma = 0. The RKHS-norm projection and the gain box stay as backstops.
+
+    **Fin rate limit** (``fin_rate_limit_dps`` R, deg/s; ``from_env`` reads the env's). A
+    servo that moves each physical fin at most R deg/s is design knowledge like the fin limit.
+    With it, the law clamps each clipped virtual command (roll, elevator, rudder, normalised by
+    the fin limit) to within ``(R / 2) dt / fin_limit`` of the previous applied one
+    (observation entries 15-17) before mixing: every physical fin is the sum of two virtual
+    channels, so half of R per channel keeps it within R, and the env's limiter does not cut
+    the command further (except after a step in which the fin clip left the four fins off the
+    mix of their virtual commands). The hedge ``u_applied - u_cmd`` then includes the rate
+    limit, so the adaptation does not wind up on errors the servos cannot remove in one step
+    (``"freeze"`` also freezes on steps where it binds). The strict-paper law does not use it.
+    Without it (None) the law is unchanged, bit for bit.
     """
 
     kind: ClassVar[str] = "RKHSMRAC"
@@ -625,11 +649,14 @@ class RKHSMRAC(MRACPolicy):
             exact measurements, the paper's setting); > 0 sizes the dead zone above the noise
             and adds the leakage (:func:`noise_aware_settings`, class docstring).
         :param strict_paper: only what the paper has: no RKHS-norm projection, no gain box,
-            no saturation hedging, no leakage (:data:`STRICT_PAPER`); with ``sensor_noise``
-            only the dead zone grows. Settings that contradict it are an error.
-        :param settings: :class:`MRACSettings` fields (unknown names are an error).
+            no saturation hedging, no leakage, no knowledge of the fin rate limit
+            (:data:`STRICT_PAPER`; the env's ``fin_rate_limit_dps`` is ignored); with
+            ``sensor_noise`` only the dead zone grows. Settings that contradict it are an error.
+        :param settings: :class:`MRACSettings` fields (unknown names are an error);
+            ``fin_rate_limit_dps`` defaults to the env's (:func:`env_fin_rate_limit`).
         """
         settings = strict_paper_settings(strict_paper, settings)
+        settings.setdefault("fin_rate_limit_dps", env_fin_rate_limit(env))
         settings = noise_aware_settings(env, sensor_noise, settings)
         opts = MRACSettings.from_dict({"use_kernel": True, **settings})
         cls.check_kind_settings(opts)

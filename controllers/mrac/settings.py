@@ -42,6 +42,7 @@ __all__ = [
     "MRACSettings",
     "NOISE_LEAKAGE",
     "NOISE_QUANTILE",
+    "PREVIOUS_ACTION_NAMES",
     "SATURATION_MODES",
     "STATE_NAMES",
     "STRICT_PAPER",
@@ -67,6 +68,9 @@ KERNEL_CHOICES = (*KERNEL_FAMILIES, PRODUCT_KERNEL)
 STATE_NAMES = ("roll", "pitch", "yaw", "roll_rate", "pitch_rate", "yaw_rate")
 COMMAND_NAMES = ("roll_cmd", "pitch_cmd", "yaw_cmd")
 VELOCITY_NAMES = ("u", "v", "w")
+#: The previous applied (roll, elevator, rudder), normalised by the fin limit (read only with
+#: ``fin_rate_limit_dps``).
+PREVIOUS_ACTION_NAMES = ("roll_fin_prev", "elevator_prev", "rudder_prev")
 #: Kernel input z of paper sec IV-A, heading relative to the command (module docstring).
 KERNEL_INPUT_NAMES = (
     "roll",
@@ -174,6 +178,19 @@ class MRACSettings:
     :param leakage: sigma of the sigma-modification, 1/s, >= 0 (0: none; see
         :class:`RKHSMRAC`): outside the dead zone ``Kx' = -M_x x w^T - sigma (Kx - Kx*)``,
         ``Kr' = -M_r r w^T - sigma (Kr - Kr*)`` and ``A' = gamma_f u w^T - sigma A``.
+    :param fin_rate_limit_dps: deg/s, the rate limit R of each physical fin's servo, finite and
+        > 0, or None (no rate limit known). When set, the law limits each virtual command
+        (roll, elevator, rudder) to move at most ``(R / 2) dt`` per control step from the
+        previous applied virtual command (observation entries :data:`PREVIOUS_ACTION_NAMES`),
+        after the clip to the fin limit and before the mixing: a physical fin is the sum of
+        two virtual channels, so half of R per channel keeps every fin within R (exactly so
+        when the previous fins are the mix of the previous applied virtual commands; after a
+        step where the fin clip made them inconsistent, the env's own limiter may still cut a
+        little). The hedge (``saturation="hedge"``) then hedges the reference model with the
+        rate- and position-limited command, so the adaptation does not wind up on the rate
+        limit either; ``"freeze"`` also freezes on steps where the rate limit binds. The
+        strict-paper law (:data:`STRICT_PAPER`) does not use it. ``from_env`` takes it from
+        the env (``fin_rate_limit_dps`` of the unwrapped env) unless given.
 
     Defaults (tuned on paper-exp1 shortened to 300 s, checked on the full paper-exp1,
     paper-exp2 and the random scenario):
@@ -222,10 +239,23 @@ class MRACSettings:
     jitter: float = 1e-10
     max_condition: float = 1e10
     leakage: float = 0.0
+    fin_rate_limit_dps: float | None = None
 
     def __post_init__(self) -> None:
         """Normalise scalars to tuples and validate every field."""
         put = object.__setattr__
+        rate = self.fin_rate_limit_dps
+        if rate is not None:
+            if (
+                isinstance(rate, bool)
+                or not isinstance(rate, (int, float, np.integer, np.floating))
+                or not (math.isfinite(rate) and rate > 0.0)
+            ):
+                raise ValueError(
+                    f"fin_rate_limit_dps must be None (no fin rate limit) or a finite number "
+                    f"> 0 (deg/s), got {rate!r}"
+                )
+            put(self, "fin_rate_limit_dps", float(rate))
         for name in _FLOAT_FIELDS + _OPTIONAL_FLOAT_FIELDS:
             value = getattr(self, name)
             if value is None and name in _OPTIONAL_FLOAT_FIELDS:
@@ -387,8 +417,15 @@ def noise_aware_settings(
 NOISE_LEAKAGE = 0.01
 
 #: The settings of the modifications that are not in the paper, switched off: the RKHS-norm
-#: projection, the gain box, saturation hedging and the sigma-modification (leakage).
-STRICT_PAPER = {"rkhs_norm_bound": None, "gain_box": None, "saturation": "none", "leakage": 0.0}
+#: projection, the gain box, saturation hedging, the sigma-modification (leakage) and the
+#: knowledge of the fin rate limit.
+STRICT_PAPER = {
+    "rkhs_norm_bound": None,
+    "gain_box": None,
+    "saturation": "none",
+    "leakage": 0.0,
+    "fin_rate_limit_dps": None,
+}
 
 
 def strict_paper_settings(strict_paper: Any, settings: Mapping[str, Any]) -> dict[str, Any]:
