@@ -6,9 +6,9 @@ unwrapping, the control law (8), the env's saturation pipeline (with the fin rat
 known) and the hedge, the exact reference-model step, the dead zone, the Kx, Kr step (10),
 (11) with the box, and the coefficient step (28) with the RKHS-norm projection and the hard
 backstop. The kernel vector k(z) and the cardinal vector u(z) come from the policy's basis
-(:mod:`controllers.basis`) between the two calls. A batch runs the same two functions env after env
-(:func:`kernel_inputs`, :func:`step_batch`), as the physics steps its block of one, so a batch
-of n gives bit for bit the results of n single-env steps.
+(:mod:`controllers.basis`) between the two calls. A batch runs the same two functions env
+after env (:func:`kernel_inputs`, :func:`step_batch`), as the physics steps its block of one,
+so a batch of n gives bit for bit the results of n single-env steps.
 
 The small constant matrices of a policy are packed into one float vector
 (:func:`pack_constants`, offsets ``_O_*``) so that a call passes few arguments. No fastmath.
