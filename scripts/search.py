@@ -55,14 +55,15 @@ MRAC_SPACE: dict[str, tuple[str, tuple, str]] = {
     "box_scale": ("uniform", (0.5, 2.0), "extent of the centre box, x the default box"),
     "gain_box": ("uniform", (0.25, 2.0), "Kx, Kr box half-width / largest ideal gain"),
     "m_x": ("loguniform", (0.3, 30.0), "diagonal of M_x in (10)"),
+    "servo_aware": ("choice", ([True, False],), "the hedge models the fin servo's rate limit"),
 }
 #: the first trials: the paper's settings and the best of the previous search (on its own
 #: objective, before the benchmark score and the fin servo)
 MRAC_POINTS = [
     {"gamma_f": 20.0, "dead_zone": 0.002, "n_centers": 1458, "box_scale": 1.0, "gain_box": 1.0,
-     "m_x": 3.0},
+     "m_x": 3.0, "servo_aware": True},
     {"gamma_f": 108.11, "dead_zone": 3.202e-4, "n_centers": 243, "box_scale": 0.733,
-     "gain_box": 1.5715, "m_x": 0.6061},
+     "gain_box": 1.5715, "m_x": 0.6061, "servo_aware": True},
 ]  # fmt: skip
 
 PPO_SPACE: dict[str, tuple[str, tuple, str]] = {
@@ -88,6 +89,8 @@ def mrac_kwargs(config: dict) -> dict:
         "gain_box": float(config["gain_box"]),
         "m_x": float(config["m_x"]),
         "box_halfwidth": [h * scale for h in defaults.box_halfwidth],
+        # None: the hedge does not model the servo (else from_env takes the env's limit)
+        **({} if config.get("servo_aware", True) else {"fin_rate_limit_dps": None}),
         "normalised_halfwidth": defaults.normalised_halfwidth * scale,
     }
 

@@ -3,8 +3,8 @@
 The reference trajectories of ``tests/data/mrac_reference`` were recorded (``record.py`` there)
 with the law as it was before the setting existed: with the setting off the law must reproduce
 them bit for bit, from the old policy files and from fresh policies. The env does not apply a
-rate limit itself here: :class:`ServoRateLimit` emulates one, and the design-model plant of
-:func:`design_plant_run` has one built in.
+rate limit in the env is its own (``fin_rate_limit_dps`` of AUVAttitude-v0), and the
+design-model plant of :func:`design_plant_run` has the same servo built in.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ import scipy.linalg
 import auv_env  # noqa: F401
 from auv_env.task.observation import OBS_NAMES
 from controllers import RKHSMRAC, ClassicMRAC, FixedGain, MRACSettings
-from controllers.mrac import MRACState, applied_virtual_fins
+from controllers.mrac import MRACState
 
 REFERENCE = Path(__file__).resolve().parent / "data" / "mrac_reference"
 _spec = importlib.util.spec_from_file_location("mrac_reference_record", REFERENCE / "record.py")
@@ -34,6 +34,7 @@ CONFIGS, SCENARIO, signals_digest = _record.CONFIGS, _record.SCENARIO, _record.s
 policy_class = _record.policy_class
 
 RATE_DPS = 40.0  # the benchmark's servo rate limit
+SLOW_DPS = 10.0  # a slow servo, for the hedge's design-model test
 FIN_LIMIT = math.radians(20.0)
 DT = 0.1
 B_DIAG = (-1.04, 0.527, -0.539)
@@ -43,7 +44,22 @@ F32_TOL = 2.0**-24
 
 
 def rate_step(rate_dps: float, fin_limit: float = FIN_LIMIT, dt: float = DT) -> float:
-    return 0.5 * math.radians(rate_dps) * dt / fin_limit
+    """Largest change of a physical fin per control step, normalised by the fin limit."""
+    return math.radians(rate_dps) * dt / fin_limit
+
+
+#: virtual (roll, elevator, rudder) -> physical (top, bottom, port, starboard)
+MIX = np.array([[1.0, 0.0, -1.0], [1.0, 0.0, 1.0], [1.0, 1.0, 0.0], [1.0, -1.0, 0.0]])
+
+
+def servo(v: np.ndarray, prev: np.ndarray, step: float | None) -> np.ndarray:
+    """The applied virtual command (normalised) of a command ``v`` after ``prev``: mixed,
+    clipped, each fin within ``step`` of the mix of ``prev``, reconstructed (the env's rule)."""
+    fins = np.clip(MIX @ np.clip(v, -1.0, 1.0), -1.0, 1.0)
+    if step is not None:
+        before = np.clip(MIX @ prev, -1.0, 1.0)
+        fins = np.clip(fins, before - step, before + step)
+    return np.array([fins.mean(), 0.5 * (fins[2] - fins[3]), 0.5 * (fins[1] - fins[0])])
 
 
 # --------------------------------------------------------------------- envs
@@ -88,38 +104,14 @@ class VecEnvOf:
         return [getattr(self.env, name)(*args, **kwargs)]
 
 
-class ServoRateLimit(gym.Wrapper):
-    """Emulates the fin servo rate limit R in AUVAttitude-v0: each virtual command moves at most
-    ``(R / 2) dt`` (normalised) from the previous applied one, observation entries 15-17."""
-
-    def __init__(self, env: gym.Env, rate_dps: float) -> None:
-        super().__init__(env)
-        base = env.unwrapped
-        self.max_step = rate_step(rate_dps, base.fin_limit_rad, base.control_dt)
-        self.binding_steps = 0
-
-    def reset(self, **kwargs):
-        obs, info = self.env.reset(**kwargs)
-        self._prev = np.asarray(obs[PREV], dtype=np.float64)
-        return obs, info
-
-    def step(self, action):
-        a = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
-        limited = np.clip(a, self._prev - self.max_step, self._prev + self.max_step)
-        self.binding_steps += bool(np.any(np.abs(limited - a) > F32_TOL))
-        obs, reward, terminated, truncated, info = self.env.step(limited)
-        self._prev = np.asarray(obs[PREV], dtype=np.float64)
-        return obs, reward, terminated, truncated, info
-
-
 def env_run(policy, rate_dps=None, seed=0, duration=20.0, n_steps=None):
-    """Closed loop in AUVAttitude-v0 (scenario random), optionally behind ServoRateLimit.
+    """Closed loop in AUVAttitude-v0 (scenario random), with the env's servo rate limit
+    ``rate_dps`` (None: none); ``env.binding_steps`` counts the steps the servo slowed a fin.
 
     :return: observations fed to the policy, actions, states, mean ||x - x_r||, the env
     """
-    env = gym.make("AUVAttitude-v0", scenario=SCENARIO)
-    if rate_dps is not None:
-        env = ServoRateLimit(env, rate_dps)
+    env = gym.make("AUVAttitude-v0", scenario=SCENARIO, fin_rate_limit_dps=rate_dps)
+    env.binding_steps = 0
     obs, _ = env.reset(seed=seed, options={"duration_s": duration})
     state, observations, actions, states, errors = None, [], [], [], []
     while n_steps is None or len(actions) < n_steps:
@@ -127,7 +119,8 @@ def env_run(policy, rate_dps=None, seed=0, duration=20.0, n_steps=None):
         action, state = policy.predict(obs, state)
         actions.append(action)
         states.append(state)
-        obs, _, terminated, truncated, _ = env.step(action)
+        obs, _, terminated, truncated, info = env.step(action)
+        env.binding_steps += bool(info["rate_limited"])
         errors.append(np.linalg.norm(policy.tracking_error(state, obs)))
         if terminated or truncated:
             assert not terminated
@@ -214,8 +207,8 @@ def test_valid_rate_limit_and_its_step():
     assert opts.fin_rate_limit_dps == 40.0 and isinstance(opts.fin_rate_limit_dps, float)
     assert MRACSettings.from_dict(opts.to_dict()) == opts
     policy = FixedGain.from_env(DesignEnv(), fin_rate_limit_dps=RATE_DPS)
-    # (R / 2) dt / fin_limit: 20 deg/s over 0.1 s of a 20 deg limit
-    assert policy.rate_step == pytest.approx(0.1, rel=1e-15)
+    # R dt / fin_limit: 40 deg/s over 0.1 s of a 20 deg limit
+    assert policy.rate_step == pytest.approx(0.2, rel=1e-15)
     assert FixedGain.from_env(DesignEnv()).rate_step is None
 
 
@@ -263,32 +256,30 @@ def test_policy_file_round_trips_the_rate_limit(tmp_path):
 
 
 # --------------------------------------------------------------------- on: the rule
-def test_action_moves_each_channel_at_most_the_bound():
-    """In closed loop (plain env, so the observed previous commands are the env's) and on the
-    same observations with arbitrary previous commands, every virtual channel of the action
-    lies within (R / 2) dt / fin_limit of observation entries 15-17 (up to the float32
-    rounding of the action), so every physical fin moves at most R dt; the bound binds."""
+def test_the_hedge_models_the_envs_servo():
+    """The controller sends its command unchanged (the servo limits it) and hedges with what
+    the servo applies: the rule the law uses (mix, clip, each fin within R dt of the mix of
+    the previous applied command, reconstruct) predicts the env's applied command to rounding
+    on the steps where the servo binds, which happen."""
     policy = RKHSMRAC.from_env(
         gym.make("AUVAttitude-v0"), n_centers=81, fin_rate_limit_dps=RATE_DPS
     )
-    bound = policy.rate_step
-    observations, actions, _, _, _ = env_run(policy)
-    obs = np.array(observations, dtype=np.float64)
-    moves = np.abs(actions - obs[:, PREV])
-    assert np.all(moves <= bound + F32_TOL)
-    assert np.sum(np.max(moves, axis=1) >= bound - F32_TOL) > 5  # it binds
-    mix = np.array([[1.0, 0.0, -1.0], [1.0, 0.0, 1.0], [1.0, 1.0, 0.0], [1.0, -1.0, 0.0]])
-    fin_moves = np.abs((actions - obs[:, PREV]) @ mix.T) * policy.design.fin_limit_rad
-    assert np.all(fin_moves <= math.radians(RATE_DPS) * DT * (1.0 + 1e-6))
-    # arbitrary previous commands, also outside [-1, 1]: within the bound and within [-1, 1]
-    rng = np.random.default_rng(1)
-    state = None
-    for o in obs:
-        o = o.copy()
-        o[PREV] = rng.uniform(-1.2, 1.2, size=3)
-        a, state = policy.predict(o, state)
-        target = np.clip(o[PREV], -1.0, 1.0)
-        assert np.all(np.abs(a - target) <= bound + F32_TOL) and np.all(np.abs(a) <= 1.0)
+    assert policy.rate_step == pytest.approx(rate_step(RATE_DPS))
+    env = gym.make("AUVAttitude-v0", scenario=SCENARIO, fin_rate_limit_dps=RATE_DPS)
+    obs, _ = env.reset(seed=0, options={"duration_s": 40.0})
+    state, binding, matched, steps = None, 0, 0, 0
+    for _ in range(400):
+        action, state = policy.predict(obs, state)
+        predicted = servo(action.astype(np.float64), obs[PREV].astype(np.float64), policy.rate_step)
+        obs, _, terminated, truncated, info = env.step(action)
+        applied = np.asarray(info["applied_virtual_rad"]) / env.unwrapped.fin_limit_rad
+        steps += 1
+        binding += bool(info["rate_limited"])
+        matched += bool(np.max(np.abs(predicted - applied)) < 1e-6)
+        if terminated or truncated:
+            break
+    assert binding > 5
+    assert matched >= steps - 2  # off only after a fin clip left the fins off the mix
 
 
 @pytest.mark.parametrize(
@@ -356,7 +347,7 @@ def _commands(t: float) -> np.ndarray:
 
 def design_plant_run(policy, rate_dps, f=(0.0, -0.05, 0.02), duration=120.0):
     """Closed loop on the exact ZOH design model (27) with a constant matched f and fins
-    mixed, clipped and (with ``rate_dps``) rate limited per channel at R / 2.
+    mixed, clipped and (with ``rate_dps``) each fin rate limited at R (:func:`servo`).
 
     :return: mean ||x - x_r||, mean ||attitude - command||, largest |K - K*|, steps the
         servo cut the action (beyond float32 rounding)
@@ -376,12 +367,10 @@ def design_plant_run(policy, rate_dps, f=(0.0, -0.05, 0.02), duration=120.0):
         action, state = policy.predict(obs, state)
         drift = max(drift, float(np.max(np.abs(state.gains[0] - policy.ideal_gains))))
         v = np.clip(action.astype(np.float64), -1.0, 1.0)
-        if step is not None:
-            limited = np.clip(v, prev - step, prev + step)
-            cut += bool(np.any(np.abs(limited - v) > F32_TOL))
-            v = limited
-        delta = applied_virtual_fins(v * FIN_LIMIT, FIN_LIMIT)
-        prev = delta / FIN_LIMIT
+        applied = servo(v, prev, step)
+        cut += bool(np.max(np.abs(applied - servo(v, prev, None))) > F32_TOL)
+        delta = applied * FIN_LIMIT
+        prev = applied
         x = phi @ x + gam @ (delta + np.asarray(f))
         cmd_errors.append(np.linalg.norm(x[:3] - c))
     return float(np.mean(errors)), float(np.mean(cmd_errors)), drift, cut
@@ -392,21 +381,21 @@ def test_hedge_with_the_rate_limit_on_the_design_model():
     controller's e = x - x_r is that of the unlimited plant (the hedge takes the whole rate
     deficit; position-only hedging does not). The adaptive controllers that know the limit
     track well and do not wind up; without a hedge they wind up, with position-only hedging
-    they drift."""
+    they drift. A slow servo (10 deg/s per fin), so that the limit binds on most steps."""
     env = DesignEnv()
     fixed = {
         "free": design_plant_run(FixedGain.from_env(env), None),
-        "known": design_plant_run(FixedGain.from_env(env, fin_rate_limit_dps=RATE_DPS), RATE_DPS),
-        "position": design_plant_run(FixedGain.from_env(env), RATE_DPS),
+        "known": design_plant_run(FixedGain.from_env(env, fin_rate_limit_dps=SLOW_DPS), SLOW_DPS),
+        "position": design_plant_run(FixedGain.from_env(env), SLOW_DPS),
     }
     assert fixed["known"][0] == pytest.approx(fixed["free"][0], rel=1e-3)
     assert fixed["position"][0] > fixed["known"][0] * 1.02
-    assert fixed["known"][3] == 0 and fixed["position"][3] > 20  # the servo cuts only these
+    assert fixed["known"][3] > 20 and fixed["position"][3] > 20  # the servo cuts both
     for cls, kw in ((ClassicMRAC, {}), (RKHSMRAC, {"n_centers": 81})):
         free = design_plant_run(cls.from_env(env, **kw), None)
-        known = design_plant_run(cls.from_env(env, fin_rate_limit_dps=RATE_DPS, **kw), RATE_DPS)
-        position = design_plant_run(cls.from_env(env, **kw), RATE_DPS)
-        unhedged = design_plant_run(cls.from_env(env, saturation="none", **kw), RATE_DPS)
+        known = design_plant_run(cls.from_env(env, fin_rate_limit_dps=SLOW_DPS, **kw), SLOW_DPS)
+        position = design_plant_run(cls.from_env(env, **kw), SLOW_DPS)
+        unhedged = design_plant_run(cls.from_env(env, saturation="none", **kw), SLOW_DPS)
         assert known[0] < 1.25 * free[0]
         assert known[1] < 1.25 * free[1]  # attitude - command
         assert known[2] < 1.5 * free[2]  # parameter drift
@@ -415,14 +404,14 @@ def test_hedge_with_the_rate_limit_on_the_design_model():
 
 
 def test_hedged_controller_tracks_in_the_rate_limited_env():
-    """AUVAttitude-v0 behind the emulated servo rate limit (scenario random, seed 0, 100 s):
+    """AUVAttitude-v0 with the servo rate limit (scenario random, seed 0, 100 s):
     the RKHS-MRAC that knows the limit keeps its mean ||x - x_r|| within 1.5 times that of the
     unlimited run; with the hedge off it is worse."""
     env = gym.make("AUVAttitude-v0")
     free = env_run(RKHSMRAC.from_env(env, n_centers=243), None, duration=100.0)[3]
     known_policy = RKHSMRAC.from_env(env, n_centers=243, fin_rate_limit_dps=RATE_DPS)
     _, _, _, known, limited_env = env_run(known_policy, RATE_DPS, duration=100.0)
-    assert limited_env.binding_steps == 0  # the controller's own limit leaves nothing to cut
+    assert limited_env.binding_steps > 50  # the servo limits the command; the hedge knows it
     unhedged_policy = RKHSMRAC.from_env(env, n_centers=243, saturation="none")
     _, _, _, unhedged, unhedged_env = env_run(unhedged_policy, RATE_DPS, duration=100.0)
     assert unhedged_env.binding_steps > 50

@@ -86,7 +86,7 @@ def pack_constants(
 ) -> np.ndarray:
     """The constant vector :func:`step_one` reads (read-only float64).
 
-    :param rate_step: the fin rate limit as the largest change of a virtual command
+    :param rate_step: the fin rate limit as the largest change of a physical fin
         (normalised by the fin limit) per control step, > 0, or None for no rate limit (then
         :func:`step_one` reads only the 12 first ``gather`` indices; with it, 15).
     """
@@ -208,11 +208,14 @@ def step_one(
     ``<f_hat, df_hat>_H = c w^T f_hat(z) = c (Bk w)^T (A^T k)`` and
     ``||df_hat||_H^2 = c^2 (k^T u) (w^T Bk w)``.
 
-    With the fin rate limit (``rate_step`` of :func:`pack_constants`), each clipped virtual
-    command is clamped to within ``rate_step`` of the previous applied one (observation,
-    ``gather[12:15]``) before the mixing, so that the hedge hedges the rate limit too; the
-    position-limit flag of "freeze" is unchanged, and a step where the rate limit binds also
-    freezes.
+    With the fin rate limit (``rate_step`` of :func:`pack_constants`), the hedge models the
+    servo: each clipped physical fin is clamped to within ``rate_step`` of the fin mixed from
+    the previous applied virtual commands (observation, ``gather[12:15]``), and the applied
+    command is reconstructed from those fins, as the env reconstructs it. The action itself is
+    not changed (the env's servo does the limiting), so the controller loses no authority; the
+    reference model is hedged with what the servo will apply, so the adaptation does not wind
+    up on the rate limit. The position-limit flag of "freeze" is unchanged, and a step where
+    the rate limit binds also freezes.
 
     :param obs: (n_obs,) observation (validated).
     :param gather: (12,) indices of [x(6), r(3), u, v, w]; (15,) with the previous applied
@@ -291,25 +294,27 @@ def step_one(
     saturated = not (-tol < h0 < tol and -tol < h1 < tol and -tol < h2 < tol)
     rate_step = consts[_P_RATE_STEP]
     rate_limited = False
-    if rate_step > 0.0:  # each virtual command within rate_step of the previous applied one
-        prev = obs[gather[12]]
-        roll_r = _clip_unit(_clamp(roll, prev - rate_step, prev + rate_step))
-        prev = obs[gather[13]]
-        elev_r = _clip_unit(_clamp(elev, prev - rate_step, prev + rate_step))
-        prev = obs[gather[14]]
-        rud_r = _clip_unit(_clamp(rud, prev - rate_step, prev + rate_step))
-        rate_limited = roll_r != roll or elev_r != elev or rud_r != rud
-        if rate_limited:
-            roll = roll_r
-            elev = elev_r
-            rud = rud_r
-            top = _clip_unit(roll - rud)
-            bottom = _clip_unit(roll + rud)
-            port = _clip_unit(roll + elev)
-            stbd = _clip_unit(roll - elev)
-            h0 = 0.25 * lim * (top + bottom + port + stbd) - u_cmd[0]
-            h1 = 0.5 * lim * (port - stbd) - u_cmd[1]
-            h2 = 0.5 * lim * (bottom - top) - u_cmd[2]
+    if rate_step > 0.0:  # the servo: each physical fin within rate_step of where it was
+        p_roll = obs[gather[12]]
+        p_elev = obs[gather[13]]
+        p_rud = obs[gather[14]]
+        top_r = _clamp(
+            top, _clip_unit(p_roll - p_rud) - rate_step, _clip_unit(p_roll - p_rud) + rate_step
+        )
+        bottom_r = _clamp(
+            bottom, _clip_unit(p_roll + p_rud) - rate_step, _clip_unit(p_roll + p_rud) + rate_step
+        )
+        port_r = _clamp(
+            port, _clip_unit(p_roll + p_elev) - rate_step, _clip_unit(p_roll + p_elev) + rate_step
+        )
+        stbd_r = _clamp(
+            stbd, _clip_unit(p_roll - p_elev) - rate_step, _clip_unit(p_roll - p_elev) + rate_step
+        )
+        rate_limited = top_r != top or bottom_r != bottom or port_r != port or stbd_r != stbd
+        if rate_limited:  # the hedge: what the servo will apply, reconstructed as the env does
+            h0 = 0.25 * lim * (top_r + bottom_r + port_r + stbd_r) - u_cmd[0]
+            h1 = 0.5 * lim * (port_r - stbd_r) - u_cmd[1]
+            h2 = 0.5 * lim * (bottom_r - top_r) - u_cmd[2]
     if consts[_P_HEDGE] == 0.0:
         h0 = 0.0
         h1 = 0.0

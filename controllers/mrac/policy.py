@@ -219,12 +219,12 @@ class MRACPolicy:
     # ------------------------------------------------------------------ properties
     @property
     def rate_step(self) -> float | None:
-        """Largest change of a virtual command per control step, normalised by the fin limit,
-        ``(R / 2) dt / fin_limit`` with R = ``fin_rate_limit_dps`` in rad/s; None without it."""
+        """Largest change of a physical fin per control step, normalised by the fin limit,
+        ``R dt / fin_limit`` with R = ``fin_rate_limit_dps`` in rad/s; None without it."""
         rate = self.settings.fin_rate_limit_dps
         if rate is None:
             return None
-        return 0.5 * math.radians(rate) * self.design.control_dt / self.design.fin_limit_rad
+        return math.radians(rate) * self.design.control_dt / self.design.fin_limit_rad
 
     @property
     def n_centres(self) -> int:
@@ -626,13 +626,13 @@ class RKHSMRAC(MRACPolicy):
 
     **Fin rate limit** (``fin_rate_limit_dps`` R, deg/s; ``from_env`` reads the env's). A
     servo that moves each physical fin at most R deg/s is design knowledge like the fin limit.
-    With it, the law clamps each clipped virtual command (roll, elevator, rudder, normalised by
-    the fin limit) to within ``(R / 2) dt / fin_limit`` of the previous applied one
-    (observation entries 15-17) before mixing: every physical fin is the sum of two virtual
-    channels, so half of R per channel keeps it within R, and the env's limiter does not cut
-    the command further (except after a step in which the fin clip left the four fins off the
-    mix of their virtual commands). The hedge ``u_applied - u_cmd`` then includes the rate
-    limit, so the adaptation does not wind up on errors the servos cannot remove in one step
+    With it, the hedge ``u_applied - u_cmd`` models the servo: each mixed and clipped physical
+    fin is clamped to within ``R dt / fin_limit`` of the fin mixed from the previous applied
+    virtual commands (observation entries 15-17), and the applied command is reconstructed
+    from those fins as the env does (exact while the previous fins are the mix of the previous
+    applied commands, i.e. except after a step where the fin clip left them off it). The
+    command sent is not changed: the env's servo does the limiting, so no authority is lost,
+    and the adaptation does not wind up on errors the servos cannot remove in one step
     (``"freeze"`` also freezes on steps where it binds). The strict-paper law does not use it.
     Without it (None) the law is unchanged, bit for bit.
     """

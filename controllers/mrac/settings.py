@@ -179,16 +179,14 @@ class MRACSettings:
         :class:`RKHSMRAC`): outside the dead zone ``Kx' = -M_x x w^T - sigma (Kx - Kx*)``,
         ``Kr' = -M_r r w^T - sigma (Kr - Kr*)`` and ``A' = gamma_f u w^T - sigma A``.
     :param fin_rate_limit_dps: deg/s, the rate limit R of each physical fin's servo, finite and
-        > 0, or None (no rate limit known). When set, the law limits each virtual command
-        (roll, elevator, rudder) to move at most ``(R / 2) dt`` per control step from the
-        previous applied virtual command (observation entries :data:`PREVIOUS_ACTION_NAMES`),
-        after the clip to the fin limit and before the mixing: a physical fin is the sum of
-        two virtual channels, so half of R per channel keeps every fin within R (exactly so
-        when the previous fins are the mix of the previous applied virtual commands; after a
-        step where the fin clip made them inconsistent, the env's own limiter may still cut a
-        little). The hedge (``saturation="hedge"``) then hedges the reference model with the
-        rate- and position-limited command, so the adaptation does not wind up on the rate
-        limit either; ``"freeze"`` also freezes on steps where the rate limit binds. The
+        > 0, or None (no rate limit known). When set, the hedge (``saturation="hedge"``)
+        models the servo: each physical fin of the mixed, clipped command is clamped to within
+        ``R dt`` of the fin mixed from the previous applied virtual commands (observation
+        entries :data:`PREVIOUS_ACTION_NAMES`), and the reference model is hedged with the
+        command reconstructed from those fins, so the adaptation does not wind up on the rate
+        limit (exact while the previous fins are the mix of the previous applied commands;
+        after a step where the fin clip left them off it, a little of the limit is missed).
+        The command sent is unchanged: the env's servo limits it; ``"freeze"`` also freezes on steps where the rate limit binds. The
         strict-paper law (:data:`STRICT_PAPER`) does not use it. ``from_env`` takes it from
         the env (``fin_rate_limit_dps`` of the unwrapped env) unless given.
 
