@@ -215,11 +215,17 @@ def quick_options(scenario: BenchScenario) -> dict[str, Any]:
     return {"duration_s": QUICK_DURATION_S}
 
 
+#: ``--quick`` draws its episodes from this offset into the test range, so that a quick run
+#: (a smoke test, run often) never shows an episode of the full test set
+QUICK_SEED_OFFSET = 50_000
+
+
 def episode_seeds(scenario: BenchScenario | str, quick: bool = False) -> list[int]:
-    """The test seeds of ``scenario``: the first ``episodes`` seeds of the test range (the
-    first ``quick_episodes`` with ``quick``). Every controller runs the same ones."""
+    """The test seeds of ``scenario``: the first ``episodes`` seeds of the test range (with
+    ``quick``, the first ``quick_episodes`` from :data:`QUICK_SEED_OFFSET` on). Every
+    controller runs the same ones."""
     s = SUITE[scenario] if isinstance(scenario, str) else scenario
-    start = SEED_RANGES["test"][0] + s.seed_offset
+    start = SEED_RANGES["test"][0] + s.seed_offset + (QUICK_SEED_OFFSET if quick else 0)
     n = s.quick_episodes if quick else s.episodes
     return require_purpose(range(start, start + n), "test", f"scenario {s.name!r}")
 
