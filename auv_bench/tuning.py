@@ -9,6 +9,7 @@ fixed-gain returns are computed once per process.
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -81,3 +82,45 @@ def tuning_score(
         "mean_error_norm_ref": float(np.mean(errors)),
         "episodes": per,
     }
+
+
+def choose_shipped_seed(folder: str | Path) -> dict[str, Any]:
+    """Ship the training seed with the best tuning score: score every seed of an agent folder
+    (``<folder>/seeds/seed<k>``) with :func:`tuning_score`, copy the best seed's policy files to
+    ``<folder>`` and record the choice and every seed's score in ``metadata.json``.
+
+    :return: ``{"shipped_seed": k, "scores": {k: score}}``
+    """
+    import json
+    import shutil
+
+    from auv_bench.controllers import _Agent
+
+    folder = Path(folder)
+    agent = _Agent(folder.name, folder)
+    seeds = [s for s in agent.seeds() if s is not None]
+    if not seeds:
+        raise ValueError(f"{folder} has no seeds/seed<k>/policy.json to choose from")
+    scores = {
+        int(s): tuning_score(ControllerSpec(folder.name, agent), run=s)["score"] for s in seeds
+    }
+    best = max(scores, key=scores.get)
+    for name in ("policy.json", "policy.npz"):
+        shutil.copyfile(folder / "seeds" / f"seed{best}" / name, folder / name)
+    meta_path = folder / "metadata.json"
+    meta = json.loads(meta_path.read_text(encoding="utf-8"))
+    meta["shipped_seed"] = best
+    meta["selection"] = (
+        "the training seed with the highest benchmark score on the tuning episodes "
+        "(auv_bench.tuning.choose_shipped_seed)"
+    )
+    meta["selection_scores"] = {str(k): v for k, v in scores.items()}
+    meta_path.write_text(json.dumps(meta, indent=2) + "\n", encoding="utf-8")
+    return {"shipped_seed": best, "scores": scores}
+
+
+if __name__ == "__main__":  # python -m auv_bench.tuning FOLDER ...: choose every shipped seed
+    import sys
+
+    for arg in sys.argv[1:]:
+        print(arg, choose_shipped_seed(arg))

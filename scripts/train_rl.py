@@ -462,7 +462,7 @@ def ship(agent: str, source: Path, target: Path) -> dict[str, Any]:
         "algo": best["algo"],
         "env_id": "AUVAttitude-v0",
         "shipped_seed": best["seed"],
-        "selection": "highest mean return on the held-out report seeds",
+        "selection": "replaced by choose_shipped_seed below",
         "format": "policy.json + policy.npz (auv_env.policy_file); no pickle, no torch; "
         "seeds/seed<k>/ holds every training seed's policy",
         "training_seeds": [_seed_summary(r) for r in records],
@@ -473,7 +473,12 @@ def ship(agent: str, source: Path, target: Path) -> dict[str, Any]:
         "versions": best["versions"],
     }
     (target / "metadata.json").write_text(json.dumps(metadata, indent=2) + "\n", encoding="utf-8")
-    print(f"[{agent}] shipped seed {best['seed']} ({policy_dir}) to {target}", flush=True)
+    from auv_bench.tuning import choose_shipped_seed
+
+    # the shipped seed is the one with the best benchmark score on the tuning episodes
+    metadata = json.loads((target / "metadata.json").read_text(encoding="utf-8"))
+    metadata["shipped_seed"] = choose_shipped_seed(target)["shipped_seed"]
+    print(f"[{agent}] shipped seed {metadata['shipped_seed']} to {target}", flush=True)
     return metadata
 
 

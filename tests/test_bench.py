@@ -252,3 +252,36 @@ def test_mrac_batch_matmul_is_the_same_law_to_rounding():
     assert np.array_equal(actions(False, 1), actions(True, 1))
     with pytest.raises(ValueError, match="batch_matmul"):
         controllers.RKHSMRAC.from_env(gym.make("AUVAttitude-v0"), n_centers=27).batch_matmul = 1
+
+
+def test_the_benchmark_sits_above_the_env_and_the_controllers():
+    """auv_bench imports auv_env and controllers; neither imports auv_bench, and auv_env
+    imports nothing from controllers (checked on the source, every module)."""
+    import ast
+
+    def imported(package: str) -> set[str]:
+        names = set()
+        for path in (ROOT / package).rglob("*.py"):
+            for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+                if isinstance(node, ast.Import):
+                    names |= {a.name.split(".")[0] for a in node.names}
+                elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+                    names.add(node.module.split(".")[0])
+        return names
+
+    assert "auv_bench" not in imported("auv_env") | imported("controllers")
+    assert "controllers" not in imported("auv_env")
+    assert {"auv_env", "controllers"} <= imported("auv_bench")
+
+
+def test_shipped_agents_load_by_name_from_the_package_and_from_the_checkout_path():
+    from auv_env.rl import RLPolicy, agents_dir
+
+    obs = np.zeros((2, 18), np.float32)
+    by_name = RLPolicy.load("ppo").predict(obs)[0]
+    assert (agents_dir() / "ppo" / "policy.json").is_file()
+    assert np.array_equal(by_name, RLPolicy.load("ppo", agents_dir() / "ppo").predict(obs)[0])
+    if (ROOT / "agents" / "ppo").exists():  # a checkout: agents/ links to the package data
+        assert np.array_equal(by_name, RLPolicy.load("ppo", ROOT / "agents" / "ppo").predict(obs)[0])
+    with pytest.raises(ValueError, match="algo"):
+        RLPolicy.load("dqn")
