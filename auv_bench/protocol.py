@@ -205,8 +205,9 @@ SUITE: Mapping[str, BenchScenario] = MappingProxyType(
 TEST_SCENARIOS = tuple(name for name, s in SUITE.items() if not s.reproduction)
 REPRODUCTION_SCENARIOS = tuple(name for name, s in SUITE.items() if s.reproduction)
 
-#: Episode length of ``--quick`` (every scenario), s; the paper-like buoyancy event is moved to
-#: mid-episode so that the short run still has one.
+#: Episode length of ``--quick`` (every scenario), s: a smoke test of everything. The paper-like
+#: buoyancy change comes after 550 s, so the quick paper-like episodes have none (``random``'s
+#: events and the reproduction rows' 650 s switch are likewise mostly cut).
 QUICK_DURATION_S = 200.0
 
 
