@@ -257,6 +257,14 @@ def _parse(argv: Sequence[str] | None) -> argparse.Namespace:
         metavar="PATH",
         help="also put the tables into PATH's generated block (the project's README.md)",
     )
+    p.add_argument(
+        "--from-rows",
+        type=Path,
+        default=None,
+        metavar="CSV",
+        help="run nothing: recompute the statistics, tables and score figures of --out from the "
+        "rows of an earlier run (its metrics.csv)",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--n-boot", type=int, default=2000, help="bootstrap replications")
     ns = p.parse_args(argv)
@@ -273,6 +281,23 @@ def _parse(argv: Sequence[str] | None) -> argparse.Namespace:
     return ns
 
 
+def _from_rows(path: Path, out: Path, n_boot: int) -> BenchResult:
+    """The statistics, tables and score figures of an earlier run's rows (its trace figures
+    and provenance stay as that run wrote them)."""
+    from auv_bench import figures, report
+
+    rows = report.read_rows(path)
+    summary = report.summarise(rows, n_boot=n_boot)
+    out.mkdir(parents=True, exist_ok=True)
+    previous = out / "summary.json"
+    run = json.loads(previous.read_text()).get("run") if previous.is_file() else None
+    report.write_summary(summary, out / "summary.json", run=run)
+    report.write_tables(summary, out / "table.md", report.protocol_note())
+    figures.profile_figure(summary, out / "fig_profile.png")
+    figures.scores_figure(summary, out / "fig_scores.png")
+    return BenchResult(rows, summary, {}, out)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """``auv-bench``: see ``auv-bench --help``."""
     os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -287,16 +312,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         except ValueError as err:
             print(f"auv-bench: error: {err}", file=sys.stderr)
             return 2
-    result = evaluate(
-        controllers=ns.controllers,
-        scenarios=ns.scenarios,
-        quick=ns.quick,
-        out=out,
-        ray=ns.ray,
-        progress=not ns.no_progress,
-        n_boot=ns.n_boot,
-        extra_specs=specs,
-    )
+    if ns.from_rows is not None:
+        result = _from_rows(ns.from_rows, out, ns.n_boot)
+    else:
+        result = evaluate(
+            controllers=ns.controllers,
+            scenarios=ns.scenarios,
+            quick=ns.quick,
+            out=out,
+            ray=ns.ray,
+            progress=not ns.no_progress,
+            n_boot=ns.n_boot,
+            extra_specs=specs,
+        )
     if ns.save_reference:
         from auv_bench import report
 

@@ -356,6 +356,68 @@ def improvement_table(summary: dict[str, Any]) -> list[str]:
     return lines + [""]
 
 
+def budget_table(summary: dict[str, Any]) -> list[str]:
+    """What was spent on each controller before the test, from the committed files: the RL
+    agents' training (``metadata.json``), the tuned MRAC's search (``data/search/mrac.json``),
+    and the compute per step of this run."""
+    from auv_bench.controllers import SEARCH_RESULT
+    from auv_env.rl import agents_dir
+
+    per = summary["per_scenario"]
+    compute: dict[str, list[float]] = defaultdict(list)
+    for scen in TEST_SCENARIOS:
+        for ctrl, entry in per.get(scen, {}).items():
+            if entry["compute_us_per_step"]["mean"] is not None:
+                compute[ctrl].append(entry["compute_us_per_step"]["mean"])
+    lines = [
+        "| controller | tuning before the test | training before the test | compute per step "
+        "(µs, batched) |",
+        "|---|---|---|---|",
+    ]
+    search = json.loads(SEARCH_RESULT.read_text()) if SEARCH_RESULT.is_file() else None
+    for ctrl in _ordered_controllers(per):
+        tuning, training = "none", "none (adapts online from the design model (27))"
+        if ctrl == "rkhs-mrac (tuned)" and search:
+            tuning = (
+                f"{search['trials_finished']} search trials on the tuning episodes, "
+                f"{search['trial_cpu_s'] / 3600:.2f} CPU-h ({search['wall_time_s'] / 60:.0f} min "
+                f"on {search['cluster_cpus']:.0f} CPUs)"
+            )
+        if ctrl == "fixed-gain":
+            training = "none (the ideal gains (14))"
+        if ctrl == "rkhs-mrac (paper)":
+            tuning = "none: the paper's settings"
+        if ctrl in ("rkhs-mrac (defaults)", "classic-mrac"):
+            tuning = "the package defaults, set by hand on paper-exp1 (300 s)"
+        if ctrl in RL_AGENTS:
+            meta_path = agents_dir() / RL_AGENTS[ctrl] / "metadata.json"
+            if meta_path.is_file():
+                meta = json.loads(meta_path.read_text())
+                seeds = meta["training_seeds"]
+                steps = np.mean([s["timesteps"] for s in seeds])
+                hours = sum(s["wall_time_s"] for s in seeds) / 3600
+                tuning = "none (zoo-style settings chosen by hand on the selection episodes)"
+                training = (
+                    f"{len(seeds)} seeds × {steps / 1e6:.1f}M env steps, {hours:.1f} h of "
+                    "wall time in all (runs sharing 2 cores)"
+                )
+        us = compute.get(ctrl)
+        lines.append(
+            f"| {ctrl} | {tuning} | {training} | {np.mean(us):.0f} |"
+            if us
+            else f"| {ctrl} | {tuning} | {training} | – |"
+        )
+    return lines + [""]
+
+
+def _ordered_controllers(per: dict[str, Any]) -> list[str]:
+    seen: dict[str, None] = {}
+    for ctrls in per.values():
+        for ctrl in ctrls:
+            seen.setdefault(ctrl)
+    return list(seen)
+
+
 def write_tables(summary: dict[str, Any], path: str | Path, preamble: Sequence[str] = ()) -> str:
     """The markdown report of a run (and return it): the aggregate, the probabilities of
     improvement, then one table per scenario with every metric, the reproduction rows last."""
@@ -378,6 +440,13 @@ def write_tables(summary: dict[str, Any], path: str | Path, preamble: Sequence[s
             "",
             *imp,
         ]
+    lines += [
+        "**Budgets** (before the test; compute per step is this run's mean over the test "
+        "scenarios, one predict call for the batch of a scenario's episodes divided by their "
+        "number)",
+        "",
+        *budget_table(summary),
+    ]
     for scen, ctrls in per.items():
         desc = SUITE[scen].description if scen in SUITE else ""
         n = max(e["episodes"] for e in ctrls.values())

@@ -1,19 +1,19 @@
 """Fig. 1 sweep extended to 10^4, 10^5 and 10^6 centres with the tensor-product kernel.
 
 The paper calls more than 1458 centres prohibitive, and with the dense (isotropic Matern-5/2)
-kernel the sweep of ``scripts/compare.py`` stops at 4374. The tensor-product Matern-5/2 kernel
+kernel the sweep of ``scripts/paper_checks.py`` stops at 4374. The tensor-product Matern-5/2 kernel
 (``kernel="product"``, :mod:`controllers.product_basis`) makes k(z) and u(z) = Ks^{-1} k(z)
 O(N), so the same ``paper-exp1`` run (1300 s, dt = 0.1 s, seed 0, default RKHS-MRAC settings)
 can be made with up to 10^6 centres. Each point runs one episode and records:
 
 * ``mean_error_norm_ref``: mean ||x - x_r|| against the common reference model
-  (``episode_metrics``, the metric of the Fig. 1 sweep in ``compare.py``);
+  (``episode_metrics``, the metric of the Fig. 1 sweep in ``paper_checks.py``);
 * ``mean_error_norm_ctrl``: mean of the controller's own ||e|| = ||x - x_r|| (its hedged
   reference state, ``policy.tracking_error``), and ``steady_max_error``, its maximum over the
   second half of the run (the quantity an ultimate bound has to cover);
 * ``mean_function_error``: mean ||f_hat - f_true|| along the run (``episode_metrics``);
 * ``sup_power_function`` / ``sup_operator_power_function``: max of P_s and of
-  sqrt(lambda_max(Bk)) P_s over the kernel inputs z of every 5th step (as ``compare.py``);
+  sqrt(lambda_max(Bk)) P_s over the kernel inputs z of every 5th step (as ``paper_checks.py``);
 * the a-priori C of Corollary 1, R sqrt(lambda_max(Bk)) sup P_s with R the projection radius
   (``rkhs_norm_bound`` = 10), its dead-zone bound (16) and ultimate bound;
 * the empirical C (below), its dead-zone bound (16), 2 ||PB|| C / lambda_min(Q), and its
@@ -23,7 +23,7 @@ can be made with up to 10^6 centres. Each point runs one episode and records:
 **The empirical C.** Prop. 1 needs C >= sup over Omega of ||f(z) - f_N*(z)|| for some fixed
 f_N* in H_N. Two estimates from the M = T/5 samples (z_j, f_true_j) of the run:
 
-* ``c_in_sample``: what ``compare.py`` reports, the largest residual of the ridge fit of all
+* ``c_in_sample``: what ``paper_checks.py`` reports, the largest residual of the ridge fit of all
   M samples (ridge 1e-8 k(0)). For N >= M the fit interpolates the samples and this C is
   near 0 whatever f is: it says nothing about sup over Omega.
 * ``c_cv`` (the one the bounds use): 5-fold cross-validation over *contiguous* time blocks
@@ -81,12 +81,12 @@ ROOT = Path(__file__).resolve().parent.parent
 SCENARIO = "paper-exp1"
 #: product-kernel sizes of the full sweep (grid_counts gives 1458, 2916, 4374, 10368, 98304, 10^6)
 PRODUCT_SIZES = [1458, 3000, 4374, 10_000, 100_000, 1_000_000]
-#: dense-kernel reference points (the paper's N and the largest of compare.py's sweep)
+#: dense-kernel reference points (the paper's N and the largest of paper_checks.py's sweep)
 DENSE_SIZES = [1458, 4374]
 QUICK_PRODUCT_SIZES = [243, 1458]
 QUICK_DENSE_SIZES = [1458]
 QUICK_DURATION_S = 150.0
-#: every SAMPLE_STRIDE-th step is a sample of Omega (as compare.py's ultimate_bound_check)
+#: every SAMPLE_STRIDE-th step is a sample of Omega (as paper_checks.py's ultimate_bound_check)
 SAMPLE_STRIDE = 5
 CV_FOLDS = 5
 IN_SAMPLE_RIDGE = 1e-8
@@ -223,7 +223,7 @@ def coverage(policy, z: np.ndarray) -> dict:
 
 
 def reference_matrices():
-    """(A_d, B_d) of the common reference model (as compare.py's Fig. 1 sweep)."""
+    """(A_d, B_d) of the common reference model (as paper_checks.py's Fig. 1 sweep)."""
     import controllers
 
     reference = controllers.FixedGain.from_env(gym.make("AUVAttitude-v0")).discrete_reference
@@ -260,7 +260,7 @@ def sweep_point(kind: str, n_centers: int, duration_s: float | None) -> dict:
     episode_s = time.perf_counter() - t0
     env.close()
     m = episode_metrics(trace, *reference_matrices())
-    # rows 1..T (after each step), as compare.py's ultimate_bound_check
+    # rows 1..T (after each step), as paper_checks.py's ultimate_bound_check
     z, f, e = np.array(zs[1:]), trace.f_true[1:], np.array(errors[1:])
     t0 = time.perf_counter()
     samples, f_samples = z[::SAMPLE_STRIDE], f[::SAMPLE_STRIDE]

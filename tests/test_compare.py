@@ -54,3 +54,11 @@ def test_quick_benchmark_writes_every_output(tmp_path):
         assert (out / figure).stat().st_size > 10_000, figure
     rows = (out / "metrics.csv").read_text().splitlines()
     assert rows[0].startswith("scenario,controller,seed,training_seed,full_steps")
+    # the tables are regenerated from the rows alone, to the same numbers
+    from auv_bench.api import main
+
+    again = tmp_path / "again"
+    assert main(["--from-rows", str(out / "metrics.csv"), "--out", str(again)]) == 0
+    redone = json.loads((again / "summary.json").read_text())
+    assert redone["aggregate"] == summary["aggregate"]
+    assert redone["per_scenario"] == summary["per_scenario"]
