@@ -7,6 +7,7 @@ import importlib.util
 import json
 import os
 import platform
+import shutil
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -332,7 +333,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         ref.mkdir(parents=True, exist_ok=True)
         ran = [r for r in result.rows if r["controller"] in REFERENCE_CONTROLLERS]
         report.write_csv(ran, ref / "metrics.csv")
-        print(f"wrote the reference results {ref}/metrics.csv")
+        if ref.resolve() != out.resolve() and (out / "summary.json").is_file():
+            shutil.copyfile(out / "summary.json", ref / "summary.json")  # the run's provenance
+        print(f"wrote the reference results {ref}/metrics.csv and summary.json")
     if ns.readme is not None:
         from auv_bench import report
 
