@@ -333,7 +333,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         ref.mkdir(parents=True, exist_ok=True)
         ran = [r for r in result.rows if r["controller"] in REFERENCE_CONTROLLERS]
         report.write_csv(ran, ref / "metrics.csv")
-        if ref.resolve() != out.resolve() and (out / "summary.json").is_file():
+        if ns.quick and (out / "summary.json").is_file():  # the full run keeps it in --out
             shutil.copyfile(out / "summary.json", ref / "summary.json")  # the run's provenance
         print(f"wrote the reference results {ref}/metrics.csv and summary.json")
     if ns.readme is not None:
