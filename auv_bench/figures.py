@@ -15,6 +15,13 @@ from auv_env.evaluation import reference_response  # noqa: E402
 DEG = np.pi / 180.0
 
 
+def _save(fig, path: Path) -> None:
+    """Lay out, write at the figures' resolution and close."""
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def _legend_below(ax, ncol: int = 4) -> None:
     """The legend under the axes, where it cannot hide the data."""
     ax.legend(fontsize=7, ncol=ncol, loc="upper center", bbox_to_anchor=(0.5, -0.22), frameon=False)
@@ -39,9 +46,7 @@ def _axis_figure(
     ax.set_title(f"{scen}: vehicle {label}{span}")
     _legend_below(ax)
     ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def _error_figure(traces: dict, scen: str, a_d, b_d, path: Path, span: str = "") -> None:
@@ -68,9 +73,7 @@ def _error_figure(traces: dict, scen: str, a_d, b_d, path: Path, span: str = "")
         ax_f.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
     for ax in (ax_e, ax_f):
         ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def _event_figure(traces: dict, scen: str, a_d, b_d, path: Path) -> None:
@@ -97,9 +100,7 @@ def _event_figure(traces: dict, scen: str, a_d, b_d, path: Path) -> None:
     ax.set_title(f"{scen}: before and after the buoyancy change")
     ax.legend(fontsize=7, ncol=3)
     ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def _centers_figure(sweep: list[dict], path: Path) -> None:
@@ -115,9 +116,7 @@ def _centers_figure(sweep: list[dict], path: Path) -> None:
     ax.set_title("paper-exp1: error against the number of centres (Fig. 1)")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def learning_curves(agents: Path, path: Path, names: dict[str, str]) -> bool:
@@ -168,9 +167,7 @@ def learning_curves(agents: Path, path: Path, names: dict[str, str]) -> bool:
     ax.set_title("Learning curves on held-out random episodes: mean and min-max over seeds")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="lower right")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
     return True
 
 
@@ -209,9 +206,7 @@ def profile_figure(summary: dict, path: Path) -> bool:
     ax.set_ylim(0.0, 1.02)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="lower left")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
     return True
 
 
@@ -239,7 +234,5 @@ def scores_figure(summary: dict, path: Path) -> bool:
     ax.set_title("Benchmark score per test scenario (95 % bootstrap intervals)")
     ax.grid(alpha=0.3, axis="y")
     ax.legend(fontsize=7, ncol=4, loc="upper center", bbox_to_anchor=(0.5, -0.1), frameon=False)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
     return True

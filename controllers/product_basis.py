@@ -867,6 +867,27 @@ class TensorProductBasis(BasisFunctions):
         self._fill(x, kx, u)
         return kx, u
 
+    def kernel_vectors_and_cardinals(
+        self, points: ArrayLike, cardinals: bool = True
+    ) -> tuple[FloatArray, FloatArray]:
+        """(k(x_m), u(x_m)) for a batch of points as rows (the same interface as
+        ``KernelBasis.kernel_vectors_and_cardinals``): here point after point, exact in O(N)
+        each, so the rows are bit for bit :meth:`kernel_vector_and_cardinal`'s.
+
+        :param points: points (M, D).
+        :param cardinals: compute u (else the second array has shape (M, 0)).
+        :return: shapes (M, N) and (M, N) (or (M, 0)).
+        """
+        pts = as_points(points, "points", self.input_dim)
+        k = np.empty((pts.shape[0], self._n))
+        u = np.empty((pts.shape[0], self._n if cardinals else 0))
+        for row, x in enumerate(pts):
+            if cardinals:
+                self._fill(x, k[row], u[row])
+            else:
+                k[row] = self.kernel_vector(x)
+        return k, u
+
     def kernel_vector_and_cardinal_into(
         self, x: ArrayLike, k_out: FloatArray, u_out: FloatArray
     ) -> float:

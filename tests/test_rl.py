@@ -270,8 +270,10 @@ def test_shipped_agent_files_and_metadata(name):
         assert entry["final_eval"]["episodes"] == len(entry["final_eval"]["seeds"])
         assert entry["eval_history"], entry["seed"]
         assert f"--seeds {entry['seed']}" in entry["command"]
-    best = max(seeds, key=lambda e: e["final_eval"]["mean_reward"])
-    assert meta["shipped_seed"] == best["seed"]
+    # shipped: the seed with the best benchmark score on the tuning episodes
+    scores = {int(k): v for k, v in meta["selection_scores"].items()}
+    assert set(scores) == {s["seed"] for s in seeds}
+    assert meta["shipped_seed"] == max(scores, key=scores.get)
     assert f"--agent {name}" in meta["command"]
     assert sum(p.stat().st_size for p in directory.rglob("*") if p.is_file()) < 5e6
 
@@ -377,10 +379,10 @@ def test_script_trains_seeds_ships_the_best_and_checks(tmp_path, vec, capsys):
         "--checkpoint-freq",
         "512",
         "--eval-seeds",
-        "1",
+        "20000",
         "--report-seeds",
-        "2",
-        "3",
+        "10000",
+        "10001",
         "--vec",
         vec,
     ]
@@ -407,12 +409,15 @@ def test_script_trains_seeds_ships_the_best_and_checks(tmp_path, vec, capsys):
             "--ship-to",
             str(agents / "ppo"),
             "--report-seeds",
-            "2",
-            "3",
+            "10000",
+            "10001",
         ]
     )
     assert code == 0
     meta = json.loads((agents / "ppo" / "metadata.json").read_text())
+    # shipped: the seed with the best benchmark score on the tuning episodes
+    scores = {int(k): v for k, v in meta["selection_scores"].items()}
+    assert set(scores) == {0, 1} and meta["shipped_seed"] == max(scores, key=scores.get)
     assert [s["seed"] for s in meta["training_seeds"]] == [0, 1]
     assert {p.name for p in (agents / "ppo").iterdir()} == {
         "policy.json",
@@ -421,7 +426,7 @@ def test_script_trains_seeds_ships_the_best_and_checks(tmp_path, vec, capsys):
         "seeds",
     }
     assert sorted(p.name for p in (agents / "ppo" / "seeds").iterdir()) == ["seed0", "seed1"]
-    assert script.main(["--agents", str(agents), "--report-seeds", "2", "3"]) == 0
+    assert script.main(["--agents", str(agents), "--report-seeds", "10000", "10001"]) == 0
     assert "recorded" in capsys.readouterr().out
 
 
@@ -434,6 +439,9 @@ def test_script_trains_seeds_ships_the_best_and_checks(tmp_path, vec, capsys):
         (["--train"], "need --agent"),
         (["--train", "--agent", "td3"], "no .*td3.yml"),
         (["--train", "--agent", "ppo", "--seeds", "1", "1"], "distinct"),
+        (["--report-seeds", "100000"], "seed 100000 is not a selection seed.*'test'"),
+        (["--train", "--agent", "ppo", "--eval-seeds", "30000"], "not a selection seed"),
+        (["--train", "--agent", "ppo", "--seeds", "9999"], "not a training seed"),
     ],
 )
 def test_script_rejects_flags_that_do_not_apply(argv, message, capsys):
@@ -470,9 +478,9 @@ def test_script_trains_seeds_in_parallel_on_ray(tmp_path):
                 "--eval-freq",
                 "256",
                 "--eval-seeds",
-                "1",
+                "20000",
                 "--report-seeds",
-                "2",
+                "10000",
             ]
         )
     finally:
