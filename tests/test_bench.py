@@ -282,6 +282,8 @@ def test_shipped_agents_load_by_name_from_the_package_and_from_the_checkout_path
     assert (agents_dir() / "ppo" / "policy.json").is_file()
     assert np.array_equal(by_name, RLPolicy.load("ppo", agents_dir() / "ppo").predict(obs)[0])
     if (ROOT / "agents" / "ppo").exists():  # a checkout: agents/ links to the package data
-        assert np.array_equal(by_name, RLPolicy.load("ppo", ROOT / "agents" / "ppo").predict(obs)[0])
+        assert np.array_equal(
+            by_name, RLPolicy.load("ppo", ROOT / "agents" / "ppo").predict(obs)[0]
+        )
     with pytest.raises(ValueError, match="algo"):
         RLPolicy.load("dqn")
