@@ -250,6 +250,17 @@ class TuningEpisodes:
                 raise ValueError(f"tuning scenario {scenario!r} is not one of {list(SUITE)}")
             require_purpose(seeds, "tuning", f"tuning episodes of {scenario!r}")
 
+    def shortened(self, duration_s: float) -> TuningEpisodes:
+        """The same episodes cut to ``duration_s`` seconds (smoke tests of a search or of a
+        training run; a real choice uses the episodes as they are)."""
+        if not (isinstance(duration_s, int | float) and duration_s > 0):
+            raise ValueError(f"duration_s must be a positive number of seconds, got {duration_s!r}")
+        return TuningEpisodes(
+            tuple(
+                (s, seeds, {**o, "duration_s": float(duration_s)}) for s, seeds, o in self.entries
+            )
+        )
+
     def as_dict(self) -> list[dict[str, Any]]:
         return [
             {"scenario": s, "seeds": list(seeds), "options": dict(opts)}

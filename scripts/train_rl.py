@@ -40,7 +40,16 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 #: Flags that only mean something when training; an error without --train.
-TRAIN_ONLY = ("timesteps", "n_envs", "vec", "ray", "eval_freq", "checkpoint_freq", "seeds")
+TRAIN_ONLY = (
+    "timesteps",
+    "n_envs",
+    "vec",
+    "ray",
+    "eval_freq",
+    "checkpoint_freq",
+    "seeds",
+    "tuning_duration_s",
+)
 DEFAULT_EVAL_SEEDS = list(range(20_000, 20_008))
 DEFAULT_REPORT_SEEDS = list(range(10_000, 10_010))
 
@@ -96,7 +105,13 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         type=int,
         nargs="+",
         default=DEFAULT_REPORT_SEEDS,
-        help="reset seeds of each seed's final evaluation, which picks the shipped seed",
+        help="reset seeds of each seed's final held-out evaluation (reported, not a choice)",
+    )
+    add(
+        "--tuning-duration-s",
+        type=float,
+        default=None,
+        help="shorten the tuning episodes of the checkpoint choice (smoke tests only; recorded)",
     )
     add("--verbose", type=int, default=0, help="SB3 verbosity")
     args = parser.parse_args(argv)
@@ -163,6 +178,7 @@ def settings_of(args: argparse.Namespace, agent: str, seed: int) -> dict[str, An
         "eval_freq": args.eval_freq or 50_000,
         "checkpoint_freq": args.checkpoint_freq or 500_000,
         "eval_seeds": list(args.eval_seeds),
+        "tuning_duration_s": args.tuning_duration_s,
         "report_seeds": list(args.report_seeds),
         "verbose": args.verbose,
         "command": command_line(args, agent, seed),
@@ -210,7 +226,13 @@ def train_one(settings: dict[str, Any]) -> dict[str, Any]:
         **config.algo_kwargs,
     )
     evaluation = PeriodicEvaluation(
-        model, vec_normalize, config, run_dir, settings["eval_seeds"], settings["eval_freq"]
+        model,
+        vec_normalize,
+        config,
+        run_dir,
+        settings["eval_seeds"],
+        settings["eval_freq"],
+        settings.get("tuning_duration_s"),
     )
     callbacks = make_callbacks(evaluation, run_dir, n_envs, settings["checkpoint_freq"])
     print(
@@ -323,10 +345,17 @@ def save_model(model, vec_normalize, config, directory: Path) -> None:
 
 
 class PeriodicEvaluation:
-    """Evaluate the current policy on fixed held-out ``random`` seeds (the env's own reward),
-    keep the best model, and write SB3's ``eval/evaluations.npz`` layout."""
+    """Evaluate the current policy on fixed held-out ``random`` seeds (the env's own reward: the
+    learning curve) and with the benchmark score on the tuning episodes
+    (``auv_bench.tuning.tuning_score``: the checkpoint choice, as every choice of the
+    benchmark), keep the best-scoring model, and write SB3's ``eval/evaluations.npz`` layout."""
 
-    def __init__(self, model, vec_normalize, config, run_dir: Path, seeds, freq: int) -> None:
+    def __init__(
+        self, model, vec_normalize, config, run_dir: Path, seeds, freq: int, tuning_s=None
+    ) -> None:
+        from auv_bench.protocol import TUNING_EPISODES
+
+        self.episodes = TUNING_EPISODES.shortened(tuning_s) if tuning_s else TUNING_EPISODES
         self.model, self.vec_normalize, self.config = model, vec_normalize, config
         self.run_dir, self.seeds, self.freq = run_dir, list(seeds), int(freq)
         self.history: list[dict[str, Any]] = []
@@ -346,12 +375,18 @@ class PeriodicEvaluation:
         self._last = steps
         policy = sb3_policy(self.model, self.vec_normalize, self.config)
         returns = evaluate_returns_batched(policy, self.seeds)
+        from auv_bench.controllers import ControllerSpec
+        from auv_bench.tuning import tuning_score
+
+        spec = ControllerSpec("checkpoint", lambda env, run: policy)
+        score = tuning_score(spec, episodes=self.episodes)["score"]
         row = {
             "timesteps": steps,
             "mean_reward": round(float(np.mean(returns)), 2),
             "std_reward": round(float(np.std(returns)), 2),
+            "tuning_score": round(float(score), 6),
         }
-        if not self.history or row["mean_reward"] > max(r["mean_reward"] for r in self.history):
+        if not self.history or row["tuning_score"] > max(r["tuning_score"] for r in self.history):
             save_model(self.model, self.vec_normalize, self.config, self.run_dir / "best")
         self.history.append(row)
         self._returns.append(returns)
@@ -361,13 +396,21 @@ class PeriodicEvaluation:
             timesteps=np.array([r["timesteps"] for r in self.history]),
             results=np.array(self._returns),
         )
-        print(f"  eval at {steps}: {row['mean_reward']:.1f} +- {row['std_reward']:.1f}", flush=True)
+        print(
+            f"  eval at {steps}: {row['mean_reward']:.1f} +- {row['std_reward']:.1f}, tuning "
+            f"score {row['tuning_score']:.4f}",
+            flush=True,
+        )
 
     def best_row(self) -> dict[str, Any]:
         if not self.history:
             return {}
-        best = max(self.history, key=lambda r: r["mean_reward"])
-        return {"at_timesteps": best["timesteps"], "eval_mean_reward": best["mean_reward"]}
+        best = max(self.history, key=lambda r: r["tuning_score"])
+        return {
+            "at_timesteps": best["timesteps"],
+            "eval_mean_reward": best["mean_reward"],
+            "tuning_score": best["tuning_score"],
+        }
 
 
 def make_callbacks(evaluation: PeriodicEvaluation, run_dir: Path, n_envs: int, ckpt_freq: int):

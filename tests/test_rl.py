@@ -383,6 +383,8 @@ def test_script_trains_seeds_ships_the_best_and_checks(tmp_path, vec, capsys):
         "--report-seeds",
         "10000",
         "10001",
+        "--tuning-duration-s",
+        "20",
         "--vec",
         vec,
     ]
@@ -398,6 +400,9 @@ def test_script_trains_seeds_ships_the_best_and_checks(tmp_path, vec, capsys):
         record = json.loads((run / "record.json").read_text())
         assert record["timesteps"] >= 512 and record["seed"] == seed
         assert [r["timesteps"] for r in record["eval_history"]][:2] == [256, 512]
+        # the kept checkpoint is the one with the best benchmark score on the tuning episodes
+        best = max(record["eval_history"], key=lambda r: r["tuning_score"])
+        assert record["selected_model"]["at_timesteps"] == best["timesteps"]
         assert (run / "best" / "policy.json").is_file() and (run / "checkpoints").is_dir()
         assert any((run / "tb").iterdir())
     code = script.main(
@@ -481,6 +486,8 @@ def test_script_trains_seeds_in_parallel_on_ray(tmp_path):
                 "20000",
                 "--report-seeds",
                 "10000",
+                "--tuning-duration-s",
+                "20",
             ]
         )
     finally:
