@@ -84,7 +84,31 @@ class AUVAttitudeEnv(gym.Env):
     Each physical fin (top = -rudder + roll, bottom = rudder + roll, port = elevator + roll,
     starboard = -elevator + roll) is clipped to +-20 deg and the virtual commands actually
     produced are reconstructed from the clipped fins. Actions outside [-1, 1] are clipped to
-    [-1, 1]; a NaN/inf action or one of the wrong shape raises ``ValueError``.
+    [-1, 1]; a NaN/inf action or one of the wrong shape raises ``ValueError``. Optionally the
+    fins follow their clipped commands with a lag and/or at a limited rate (see "Fin servo").
+
+    ## Fin servo
+
+    By default the fins are ideal: each fin takes its clipped command at the start of the control
+    period and holds it. ``fin_time_constant`` = tau > 0 adds a first-order lag
+    fin' = (cmd - fin) / tau, integrated exactly. ``fin_rate_limit_dps`` = R adds a servo rate
+    (slew) limit on each of the four physical fins, applied in every RK4 substep of length
+    h = ``physics_dt``:
+
+    * without a lag, at the start of each substep every fin moves towards its clipped command by
+      clamp(cmd - fin, -R h, +R h) and is held for the substep, so a step command is followed
+      as a ramp at R (40 deg/s: 4 deg per 0.1 s control period) without overshoot;
+    * with a lag, at the RK4 stage times t = h/2 and h of a substep the fin is the exact lag
+      solution from the substep's start fin f0, moved from f0 by at most R t:
+      f0 + clamp(lag(t) - f0, -R t, +R t) (a discrete form of fin' = clamp((cmd - fin) / tau,
+      -R, R)); the lag acts on the fin's actual position.
+
+    Either way no fin moves by more than R h in a substep (R x ``control_dt`` in a control
+    period). The value of the rate limit is the user's choice, not a specification of the VT
+    690 (40 deg/s, the comparison benchmark's value, is such a choice); ``None`` (default)
+    leaves the fins exactly as without it. With a lag or a rate limit, ``info["fins_rad"]``, ``info["applied_virtual_rad"]`` and the
+    observation's previous applied entries (15-17) are the fin positions reached at the end of
+    the control period, i.e. what was really applied.
 
     ## Observation space
 
@@ -117,8 +141,8 @@ class AUVAttitudeEnv(gym.Env):
       default 60 deg; ``info["attitude_envelope_exceeded"]``) or a numerical failure (a state that
       is not finite or a rate/velocity beyond the observation bounds;
       ``info["numerical_failure"]``). The returned observation then is the last valid one.
-    * ``truncated``: the scenario's duration is over (1300 s for the paper scenarios, 200 s for
-      ``random``; ``reset(options={"duration_s": ...})`` changes it).
+    * ``truncated``: the scenario's duration is over (1300 s for the paper and paper-like
+      scenarios, 200 s for ``random``; ``reset(options={"duration_s": ...})`` changes it).
 
     Depth is not controlled and there is no free surface: the vehicle starts 100 m deep and the
     water is modelled as unbounded (with +-1 % buoyancy it climbs or sinks by tens of metres over
@@ -127,15 +151,19 @@ class AUVAttitudeEnv(gym.Env):
 
     ## Scenarios (``scenario=`` or ``reset(options={"scenario": ...})``)
 
-    * ``paper-exp1``: pitch commands alternating +-5 deg (every 50 s), yaw +-10 deg (every 75 s),
-      buoyancy +1 %, 1300 s (paper sec IV-C, experiment 1).
-    * ``paper-exp2``: the same, buoyancy switching from +1 % to -1 % at 650 s (experiment 2).
-    * ``random`` (default): seeded random step commands (pitch within +-20 deg, heading steps
-      within +-60 deg, dwell 10-40 s), random initial heading, buoyancy in +-1 % with random
-      events, 200 s.
-    * ``random-2pct``: the same commands with buoyancy in +-2 % and twice the event rate (one
-      change per 100 s on average): the domain-randomised training task of the adaptive RL
-      agent (with ``hydro_perturbation=0.3``).
+    Every random draw comes from the env's ``np_random``: the same reset seed gives the same
+    episode, bit for bit (``auv_env.task.scenarios`` gives the exact distributions).
+
+    | name | what |
+    |------|------|
+    | ``paper-exp1`` | pitch commands alternating +-5 deg (every 50 s), yaw +-10 deg (every 75 s), buoyancy +1 %, 1300 s (paper sec IV-C, experiment 1) |
+    | ``paper-exp2`` | the same, buoyancy switching from +1 % to -1 % at 650 s (experiment 2) |
+    | ``paper-like`` | experiment 2 with jitter, 1300 s: pitch +-A_theta, A_theta ~ U(3, 7) deg per episode, alternating (first sign random), each dwell U(40, 60) s; yaw +-A_psi about heading 0, A_psi ~ U(7, 13) deg, alternating (first sign random), each dwell U(60, 90) s; roll 0; buoyancy +b0 until t_s ~ U(550, 750) s, then -b1, with b0, b1 ~ U(0.5 %, 1.5 %) |
+    | ``paper-like-2pct`` | the same with b0, b1 ~ U(1.5 %, 2.5 %) (the out-of-distribution +-2 % change; the same seed gives the same commands and t_s as ``paper-like``) |
+    | ``random`` (default) | seeded random step commands (pitch within +-20 deg, heading steps within +-60 deg, dwell 10-40 s), random initial heading, buoyancy in +-1 % with random events, 200 s |
+    | ``random-2pct`` | the same commands with buoyancy in +-2 % and twice the event rate (one change per 100 s on average): the domain-randomised training task of the adaptive RL agent (with ``hydro_perturbation=0.3``) |
+
+    The paper and paper-like scenarios start trimmed at heading 0 with no attitude offset.
 
     Scripted episodes: ``reset(options={"commands": [[t, roll, pitch, yaw], ...],
     "buoyancy": [[t, fraction], ...], "duration_s": T, "initial_heading": psi0})``. Roll and
@@ -157,6 +185,7 @@ class AUVAttitudeEnv(gym.Env):
     | control_dt | 0.1 | control period, s |
     | physics_dt | 0.01 | RK4 step, s (must divide control_dt) |
     | fin_time_constant | 0.0 | first-order fin lag, s (0: ideal fins; integrated exactly) |
+    | fin_rate_limit_dps | None | fin rate (slew) limit, deg/s, > 0, or None (none; see "Fin servo"): the value is the user's choice, not a vehicle specification |
     | sensor_noise | 0.0 | multiplier of the sensor-noise standard deviations |
     | hydro_perturbation | 0.0 | each reset multiplies every hydrodynamic coefficient by U(1 - p, 1 + p) |
     | max_attitude_deg | 60.0 | roll/pitch envelope for termination |
@@ -169,7 +198,9 @@ class AUVAttitudeEnv(gym.Env):
     ## Info
 
     ``time_s``, ``command`` (rad), ``tracking_error`` (attitude - command, rad), ``error_norm``,
-    ``fins_rad`` (top, bottom, port, starboard), ``applied_virtual_rad``, ``saturated``,
+    ``fins_rad`` (top, bottom, port, starboard, at the end of the step), ``applied_virtual_rad``
+    (reconstructed from them), ``saturated`` (a fin at its position limit), ``rate_limited`` (the
+    rate limit slowed some fin during the step; always False without ``fin_rate_limit_dps``),
     ``buoyancy_fraction``, ``buoyancy_event`` (a change at this step), ``command_changed``,
     ``depth_m``, ``f_true`` (the true matched uncertainty f of the paper's eq. (26)/(27) at the
     current state, in rad of fin; diagnostics only), the true ``attitude_rad`` and
@@ -177,7 +208,8 @@ class AUVAttitudeEnv(gym.Env):
 
     ## Version history
 
-    * v0: initial release.
+    * v0: initial release. Added since, with the defaults unchanged: ``fin_rate_limit_dps``
+      (with ``info["rate_limited"]``) and the ``paper-like`` / ``paper-like-2pct`` scenarios.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
@@ -192,6 +224,7 @@ class AUVAttitudeEnv(gym.Env):
         control_dt: float = 0.1,
         physics_dt: float = 0.01,
         fin_time_constant: float = 0.0,
+        fin_rate_limit_dps: float | None = None,
         sensor_noise: float = 0.0,
         hydro_perturbation: float = 0.0,
         max_attitude_deg: float = 60.0,
@@ -230,6 +263,7 @@ class AUVAttitudeEnv(gym.Env):
         ):
             if not _real(name, value) >= 0:
                 raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+        fin_rate_limit_dps = _check_rate_limit(fin_rate_limit_dps)
         if not (0.0 <= _real("hydro_perturbation", hydro_perturbation) < 1.0):
             raise ValueError(f"hydro_perturbation must be in [0, 1), got {hydro_perturbation!r}")
         if not (0.0 < _real("max_attitude_deg", max_attitude_deg) < 89.0):
@@ -248,6 +282,10 @@ class AUVAttitudeEnv(gym.Env):
         self.physics_dt = float(physics_dt)
         self.n_substeps = int(round(n_sub))
         self.fin_time_constant = float(fin_time_constant)
+        #: the fins' rate (slew) limit, deg/s, or None: no limit
+        self.fin_rate_limit_dps = fin_rate_limit_dps
+        # the kernel's form of it: rad/s, 0.0 for none
+        self._fin_rate_rad = 0.0 if fin_rate_limit_dps is None else math.radians(fin_rate_limit_dps)
         self.sensor_noise = float(sensor_noise)
         self.hydro_perturbation = float(hydro_perturbation)
         self.max_attitude_rad = float(np.deg2rad(max_attitude_deg))
@@ -361,6 +399,7 @@ class AUVAttitudeEnv(gym.Env):
             rudder,
             self.fin_limit_rad,
             self.fin_time_constant,
+            self._fin_rate_rad,
             self.physics_dt,
             self.n_substeps,
             self.max_attitude_rad,
@@ -565,6 +604,7 @@ def step_info(
         "reward_smoothness": real(diag[..., 19]),
         "attitude_envelope_exceeded": flag(diag[..., 22] == 0.0),
         "numerical_failure": flag(diag[..., 21] == 0.0),
+        "rate_limited": flag(diag[..., 23] != 0.0),
     }
 
 
@@ -604,6 +644,7 @@ def batch_step_info(
         "reward_smoothness": diag[:, 19],
         "attitude_envelope_exceeded": diag[:, 22] == 0.0,
         "numerical_failure": diag[:, 21] == 0.0,
+        "rate_limited": diag[:, 23] != 0.0,
     }
 
 
@@ -640,6 +681,7 @@ def _single_info(
         "reward_smoothness": values[19],
         "attitude_envelope_exceeded": values[22] == 0.0,
         "numerical_failure": values[21] == 0.0,
+        "rate_limited": values[23] != 0.0,
     }
 
 
@@ -682,6 +724,21 @@ def _real(name: str, value: Any) -> float:
     out = float(value)
     if not math.isfinite(out):
         raise ValueError(f"{name} must be finite, got {value!r}")
+    return out
+
+
+def _check_rate_limit(value: Any) -> float | None:
+    """``fin_rate_limit_dps`` as a float (or None: no limit)."""
+    if value is None:
+        return None
+    allowed = "None (no rate limit) or a finite number > 0 (deg/s)"
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ValueError(
+            f"fin_rate_limit_dps must be {allowed}, got {value!r} ({type(value).__name__})"
+        )
+    out = float(value)
+    if not (math.isfinite(out) and out > 0):
+        raise ValueError(f"fin_rate_limit_dps must be {allowed}, got {value!r}")
     return out
 
 

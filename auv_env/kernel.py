@@ -1,10 +1,11 @@
 """The compiled control step shared by the single env and the batched vector env.
 
-A step advances each vehicle by one control period: fin mixing and clipping, RK4 substeps,
-measurement, envelope and divergence checks, observation and reward. Vehicles are processed in
-lane blocks (:data:`auv_env.dynamics.model.LANES` at a time): the RK4 substeps and the right-hand
-side run vectorised across the vehicles of a block, the cheap per-vehicle rest runs one vehicle
-after the other. The single env is a block of one (:func:`control_step`); the batched env loops
+A step advances each vehicle by one control period: fin mixing and clipping, RK4 substeps
+(with the optional fin lag and fin rate limit), measurement, envelope and divergence checks,
+observation and reward. Vehicles are processed in lane blocks
+(:data:`auv_env.dynamics.model.LANES` at a time): the RK4 substeps and the right-hand side run
+vectorised across the vehicles of a block, the cheap per-vehicle rest runs one vehicle after the
+other. The single env is a block of one (:func:`control_step`); the batched env loops
 over blocks inside compiled code (:func:`control_step_batch`), so a batch pays no per-vehicle
 Python overhead and both envs run the same code and produce the same numbers, bit for bit.
 """
@@ -17,6 +18,7 @@ import numpy as np
 from numba import njit, prange
 
 from auv_env.dynamics.model import (
+    A_SLOWED,
     LANES,
     PARAM_DIM,
     STATE_DIM,
@@ -56,8 +58,9 @@ INFO_SLICES = {
     "reward": 20,
     "numerical_ok": 21,
     "envelope_ok": 22,
+    "rate_limited": 23,
 }
-INFO_DIM = 23
+INFO_DIM = 24
 
 
 def pack_reward(weights) -> np.ndarray:
@@ -206,6 +209,7 @@ def _control_block(
     actions,
     limits,
     fin_taus,
+    fin_rates,
     dt,
     n_sub,
     max_att,
@@ -239,9 +243,23 @@ def _control_block(
         i = start + b
         _mix_clip(actions[i], limits[i], fins)
         if packed:
-            pack_lane_inputs(b, states[i], betas[i], thrusts[i], fins, fin_taus[i], sb, ab)
+            pack_lane_inputs(
+                b, states[i], betas[i], thrusts[i], fins, fin_taus[i], sb, ab, fin_rates[i]
+            )
         else:
-            pack_lane(b, states[i], pvs[i], betas[i], thrusts[i], fins, fin_taus[i], sb, pb, ab)
+            pack_lane(
+                b,
+                states[i],
+                pvs[i],
+                betas[i],
+                thrusts[i],
+                fins,
+                fin_taus[i],
+                sb,
+                pb,
+                ab,
+                fin_rates[i],
+            )
     rk4_block(sb, pb, ab, n, dt, n_sub, work)
     # the accelerations of the new states for the measurement: the fins held in the state
     # (with the fin lag on, only the fin rows of the derivative would differ; they are not used)
@@ -280,6 +298,7 @@ def _control_block(
             obs[i],
             info[i],
         )
+        info[i, 23] = ab[A_SLOWED * LANES + b]  # rate_limited
 
 
 @njit(cache=True)
@@ -291,6 +310,7 @@ def control_step(
     action,
     limit,
     fin_tau,
+    fin_rate,
     dt,
     n_sub,
     max_att,
@@ -306,6 +326,9 @@ def control_step(
     info,
 ):
     """Advance one vehicle by one control period and fill ``obs`` and ``info``.
+
+    ``fin_tau`` is the first-order fin lag, s, and ``fin_rate`` the fins' rate (slew) limit,
+    rad/s (0 for none, each; see :func:`auv_env.dynamics.model.rk4_block`).
 
     ``prev_action`` (3,) is read for the smoothness term and then overwritten with the applied
     normalised fins. On a numerical failure the state is restored to its value at the start of
@@ -325,6 +348,7 @@ def control_step(
         action[None, :],
         np.full(1, limit),
         np.full(1, fin_tau),
+        np.full(1, fin_rate),
         dt,
         n_sub,
         max_att,
@@ -355,6 +379,7 @@ def control_step_one(
     rudder,
     limit,
     fin_tau,
+    fin_rate,
     dt,
     n_sub,
     max_att,
@@ -384,6 +409,7 @@ def control_step_one(
         action,
         np.full(1, limit),
         np.full(1, fin_tau),
+        np.full(1, fin_rate),
         dt,
         n_sub,
         max_att,
@@ -412,6 +438,7 @@ def control_step_batch(
     actions,
     limits,
     fin_taus,
+    fin_rates,
     dt,
     n_sub,
     max_att,
@@ -452,6 +479,7 @@ def control_step_batch(
             actions,
             limits,
             fin_taus,
+            fin_rates,
             dt,
             n_sub,
             max_att,
@@ -479,6 +507,7 @@ def control_step_batch_serial(
     actions,
     limits,
     fin_taus,
+    fin_rates,
     dt,
     n_sub,
     max_att,
@@ -510,6 +539,7 @@ def control_step_batch_serial(
             actions,
             limits,
             fin_taus,
+            fin_rates,
             dt,
             n_sub,
             max_att,

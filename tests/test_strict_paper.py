@@ -45,6 +45,7 @@ def test_strict_paper_rejects_a_contradicting_setting(key):
         "saturation": "hedge",
         "leakage": 0.1,
         "heading_bound_deg": 90.0,
+        "fin_rate_limit_dps": 40.0,
     }[key]
     with pytest.raises(ValueError, match=f"strict_paper=True .*{key}"):
         RKHSMRAC.from_env(_env(), n_centers=27, strict_paper=True, **{key: value})

@@ -43,6 +43,7 @@ __all__ = [
     "NOISE_LEAKAGE",
     "HEADING_RELAXATION",
     "NOISE_QUANTILE",
+    "PREVIOUS_ACTION_NAMES",
     "SATURATION_MODES",
     "STATE_NAMES",
     "STRICT_PAPER",
@@ -68,6 +69,9 @@ KERNEL_CHOICES = (*KERNEL_FAMILIES, PRODUCT_KERNEL)
 STATE_NAMES = ("roll", "pitch", "yaw", "roll_rate", "pitch_rate", "yaw_rate")
 COMMAND_NAMES = ("roll_cmd", "pitch_cmd", "yaw_cmd")
 VELOCITY_NAMES = ("u", "v", "w")
+#: The previous applied (roll, elevator, rudder), normalised by the fin limit (read only with
+#: ``fin_rate_limit_dps``).
+PREVIOUS_ACTION_NAMES = ("roll_fin_prev", "elevator_prev", "rudder_prev")
 #: Kernel input z of paper sec IV-A, heading relative to the command (module docstring).
 KERNEL_INPUT_NAMES = (
     "roll",
@@ -184,6 +188,17 @@ class MRACSettings:
     :param leakage: sigma of the sigma-modification, 1/s, >= 0 (0: none; see
         :class:`RKHSMRAC`): outside the dead zone ``Kx' = -M_x x w^T - sigma (Kx - Kx*)``,
         ``Kr' = -M_r r w^T - sigma (Kr - Kr*)`` and ``A' = gamma_f u w^T - sigma A``.
+    :param fin_rate_limit_dps: deg/s, the rate limit R of each physical fin's servo, finite and
+        > 0, or None (no rate limit known). When set, the hedge (``saturation="hedge"``)
+        models the servo: each physical fin of the mixed, clipped command is clamped to within
+        ``R dt`` of the fin mixed from the previous applied virtual commands (observation
+        entries :data:`PREVIOUS_ACTION_NAMES`), and the reference model is hedged with the
+        command reconstructed from those fins, so the adaptation does not wind up on the rate
+        limit (exact while the previous fins are the mix of the previous applied commands;
+        after a step where the fin clip left them off it, a little of the limit is missed).
+        The command sent is unchanged: the env's servo limits it; ``"freeze"`` also freezes on steps where the rate limit binds. The
+        strict-paper law (:data:`STRICT_PAPER`) does not use it. ``from_env`` takes it from
+        the env (``fin_rate_limit_dps`` of the unwrapped env) unless given.
 
     Defaults (tuned on paper-exp1 shortened to 300 s, checked on the full paper-exp1,
     paper-exp2 and the random scenario):
@@ -241,10 +256,23 @@ class MRACSettings:
     max_condition: float = 1e10
     leakage: float = 0.0
     heading_bound_deg: float | None = 90.0
+    fin_rate_limit_dps: float | None = None
 
     def __post_init__(self) -> None:
         """Normalise scalars to tuples and validate every field."""
         put = object.__setattr__
+        rate = self.fin_rate_limit_dps
+        if rate is not None:
+            if (
+                isinstance(rate, bool)
+                or not isinstance(rate, (int, float, np.integer, np.floating))
+                or not (math.isfinite(rate) and rate > 0.0)
+            ):
+                raise ValueError(
+                    f"fin_rate_limit_dps must be None (no fin rate limit) or a finite number "
+                    f"> 0 (deg/s), got {rate!r}"
+                )
+            put(self, "fin_rate_limit_dps", float(rate))
         for name in _FLOAT_FIELDS + _OPTIONAL_FLOAT_FIELDS:
             value = getattr(self, name)
             if value is None and name in _OPTIONAL_FLOAT_FIELDS:
@@ -411,13 +439,15 @@ def noise_aware_settings(
 NOISE_LEAKAGE = 0.01
 
 #: The settings of the modifications that are not in the paper, switched off: the RKHS-norm
-#: projection, the gain box, saturation hedging and the sigma-modification (leakage).
+#: projection, the gain box, saturation hedging, the sigma-modification (leakage), the
+#: knowledge of the fin rate limit and the heading bound.
 STRICT_PAPER = {
     "rkhs_norm_bound": None,
     "gain_box": None,
     "saturation": "none",
     "leakage": 0.0,
     "heading_bound_deg": None,
+    "fin_rate_limit_dps": None,
 }
 
 

@@ -15,6 +15,13 @@ from auv_env.evaluation import reference_response  # noqa: E402
 DEG = np.pi / 180.0
 
 
+def _save(fig, path: Path) -> None:
+    """Lay out, write at the figures' resolution and close."""
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def _legend_below(ax, ncol: int = 4) -> None:
     """The legend under the axes, where it cannot hide the data."""
     ax.legend(fontsize=7, ncol=ncol, loc="upper center", bbox_to_anchor=(0.5, -0.22), frameon=False)
@@ -39,9 +46,7 @@ def _axis_figure(
     ax.set_title(f"{scen}: vehicle {label}{span}")
     _legend_below(ax)
     ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def _error_figure(traces: dict, scen: str, a_d, b_d, path: Path, span: str = "") -> None:
@@ -68,9 +73,7 @@ def _error_figure(traces: dict, scen: str, a_d, b_d, path: Path, span: str = "")
         ax_f.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
     for ax in (ax_e, ax_f):
         ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def _event_figure(traces: dict, scen: str, a_d, b_d, path: Path) -> None:
@@ -97,9 +100,7 @@ def _event_figure(traces: dict, scen: str, a_d, b_d, path: Path) -> None:
     ax.set_title(f"{scen}: before and after the buoyancy change")
     ax.legend(fontsize=7, ncol=3)
     ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def _centers_figure(sweep: list[dict], path: Path) -> None:
@@ -115,9 +116,7 @@ def _centers_figure(sweep: list[dict], path: Path) -> None:
     ax.set_title("paper-exp1: error against the number of centres (Fig. 1)")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def learning_curves(agents: Path, path: Path, names: dict[str, str]) -> bool:
@@ -168,9 +167,7 @@ def learning_curves(agents: Path, path: Path, names: dict[str, str]) -> bool:
     ax.set_title("Learning curves on held-out random episodes: mean and min-max over seeds")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="lower right")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
     return True
 
 
@@ -189,3 +186,53 @@ def make_figures(
         _error_figure(traces, scen, a_d, b_d, out / f"fig_errors_{scen}.png", span)
     _event_figure(traces, "paper-exp2", a_d, b_d, out / "fig_event_paper-exp2.png")
     _centers_figure(sweep, out / "fig_centers.png")
+
+
+def profile_figure(summary: dict, path: Path) -> bool:
+    """The performance profile of the benchmark score: for each controller, the fraction of its
+    test episodes (every scenario weighted alike) that score above tau, with its 95 % band."""
+    profile = summary.get("profile") or {}
+    if not profile:
+        return False
+    fig, ax = plt.subplots(figsize=(8, 4.4))
+    for ctrl, prof in profile.items():
+        taus = np.asarray(prof["taus"])
+        line = ax.plot(taus, prof["fraction"], lw=1.4, label=ctrl)[0]
+        ax.fill_between(taus, prof["low"], prof["high"], color=line.get_color(), alpha=0.18, lw=0)
+    ax.set_xlabel("benchmark score tau (0 = fixed gain, 1 = ideal)")
+    ax.set_ylabel("fraction of episodes with score > tau")
+    ax.set_title("Performance profile over the test scenarios (95 % bootstrap bands)")
+    ax.set_xlim(-0.5, 1.0)
+    ax.set_ylim(0.0, 1.02)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="lower left")
+    _save(fig, path)
+    return True
+
+
+def scores_figure(summary: dict, path: Path) -> bool:
+    """Mean benchmark score per test scenario and controller with its 95 % interval."""
+    from auv_bench.protocol import TEST_SCENARIOS
+
+    per = summary.get("per_scenario") or {}
+    scenarios = [s for s in TEST_SCENARIOS if s in per]
+    if not scenarios:
+        return False
+    controllers = list(dict.fromkeys(c for s in scenarios for c in per[s]))
+    fig, ax = plt.subplots(figsize=(10, 4.4))
+    width = 0.8 / max(1, len(controllers))
+    x = np.arange(len(scenarios))
+    for k, ctrl in enumerate(controllers):
+        cells = [per[s].get(ctrl, {}).get("score") for s in scenarios]
+        mean = np.array([c["mean"] if c and c["mean"] is not None else np.nan for c in cells])
+        low = np.array([c["low"] if c and c["low"] is not None else np.nan for c in cells])
+        high = np.array([c["high"] if c and c["high"] is not None else np.nan for c in cells])
+        ax.bar(x + (k - (len(controllers) - 1) / 2) * width, mean, width, label=ctrl,
+               yerr=[mean - low, high - mean], capsize=2, error_kw={"lw": 0.8})  # fmt: skip
+    ax.set_xticks(x, scenarios)
+    ax.set_ylabel("mean score (0 = fixed gain, 1 = ideal)")
+    ax.set_title("Benchmark score per test scenario (95 % bootstrap intervals)")
+    ax.grid(alpha=0.3, axis="y")
+    ax.legend(fontsize=7, ncol=4, loc="upper center", bbox_to_anchor=(0.5, -0.1), frameon=False)
+    _save(fig, path)
+    return True
