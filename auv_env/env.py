@@ -84,7 +84,8 @@ class AUVAttitudeEnv(gym.Env):
     Each physical fin (top = -rudder + roll, bottom = rudder + roll, port = elevator + roll,
     starboard = -elevator + roll) is clipped to +-20 deg and the virtual commands actually
     produced are reconstructed from the clipped fins. Actions outside [-1, 1] are clipped to
-    [-1, 1]; a NaN/inf action or one of the wrong shape raises ``ValueError``. Optionally the
+    [-1, 1]; a NaN/inf action, one of the wrong shape or one that is not real (complex, bool,
+    string) raises ``ValueError``. Optionally the
     fins follow their clipped commands with a lag and/or at a limited rate (see "Fin servo").
 
     ## Fin servo
@@ -303,6 +304,7 @@ class AUVAttitudeEnv(gym.Env):
         self._design_b = np.diag(design_model(self.nominal_params, self.speed)[1][3:6])
         self.params = self.nominal_params
         self._pv = pack_params(self.params)
+        self._pv_nominal = self._pv.copy()  # the episodes without hydro_perturbation
         self._thrust = self.params.thrust(self.speed)
         self._state = np.zeros(STATE_DIM)
         self._meas = np.zeros(12)
@@ -468,7 +470,9 @@ class AUVAttitudeEnv(gym.Env):
         return Episode(
             scenario=scenario,
             params=params,
-            param_vector=pack_params(params),
+            param_vector=(
+                self._pv_nominal.copy() if params is self.nominal_params else pack_params(params)
+            ),
             thrust=params.thrust(self.speed),
             state=state,
             beta=beta,

@@ -6,6 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from scipy.optimize import root
 
 from auv_env.dynamics.model import (
@@ -62,6 +63,24 @@ def euler_state_derivative(
     return out
 
 
+@njit(cache=True)
+def _trim_residual(z, fins, packed, beta, thrust, out):
+    """The residual of :func:`trim` at z = (u, v, w, phi, theta, elevator, rudder): the body
+    accelerations and the depth rate of :func:`euler_state_derivative` at the level state of z
+    with the physical ``fins`` (the same compiled right-hand side, without the Python around
+    it)."""
+    state = np.zeros(STATE_DIM)
+    state[3], state[4], state[5], state[6] = quaternion_from_euler(z[3], z[4], 0.0)
+    state[7], state[8], state[9] = z[0], z[1], z[2]
+    for k in range(4):
+        state[13 + k] = fins[k]
+    ds = np.empty(STATE_DIM)
+    state_derivative(state, packed, beta, thrust, state[13:17].copy(), 0.0, ds)
+    for k in range(6):
+        out[k] = ds[7 + k]
+    out[6] = ds[2]
+
+
 @dataclass(frozen=True)
 class Trim:
     """Steady straight flight at constant depth (all angles in rad, speeds in m/s).
@@ -114,14 +133,14 @@ def trim(
         )
 
     packed = pack_params(params)
+    thrust = params.thrust(speed)
 
     def residual(z: np.ndarray) -> np.ndarray:
-        u, v, w, phi, theta, elevator, rudder = z
-        x12 = np.array([0, 0, 0, phi, theta, 0, u, v, w, 0, 0, 0], dtype=float)
-        d = euler_state_derivative(
-            x12, np.array([0.0, elevator, rudder]), params, buoyancy_fraction, speed, packed
-        )
-        return np.array([d[6], d[7], d[8], d[9], d[10], d[11], d[2]])
+        # euler_state_derivative at the level state of z, its rows 6-11 and 2, compiled
+        fins = mix(np.array([0.0, z[5], z[6]]))
+        out = np.empty(7)
+        _trim_residual(z, fins, packed, buoyancy_fraction, thrust, out)
+        return out
 
     sol = root(
         residual,
