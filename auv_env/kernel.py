@@ -20,9 +20,11 @@ from numba import njit, prange
 from auv_env.dynamics.model import (
     A_SLOWED,
     LANES,
+    PARAM_DIM,
     STATE_DIM,
     new_block,
     pack_lane,
+    pack_lane_inputs,
     rk4_block,
     state_derivative_block,
     unpack_lane,
@@ -35,6 +37,8 @@ __all__ = [
     "INFO_SLICES",
     "control_step",
     "control_step_batch",
+    "control_step_one",
+    "pack_param_blocks",
     "pack_reward",
 ]
 
@@ -78,7 +82,10 @@ def _wrap(angle):
     """``angle`` wrapped to [-pi, pi), in float64 (compiled code promotes a float32 argument;
     the explicit conversion makes plain Python, where NumPy would keep float32, agree)."""
     angle = float(angle)
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+    shifted = angle + math.pi
+    if 0.0 <= shifted < 2.0 * math.pi:  # already in range: the modulo would return it as is
+        return shifted - math.pi
+    return shifted % (2.0 * math.pi) - math.pi
 
 
 @njit(cache=True)
@@ -161,7 +168,7 @@ def _finish_vehicle(
     """Envelope check, diagnostics, reward and observation of one vehicle after its step;
     ``meas`` is the measurement of ``state``."""
     ok_env = abs(meas[0]) <= max_att and abs(meas[1]) <= max_att
-    applied = np.empty(3)
+    applied = info[8:11]  # diagnostics writes the applied virtual fins there
     applied[0], applied[1], applied[2] = virtual_from_physical(
         state[13], state[14], state[15], state[16]
     )
@@ -217,19 +224,42 @@ def _control_block(
     obs,
     info,
     valid,
+    pblocks,
 ):
     """Vehicles ``start .. start + n - 1`` (n <= LANES) of the batch arrays as one lane block:
     fin mixing per vehicle, the RK4 substeps and the measurement's right-hand side for the
     whole block (:func:`auv_env.dynamics.model.rk4_block`), then checks, reward and observation
-    per vehicle. The single env is a batch of one, so both envs run this code."""
+    per vehicle. The single env is a batch of one, so both envs run this code.
+
+    ``pblocks`` (blocks, PARAM_DIM * LANES) holds every block's parameters already packed (block
+    ``start // LANES``: the rows of ``pvs`` in lane layout), or is empty: then they are packed
+    from ``pvs`` here."""
     sb, pb, ab, dsb, work = new_block()
+    packed = pblocks.shape[0] > 0
+    if packed:
+        pb = pblocks[start // LANES]
     fins = np.empty(4)
     for b in range(n):
         i = start + b
         _mix_clip(actions[i], limits[i], fins)
-        pack_lane(
-            b, states[i], pvs[i], betas[i], thrusts[i], fins, fin_taus[i], sb, pb, ab, fin_rates[i]
-        )
+        if packed:
+            pack_lane_inputs(
+                b, states[i], betas[i], thrusts[i], fins, fin_taus[i], sb, ab, fin_rates[i]
+            )
+        else:
+            pack_lane(
+                b,
+                states[i],
+                pvs[i],
+                betas[i],
+                thrusts[i],
+                fins,
+                fin_taus[i],
+                sb,
+                pb,
+                ab,
+                fin_rates[i],
+            )
     rk4_block(sb, pb, ab, n, dt, n_sub, work)
     # the accelerations of the new states for the measurement: the fins held in the state
     # (with the fin lag on, only the fin rows of the derivative would differ; they are not used)
@@ -333,6 +363,68 @@ def control_step(
         obs[None, :],
         info[None, :],
         valid,
+        np.empty((0, PARAM_DIM * LANES)),  # no packed parameters: packed from pv
+    )
+    return valid[0]
+
+
+@njit(cache=True)
+def control_step_one(
+    state,
+    pv,
+    beta,
+    thrust,
+    roll,
+    elevator,
+    rudder,
+    limit,
+    fin_tau,
+    fin_rate,
+    dt,
+    n_sub,
+    max_att,
+    command,
+    noise,
+    prev_action,
+    rw,
+    design_b,
+    obs_low,
+    obs_high,
+    meas,
+    obs,
+    info,
+):
+    """:func:`control_step` with the action given as three floats (roll, elevator, rudder), the
+    single env's step: the same compiled block code, without an action array to convert."""
+    action = np.empty((1, 3))
+    action[0, 0], action[0, 1], action[0, 2] = roll, elevator, rudder
+    valid = np.empty(1, dtype=np.bool_)
+    _control_block(
+        0,
+        1,
+        state[None, :],
+        pv[None, :],
+        np.full(1, beta),
+        np.full(1, thrust),
+        action,
+        np.full(1, limit),
+        np.full(1, fin_tau),
+        np.full(1, fin_rate),
+        dt,
+        n_sub,
+        max_att,
+        command[None, :],
+        noise[None, :],
+        prev_action[None, :],
+        rw,
+        design_b[None, :],
+        obs_low,
+        obs_high,
+        meas[None, :],
+        obs[None, :],
+        info[None, :],
+        valid,
+        np.empty((0, PARAM_DIM * LANES)),  # no packed parameters: packed from pv
     )
     return valid[0]
 
@@ -361,8 +453,12 @@ def control_step_batch(
     obs,
     info,
     valid,
+    pblocks,
 ):
     """:func:`control_step` for every row of the batch arrays; ``valid[i]`` receives the flag.
+
+    ``pblocks``: the parameters packed per block (:func:`pack_param_blocks`), or an empty
+    (0, PARAM_DIM * LANES) array to pack them from ``pvs`` at every step.
 
     The batch is cut into blocks of :data:`~auv_env.dynamics.model.LANES` vehicles, advanced
     with SIMD across the vehicles of a block; blocks are spread over numba's threads
@@ -398,6 +494,7 @@ def control_step_batch(
             obs,
             info,
             valid,
+            pblocks,
         )
 
 
@@ -425,6 +522,7 @@ def control_step_batch_serial(
     obs,
     info,
     valid,
+    pblocks,
 ):
     """:func:`control_step_batch` on the calling thread alone, block after block: the same
     arithmetic for every vehicle, without a launch of numba's thread pool (the fork-safe
@@ -456,7 +554,20 @@ def control_step_batch_serial(
             obs,
             info,
             valid,
+            pblocks,
         )
+
+
+@njit(cache=True)
+def pack_param_blocks(pvs, rows, pblocks):
+    """Copy the parameter vectors ``pvs[i]`` of the vehicles ``rows`` into lane ``i % LANES``
+    of block ``i // LANES`` of ``pblocks`` (blocks, PARAM_DIM * LANES), the layout of
+    :func:`auv_env.dynamics.model.pack_lane`."""
+    for i in rows:
+        block = pblocks[i // LANES]
+        lane = i % LANES
+        for k in range(PARAM_DIM):
+            block[k * LANES + lane] = pvs[i, k]
 
 
 @njit(cache=True, parallel=True)

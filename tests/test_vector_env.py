@@ -17,6 +17,7 @@ from gymnasium.vector import AutoresetMode, SyncVectorEnv
 from gymnasium.wrappers.vector import DictInfoToList, RecordEpisodeStatistics
 
 import auv_env  # noqa: F401  (registers AUVAttitude-v0)
+from auv_env import vector_env
 from auv_env.dynamics.model import LANES
 from auv_env.env import AUVAttitudeEnv
 from auv_env.vector_env import AUVAttitudeVectorEnv
@@ -154,10 +155,12 @@ def test_matches_sync_vector_env_step_by_step(case, mode):
 
 
 @pytest.mark.parametrize("rate_limit", [None, 40.0])
-def test_batch_over_several_lane_blocks_matches_sync_and_any_thread_count(rate_limit):
+def test_batch_over_several_lane_blocks_matches_sync_and_any_thread_count(rate_limit, monkeypatch):
     """A batch of two full SIMD lane blocks plus a partial one, vehicles with perturbed
     coefficients, lagging fins (with and without the fin rate limit) and noise: identical to
-    SyncVectorEnv, with one numba thread or all of them (the blocks are spread over threads)."""
+    SyncVectorEnv, with one numba thread or all of them (the blocks are spread over threads,
+    however small the batch)."""
+    monkeypatch.setattr(vector_env, "PARALLEL_MIN_ENVS", 1)
     n = 2 * LANES + 5
     kwargs = {
         "hydro_perturbation": 0.3,
@@ -362,6 +365,16 @@ def test_bad_inputs_raise_value_errors_naming_the_argument():
         envs.step(np.zeros(3))
     with pytest.raises(ValueError, match="actions"):
         envs.step(np.array([[0.0, np.nan, 0.0], [0.0, 0.0, 0.0]]))
+    for non_real in (
+        np.array([[0.5j, 0.0, 0.0], [0.0, 0.0, 0.0]]),
+        [[0.0, 0.0, 0.0], [0.0, 1 + 0j, 0.0]],
+        np.zeros((2, 3), dtype=bool),
+        np.full((2, 3), "0.1"),
+    ):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")  # no ComplexWarning: refused, not converted
+            with pytest.raises(ValueError, match="actions must hold real numbers"):
+                envs.step(non_real)
     with pytest.raises(ValueError, match="reset_mask"):
         envs.reset(options={"reset_mask": np.array([1, 0])})
     with pytest.raises(ValueError, match="unknown key"):

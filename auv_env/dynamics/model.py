@@ -41,6 +41,7 @@ __all__ = [
     "LANES",
     "new_block",
     "pack_lane",
+    "pack_lane_inputs",
     "unpack_lane",
     "state_derivative_block",
     "rk4_block",
@@ -313,10 +314,17 @@ def pack_lane(
 ):
     """Copy one vehicle's state, parameters and inputs into lane ``lane`` of a block
     (``fin_rate_limit``: the fins' slew limit, rad/s; 0 for none, see :func:`rk4_block`)."""
-    for i in range(STATE_DIM):
-        sb[i * LANES + lane] = s[i]
     for i in range(PARAM_DIM):
         pb[i * LANES + lane] = pv[i]
+    pack_lane_inputs(lane, s, beta, thrust, fin_cmd, fin_time_constant, sb, ab, fin_rate_limit)
+
+
+@njit(cache=True)
+def pack_lane_inputs(lane, s, beta, thrust, fin_cmd, fin_time_constant, sb, ab, fin_rate_limit=0.0):
+    """:func:`pack_lane` without the parameters, for a block whose parameter rows already hold
+    the vehicle's (the batched env keeps them packed between steps)."""
+    for i in range(STATE_DIM):
+        sb[i * LANES + lane] = s[i]
     ab[A_BETA * LANES + lane] = beta
     ab[A_THRUST * LANES + lane] = thrust
     ab[A_TAU * LANES + lane] = fin_time_constant
@@ -342,7 +350,19 @@ def state_derivative_block(sb, pb, ab, dsb, n):
         (M_RB - M_A) nu_dot + C_RB(nu) nu + C_A,red(nu) nu + g(eta) = tau_damping + tau_fins + tau_thrust
 
     solved with the inverse mass matrix of the parameter vector; first-order fin lag.
+
+    A block of one (the single env) runs a copy compiled for n = 1, without the set-up of the
+    vectorised lane loops: the same operations per lane, so the same numbers.
     """
+    if n == 1:
+        _state_derivative_lanes(sb, pb, ab, dsb, 1)
+    else:
+        _state_derivative_lanes(sb, pb, ab, dsb, n)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _state_derivative_lanes(sb, pb, ab, dsb, n):
+    """The body of :func:`state_derivative_block` (inlined there, once for n = 1)."""
     L = LANES
     # the only library call, kept out of the vectorised loop (the lanes are independent)
     for b in range(n):
@@ -653,7 +673,19 @@ def rk4_block(sb, pb, ab, n, dt, n_substeps, work):
     So no fin moves by more than R dt in a substep. ``ab[A_SLOWED]`` is set to 1.0 for the lanes
     where the limit was active at some substep (0.0 otherwise). Lanes without a rate limit
     (``A_RATE`` = 0) run exactly the arithmetic they ran before the limit existed; with no such
-    lane in the block the limit's code is not entered at all."""
+    lane in the block the limit's code is not entered at all.
+
+    A block of one (the single env) runs a copy compiled for n = 1: the lane loops of a block
+    of one cost more to set up than their one iteration; the operations are the same."""
+    if n == 1:
+        _rk4_lanes(sb, pb, ab, 1, dt, n_substeps, work)
+    else:
+        _rk4_lanes(sb, pb, ab, n, dt, n_substeps, work)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _rk4_lanes(sb, pb, ab, n, dt, n_substeps, work):
+    """The body of :func:`rk4_block` (inlined there, once for n = 1)."""
     L = LANES
     size = STATE_DIM * L
     k1, k2, k3, k4 = (

@@ -206,6 +206,12 @@ class MRACPolicy:
             coef_keep=self._coef_keep,
             ideal_gains=self._ideal_gains,
             rate_step=self.rate_step,
+            heading_bound=(
+                math.inf
+                if self.settings.heading_bound_deg is None
+                else math.radians(self.settings.heading_bound_deg)
+            ),
+            heading_relax=_settings.HEADING_RELAXATION * self.design.control_dt,
         )
         self._step = LawStep(
             consts,
