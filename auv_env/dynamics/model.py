@@ -27,10 +27,19 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 from numba import njit
 
 from auv_env.dynamics.params import VehicleParams
+
+#: numba inlines the lane bodies of a block of one (``inline="always"``) on the numba versions
+#: where that compiles in seconds (checked: 0.68); older ones (0.58) spend tens of minutes
+#: copying the inlined IR, so there the block of one calls the same body (the same operations,
+#: the same numbers, a little slower).
+_INLINE = (
+    "always" if tuple(int(v) for v in numba.__version__.split(".")[:2]) >= (0, 68) else "never"
+)
 
 __all__ = [
     "STATE_DIM",
@@ -360,7 +369,7 @@ def state_derivative_block(sb, pb, ab, dsb, n):
         _state_derivative_lanes(sb, pb, ab, dsb, n)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy", inline=_INLINE)
 def _state_derivative_lanes(sb, pb, ab, dsb, n):
     """The body of :func:`state_derivative_block` (inlined there, once for n = 1)."""
     L = LANES
@@ -683,7 +692,7 @@ def rk4_block(sb, pb, ab, n, dt, n_substeps, work):
         _rk4_lanes(sb, pb, ab, n, dt, n_substeps, work)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy", inline=_INLINE)
 def _rk4_lanes(sb, pb, ab, n, dt, n_substeps, work):
     """The body of :func:`rk4_block` (inlined there, once for n = 1)."""
     L = LANES
