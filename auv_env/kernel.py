@@ -337,35 +337,31 @@ def control_step(
 
     This is :func:`control_step_batch` for a batch of one (the same compiled block code).
     """
-    valid = np.empty(1, dtype=np.bool_)
-    _control_block(
-        0,
-        1,
-        state[None, :],
-        pv[None, :],
-        np.full(1, beta),
-        np.full(1, thrust),
-        action[None, :],
-        np.full(1, limit),
-        np.full(1, fin_tau),
-        np.full(1, fin_rate),
+    return control_step_one(
+        state,
+        pv,
+        beta,
+        thrust,
+        action[0],
+        action[1],
+        action[2],
+        limit,
+        fin_tau,
+        fin_rate,
         dt,
         n_sub,
         max_att,
-        command[None, :],
-        noise[None, :],
-        prev_action[None, :],
+        command,
+        noise,
+        prev_action,
         rw,
-        design_b[None, :],
+        design_b,
         obs_low,
         obs_high,
-        meas[None, :],
-        obs[None, :],
-        info[None, :],
-        valid,
-        np.empty((0, PARAM_DIM * LANES)),  # no packed parameters: packed from pv
+        meas,
+        obs,
+        info,
     )
-    return valid[0]
 
 
 @njit(cache=True)

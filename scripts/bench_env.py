@@ -71,17 +71,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 # ---------------------------------------------------------------------- timing
 def best_rate(step: Callable[[int], None], settings: Settings, min_calls: int = 3) -> float:
     """Calls per second of ``step(k)`` (k = call counter), best of the timed windows."""
-    best = 0.0
-    for _ in range(settings.repeats):
-        calls, start = 0, time.perf_counter()
-        while True:
-            step(calls)
-            calls += 1
-            elapsed = time.perf_counter() - start
-            if elapsed >= settings.window_s and calls >= min_calls:
-                break
-        best = max(best, calls / elapsed)
-    return best
+    return interleaved_rates([step], settings, min_calls)[0]
 
 
 def _single_env_stepper(env_id: str) -> tuple[Callable[[int], None], Callable[[], None]]:
