@@ -25,7 +25,7 @@ import importlib
 import inspect
 import json
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -67,7 +67,6 @@ class ControllerSpec:
     build: Callable[[Any, Any], Any]
     runs: tuple[Any, ...] = (None,)
     family: str = "user"
-    note: str = field(default="", compare=False)
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name.strip():
@@ -156,7 +155,8 @@ _MODEL_BASED = {
     "classic-mrac": _MRAC("classic", True),
     "fixed-gain": _MRAC("fixed", False),
 }
-REFERENCE_CONTROLLERS = (*_MODEL_BASED, *RL_AGENTS)
+MODEL_BASED = tuple(_MODEL_BASED)
+REFERENCE_CONTROLLERS = (*MODEL_BASED, *RL_AGENTS)
 #: the controller whose return on each episode is the score's 0
 SCORE_REFERENCE = "fixed-gain"
 

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from auv_bench import stats
-from auv_bench.controllers import RL_AGENTS, SCORE_REFERENCE
+from auv_bench.controllers import MODEL_BASED, RL_AGENTS, SCORE_REFERENCE
 from auv_bench.protocol import (
     FIN_RATE_LIMIT_DPS,
     REPRODUCTION_SCENARIOS,
@@ -44,9 +44,6 @@ __all__ = [
     "write_tables",
     "TABLE_METRICS",
 ]
-
-#: the columns of metrics.csv that identify a run; every other column is a metric
-KEY_COLUMNS = ("scenario", "controller", "seed", "training_seed")
 
 #: (metric, label, unit, digits, higher is better): every metric of the tables, in order
 TABLE_METRICS: tuple[tuple[str, str, str, int, bool], ...] = (
@@ -233,8 +230,8 @@ def _improvement(groups: dict[str, Any], n_boot: int) -> dict[str, dict[str, Any
     """P(X > Y) of each RL agent X over each model-based controller Y (and of each other
     controller over the others when no RL agent ran)."""
     sets = _score_sets(groups)
-    learned = [c for c in sets if c in RL_AGENTS or c not in _MODEL_BASED_NAMES]
-    model = [c for c in sets if c in _MODEL_BASED_NAMES]
+    learned = [c for c in sets if c in RL_AGENTS or c not in MODEL_BASED]
+    model = [c for c in sets if c in MODEL_BASED]
     out: dict[str, dict[str, Any]] = {}
     for x in learned:
         for y in model:
@@ -243,14 +240,6 @@ def _improvement(groups: dict[str, Any], n_boot: int) -> dict[str, dict[str, Any
             )
     return out
 
-
-_MODEL_BASED_NAMES = (
-    "rkhs-mrac (paper)",
-    "rkhs-mrac (defaults)",
-    "rkhs-mrac (tuned)",
-    "classic-mrac",
-    "fixed-gain",
-)
 
 #: thresholds of the performance profile
 PROFILE_TAUS = tuple(np.round(np.linspace(-0.5, 1.0, 61), 3).tolist())
@@ -375,7 +364,7 @@ def budget_table(summary: dict[str, Any]) -> list[str]:
         "|---|---|---|---|",
     ]
     search = json.loads(SEARCH_RESULT.read_text()) if SEARCH_RESULT.is_file() else None
-    for ctrl in _ordered_controllers(per):
+    for ctrl in _controllers(per):
         tuning, training = "none", "none (adapts online from the design model (27))"
         if ctrl == "rkhs-mrac (tuned)" and search:
             tuning = (
@@ -408,14 +397,6 @@ def budget_table(summary: dict[str, Any]) -> list[str]:
             else f"| {ctrl} | {tuning} | {training} | – |"
         )
     return lines + [""]
-
-
-def _ordered_controllers(per: dict[str, Any]) -> list[str]:
-    seen: dict[str, None] = {}
-    for ctrls in per.values():
-        for ctrl in ctrls:
-            seen.setdefault(ctrl)
-    return list(seen)
 
 
 def write_tables(summary: dict[str, Any], path: str | Path, preamble: Sequence[str] = ()) -> str:
