@@ -430,10 +430,17 @@ def make_callbacks(evaluation: PeriodicEvaluation, run_dir: Path, n_envs: int, c
     return CallbackList([Evaluate(), checkpoints])
 
 
+PLATEAU_TOLERANCE = 0.02
+
+
 def plateau(history: list[dict[str, Any]], total: int) -> dict[str, Any]:
     """Relative change of the evaluation return over the last 20 % of the budget: the mean of
     the evaluations in the last 10 % against those in the 10 % before the 80 % mark (a window
-    that holds no evaluation takes the curve's linear interpolation at its middle)."""
+    that holds no evaluation takes the curve's linear interpolation at its middle).
+
+    Flat means flat both ways: |change| below ``PLATEAU_TOLERANCE``. A curve that still climbs
+    is not done, and one that falls has not settled either (shipping keeps each seed's best
+    checkpoint, but a falling curve says the budget or the setting is off)."""
     if len(history) < 3:
         return {"relative_improvement": None, "note": "fewer than 3 evaluations"}
     steps = np.array([r["timesteps"] for r in history], dtype=float)
@@ -451,7 +458,7 @@ def plateau(history: list[dict[str, Any]], total: int) -> dict[str, Any]:
         "relative_improvement": round(float(improvement), 4),
         "mean_return_70_80pct": round(early, 2),
         "mean_return_90_100pct": round(late, 2),
-        "flat": bool(improvement < 0.02),
+        "flat": bool(abs(improvement) < PLATEAU_TOLERANCE),
     }
 
 

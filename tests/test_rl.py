@@ -123,6 +123,30 @@ def test_zoo_to_sb3_normalize_forms_and_errors():
 
 
 # ---------------------------------------------------------------------- yml files
+def test_plateau_is_flat_both_ways():
+    """A seed is flat when its evaluation return changed by less than 2 % over the last 20 %
+    of its budget, up or down: a curve that falls by 3.4 % is not flat."""
+    plateau = _script().plateau
+
+    def history(early, late):
+        return [
+            {"timesteps": 100, "mean_reward": 500.0},
+            {"timesteps": 750, "mean_reward": early},
+            {"timesteps": 950, "mean_reward": late},
+        ]
+
+    for early, late, flat in [
+        (1000, 1015, True),
+        (1000, 985, True),
+        (1000, 1030, False),
+        (1585.37, 1531.99, False),
+    ]:
+        result = plateau(history(early, late), 1000)
+        assert result["flat"] is flat, (early, late, result)
+        assert result["relative_improvement"] == pytest.approx((late - early) / early, abs=1e-4)
+    assert plateau(history(1000, 1000)[:2], 1000)["relative_improvement"] is None
+
+
 # tiny runs: 2 envs x 256 steps is less than ppo.yml's batch of 1024, which SB3 says aloud
 @pytest.mark.filterwarnings("ignore:You have specified a mini-batch size")
 @pytest.mark.parametrize("name", list(AGENT_NAMES))
