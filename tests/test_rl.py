@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import re
 from pathlib import Path
@@ -383,10 +382,9 @@ def test_evaluate_tracking_zero_policy_errors_follow_the_trace():
 
 # ---------------------------------------------------------------------- the script
 def _script():
-    spec = importlib.util.spec_from_file_location("train_rl", ROOT / "scripts" / "train_rl.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    from auv_bench import training
+
+    return training
 
 
 # tiny runs: 2 envs x 256 steps is less than ppo.yml's batch of 1024, which SB3 says aloud

@@ -1,27 +1,25 @@
-"""scripts/search.py: every target scored with the benchmark score on the tuning episodes,
-argument checks, the stopping rule, the PPO setting's round trip through a zoo file, and tiny
-MRAC and PPO searches on a local Ray of 1 CPU (Ray Tune with the Optuna sampler; PPO under
-ASHA)."""
+"""auv_bench.search (scripts/search.py): every target scored with the benchmark score on the
+tuning episodes, argument checks, the stopping rule, the PPO and SAC settings' round trip
+through a zoo file, and tiny MRAC, PPO and SAC searches on a local Ray of 1 CPU (Ray Tune with
+the Optuna sampler; the RL targets under ASHA)."""
 
 from __future__ import annotations
 
 import json
 import math
 import shutil
-import sys
 from pathlib import Path
 
 import pytest
 
+from auv_bench import search
+from auv_bench import training as train_rl
 from auv_env.rl import LinearSchedule, incremental_max_step, load_hyperparams, zoo_to_sb3
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT / "scripts"))
-
-import search  # noqa: E402
-import train_rl  # noqa: E402
 
 PPO_YML = ROOT / "hyperparams" / "ppo.yml"
+SAC_YML = ROOT / "hyperparams" / "sac.yml"
 
 
 def test_trials_run_the_protocols_tuning_episodes_and_none_of_its_test_episodes():
@@ -43,7 +41,10 @@ def test_trials_run_the_protocols_tuning_episodes_and_none_of_its_test_episodes(
         (["--concurrent", "0"], "--concurrent must be >= 1, got 0"),
         (["--plateau-trials", "-1"], "--plateau-trials must be >= 0 (0: no plateau rule), got -1"),
         (["--plateau-delta", "nan"], "--plateau-delta must be a finite number >= 0, got nan"),
-        (["--grace-steps", "1000"], "--grace-steps only apply to --target ppo, got --target mrac"),
+        (["--grace-steps", "1000"],
+         "--grace-steps only apply to the RL targets ['ppo', 'sac'], got --target mrac"),
+        (["--target", "sac", "--grace-steps", "100000", "--timesteps", "50000"],
+         "sac needs --report-every <= --grace-steps <= --timesteps"),
         (["--target", "ppo", "--reduction-factor", "1"], "--reduction-factor must be an integer >= 2, got 1"),
         (["--target", "ppo", "--n-envs", "0"], "--n-envs must be an integer >= 1, got 0"),
         (["--target", "ppo", "--grace-steps", "2000000"],
@@ -69,6 +70,55 @@ def test_ppo_defaults_are_the_zoo_files_envs_and_a_plateau_rule():
     assert asha["time_attr"] == "timesteps"
 
 
+def test_sac_defaults_are_its_own_file_and_a_later_first_rung():
+    args = search.parse_args(["--target", "sac"])
+    assert args.hyperparams == SAC_YML and args.plateau_trials == 20
+    asha = search.scheduler_settings(args)
+    assert asha["rungs"] == [150_000, 450_000] and asha["max_t"] == 900_000
+    settings = search.trial_settings(args)
+    assert settings["target"] == "sac" and settings["base_entry"] == load_hyperparams(SAC_YML)
+
+
+def test_the_first_sac_point_is_the_zoo_file_and_trains_as_the_file_does():
+    base = load_hyperparams(SAC_YML)
+    point = search.rl_point("sac", base)
+    assert point == {"learning_rate": 7.3e-4, "batch_size": 512, "gradient_steps": 2,
+                     "tau": 0.01, "net_width": 128, "log_std_init": -3.0, "coarse_weight": 1.0,
+                     "extra_effort": 4.0, "rate_weight": 0.3, "max_step": 0.1}  # fmt: skip
+    assert list(point) == list(search.SAC_SPACE)
+    entry = search.rl_entry(
+        "sac", base, point, int(base["n_envs"]), int(float(base["n_timesteps"]))
+    )
+    assert zoo_to_sb3(entry) == zoo_to_sb3(base)
+    with pytest.raises(ValueError, match="gradient_steps=8 is outside the sac search space"):
+        search.rl_point("sac", {**base, "gradient_steps": 8})
+
+
+def test_a_searched_sac_setting_lands_where_sb3_reads_it(tmp_path):
+    base = load_hyperparams(SAC_YML)
+    config = {"learning_rate": 2.5e-4, "batch_size": 1024, "gradient_steps": 4, "tau": 0.004,
+              "net_width": 256, "log_std_init": -1.5, "coarse_weight": 0.5,
+              "extra_effort": 2.0, "rate_weight": 0.75, "max_step": 0.06}  # fmt: skip
+    entry = search.rl_entry("sac", base, config, 16, 900_000)
+    search.write_zoo_yml(entry, tmp_path / "sac_searched.yml", "sac")
+    args = train_rl.parse_args(
+        ["--train", "--agent", "sac_searched", "--hyperparams", str(tmp_path)]
+    )
+    assert train_rl.algo_of("sac_searched") == "sac"
+    trained = zoo_to_sb3(
+        load_hyperparams(train_rl.settings_of(args, "sac_searched", 0)["hyperparams"])
+    )
+    kwargs = trained.algo_kwargs
+    assert kwargs["learning_rate"] == 2.5e-4  # constant, as in the file
+    assert (kwargs["batch_size"], kwargs["gradient_steps"], kwargs["tau"]) == (1024, 4, 0.004)
+    assert kwargs["policy_kwargs"] == {"log_std_init": -1.5, "net_arch": [256, 256]}
+    assert kwargs["buffer_size"] == 300_000 and kwargs["ent_coef"] == "auto"  # the file's
+    shaping = trained.env_wrapper[0]["auv_env.rl.TrackingRewardShaping"]
+    assert (shaping["coarse_weight"], shaping["extra_effort"], shaping["rate_weight"]) == (
+        0.5, 2.0, 0.75)  # fmt: skip
+    assert incremental_max_step(trained.vec_env_wrapper) == 0.06
+
+
 # ---------------------------------------------------------------------- the PPO setting
 def test_the_first_ppo_point_is_the_zoo_file_and_trains_as_the_file_does():
     base = load_hyperparams(PPO_YML)
@@ -83,9 +133,9 @@ def test_the_first_ppo_point_is_the_zoo_file_and_trains_as_the_file_does():
 
 def test_a_zoo_setting_outside_the_space_is_refused_by_name():
     base = load_hyperparams(PPO_YML)
-    with pytest.raises(ValueError, match="n_minibatches=2 is outside the search space one of 4, 8"):
+    with pytest.raises(ValueError, match="n_minibatches=2 is outside the ppo search space one of 4, 8"):
         search.ppo_point({**base, "batch_size": 4096})
-    with pytest.raises(ValueError, match=r"n_steps=80 is outside the search space one of 64, 128"):
+    with pytest.raises(ValueError, match=r"n_steps=80 is outside the ppo search space one of 64, 128"):
         search.ppo_point({**base, "n_steps": 80})
     with pytest.raises(ValueError, match="has no auv_env.rl.TrackingRewardShaping"):
         search.ppo_point({**base, "env_wrapper": []})
@@ -303,3 +353,38 @@ def test_ppo_search_reports_during_training_under_asha_and_stops_on_the_rule(loc
     best_entry = search.ppo_entry(load_hyperparams(PPO_YML), report["best"]["config"], 2, 1536)
     assert trained == zoo_to_sb3(best_entry) == zoo_to_sb3(report["best"]["hyperparams"])
     assert str(ROOT) not in (tmp_path / "ppo.json").read_text()  # no local paths
+
+
+def test_sac_search_trains_sac_and_writes_its_own_yml(local_ray, tmp_path):
+    """Two tiny SAC trials under ASHA (2 envs, 600 steps, a report every 200): they train SAC
+    (the report's hyperparams are SAC's), report during training, and the best setting's yml
+    trains in train_rl as SAC."""
+    pytest.importorskip("stable_baselines3")
+    argv = ["--target", "sac", "--trials", "2", "--time-budget-s", "0", "--out", str(tmp_path)]
+    argv += ["--timesteps", "600", "--grace-steps", "200", "--report-every", "200"]
+    argv += ["--n-envs", "2", "--tuning-duration-s", "10", "--concurrent", "1"]
+    # a tiny buffer start, so that 600 steps train at all
+    base = load_hyperparams(SAC_YML)
+    (tmp_path / "sac.yml").write_text(
+        SAC_YML.read_text().replace("learning_starts: 10000", "learning_starts: 100")
+    )
+    argv += ["--hyperparams", str(tmp_path / "sac.yml")]
+    assert search.main(argv) == 0
+    report = json.loads((tmp_path / "sac.json").read_text())
+    assert report["target"] == "sac" and set(report["space"]) == set(search.SAC_SPACE)
+    assert report["trials_finished"] == 2
+    first = next(t for t in report["trials"] if t["finish_order"] == 1)
+    assert first["config"] == search.rl_point("sac", base)
+    assert len(first["curve"]) >= 2 and all(math.isfinite(r["score"]) for r in first["curve"])
+    assert report["best"]["hyperparams"]["learning_starts"] == 100
+    assert "tau" in report["best"]["hyperparams"] and "n_steps" not in report["best"]["hyperparams"]
+    text = (tmp_path / "sac_searched.yml").read_text()
+    assert text.startswith("# SAC for AUVAttitude-v0") and "--agent sac_searched" in text
+    args = train_rl.parse_args(
+        ["--train", "--agent", "sac_searched", "--hyperparams", str(tmp_path)]
+    )
+    assert train_rl.algo_of("sac_searched") == "sac"
+    trained = zoo_to_sb3(
+        load_hyperparams(train_rl.settings_of(args, "sac_searched", 0)["hyperparams"])
+    )
+    assert trained == zoo_to_sb3(report["best"]["hyperparams"])
