@@ -1,4 +1,5 @@
-"""Where the kernel law's sampled-data loop loses stability (scripts/sampled_data_limit.py).
+"""Where the kernel law's sampled-data loop loses stability (``auv_bench.analysis.sampled_data``,
+the engine of ``scripts/sampled_data_limit.py``).
 
 Two limits, both located by runs on either side:
 
@@ -21,17 +22,11 @@ well below runs clean and one well above chatters while the error is large.
 from __future__ import annotations
 
 import math
-import sys
-from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "scripts"))
-
-import sampled_data_limit as sdl  # noqa: E402
-
-from auv_env.env import AUVAttitudeEnv  # noqa: E402
+from auv_bench.analysis import sampled_data as sdl
+from auv_env.env import AUVAttitudeEnv
 
 #: The controller's validation of dt * adaptation_bandwidth, lifted to measure above it.
 VALIDATION_CONSTANT = "controllers.mrac.settings.MAX_SAMPLED_GAIN"

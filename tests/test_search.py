@@ -133,9 +133,13 @@ def test_the_first_ppo_point_is_the_zoo_file_and_trains_as_the_file_does():
 
 def test_a_zoo_setting_outside_the_space_is_refused_by_name():
     base = load_hyperparams(PPO_YML)
-    with pytest.raises(ValueError, match="n_minibatches=2 is outside the ppo search space one of 4, 8"):
+    with pytest.raises(
+        ValueError, match="n_minibatches=2 is outside the ppo search space one of 4, 8"
+    ):
         search.ppo_point({**base, "batch_size": 4096})
-    with pytest.raises(ValueError, match=r"n_steps=80 is outside the ppo search space one of 64, 128"):
+    with pytest.raises(
+        ValueError, match=r"n_steps=80 is outside the ppo search space one of 64, 128"
+    ):
         search.ppo_point({**base, "n_steps": 80})
     with pytest.raises(ValueError, match="has no auv_env.rl.TrackingRewardShaping"):
         search.ppo_point({**base, "env_wrapper": []})

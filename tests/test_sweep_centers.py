@@ -1,4 +1,5 @@
-"""The centre sweep with the tensor-product kernel: ``scripts/sweep_centers.py``.
+"""The centre sweep with the tensor-product kernel: ``auv_bench.analysis.center_sweep``, run
+through its command line ``scripts/sweep_centers.py``.
 
 The quick path runs end to end and writes its JSON and figure; on that shortened run the
 product kernel at the paper's N = 1458 behaves like the dense kernel, and the cross-validated C
@@ -10,7 +11,6 @@ directly.
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import math
 import subprocess
@@ -28,12 +28,9 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def _script():
-    spec = importlib.util.spec_from_file_location(
-        "sweep_centers", ROOT / "scripts" / "sweep_centers.py"
-    )
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    from auv_bench.analysis import center_sweep
+
+    return center_sweep
 
 
 @pytest.fixture(scope="module")
