@@ -1,0 +1,393 @@
+"""Benchmark AUVAttitude-v0 against baselines measured in the same run; prints Markdown tables.
+
+1. microseconds per ``step`` of ``gym.make("AUVAttitude-v0")`` and of ``gym.make("CartPole-v1")``;
+2. the compiled RK4 control period per vehicle, a block of 16 vehicles (SIMD across them) against
+   blocks of one (the scalar code path), one thread;
+3. env-steps per second of the batched env (``gym.make_vec("AUVAttitude-v0", n)``) next to
+   Gymnasium's ``SyncVectorEnv`` over the same env and CartPole's own vector env;
+4. stable-baselines3 PPO training throughput with ``DummyVecEnv`` of single envs and with the
+   batched adapter (``auv_env.sb3_vec``), one torch thread, CPU.
+
+Random actions (drawn before timing), JIT warm-up excluded, each figure the best of
+``--repeats`` timed windows (the machine may be shared: compare the ratios, which are measured
+in the same run, rather than the absolute figures).
+
+    python scripts/bench_env.py            # full (about two minutes)
+    python scripts/bench_env.py --quick    # a few seconds per figure, smaller sizes
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import gymnasium as gym
+import numpy as np
+
+import auv_env  # noqa: F401  (registers AUVAttitude-v0)
+
+ENV_ID = "AUVAttitude-v0"
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Sizes and time budgets of one run."""
+
+    window_s: float  # length of one timed window
+    repeats: int  # timed windows per figure (the best is reported)
+    sizes: tuple[int, ...]  # numbers of envs of the vector-env table
+    sb3_sizes: tuple[int, ...]  # numbers of envs of the SB3 table
+    sb3_timesteps: int  # env steps per PPO learn() run
+
+
+FULL = Settings(
+    window_s=1.0, repeats=3, sizes=(1, 64, 256, 1024), sb3_sizes=(8, 64), sb3_timesteps=32_768
+)
+QUICK = Settings(
+    window_s=0.2, repeats=1, sizes=(1, 64, 256), sb3_sizes=(8, 64), sb3_timesteps=4_096
+)
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--quick", action="store_true", help="short windows, fewer sizes")
+    parser.add_argument(
+        "--sizes",
+        type=int,
+        nargs="+",
+        default=None,
+        help="numbers of envs of the vector-env table (default 1 64 256 1024)",
+    )
+    parser.add_argument("--no-sb3", action="store_true", help="skip the SB3 training table")
+    return parser.parse_args(argv)
+
+
+# ---------------------------------------------------------------------- timing
+def best_rate(step: Callable[[int], None], settings: Settings, min_calls: int = 3) -> float:
+    """Calls per second of ``step(k)`` (k = call counter), best of the timed windows."""
+    return interleaved_rates([step], settings, min_calls)[0]
+
+
+def _single_env_stepper(env_id: str) -> tuple[Callable[[int], None], Callable[[], None]]:
+    """(step(k), close) of gym.make(env_id) under fixed random actions, resetting at episode
+    ends, warmed up (JIT, first-step checks)."""
+    env = gym.make(env_id)
+    env.reset(seed=0)
+    env.action_space.seed(0)
+    actions = [env.action_space.sample() for _ in range(1024)]
+
+    def step(k: int) -> None:
+        _, _, terminated, truncated, _ = env.step(actions[k % 1024])
+        if terminated or truncated:
+            env.reset()
+
+    for k in range(20):
+        step(k)
+    return step, env.close
+
+
+def interleaved_rates(
+    steps: list[Callable[[int], None]],
+    settings: Settings,
+    min_calls: int = 3,
+    before: list[Callable[[], None]] | None = None,
+) -> list[float]:
+    """Calls per second of each ``step(k)``, best of ``settings.repeats`` windows each, the
+    windows of the different steps taken in turn (so that a change of the machine's load
+    between them hits all of them alike); ``before[j]()`` runs ahead of each window of step j."""
+    best = [0.0] * len(steps)
+    for _ in range(settings.repeats):
+        for j, step in enumerate(steps):
+            if before is not None:
+                before[j]()
+            calls, start = 0, time.perf_counter()
+            while True:
+                step(calls)
+                calls += 1
+                elapsed = time.perf_counter() - start
+                if elapsed >= settings.window_s and calls >= min_calls:
+                    break
+            best[j] = max(best[j], calls / elapsed)
+    return best
+
+
+def single_env_step_us(env_id: str, settings: Settings) -> float:
+    """Microseconds per step of gym.make(env_id), resetting at episode ends."""
+    step, close = _single_env_stepper(env_id)
+    rate = best_rate(step, settings, min_calls=100)
+    close()
+    return 1e6 / rate
+
+
+def vector_env_steps_per_s(make: Callable[[], gym.vector.VectorEnv], settings: Settings) -> float:
+    """Env-steps per second (vector steps x num_envs) of a vector env under random actions."""
+    envs = make()
+    envs.reset(seed=0)
+    envs.action_space.seed(0)
+    actions = [envs.action_space.sample() for _ in range(16)]
+    for k in range(3):  # warm-up
+        envs.step(actions[k])
+    rate = best_rate(lambda k: envs.step(actions[k % 16]), settings)
+    n = envs.num_envs
+    envs.close()
+    return rate * n
+
+
+# ---------------------------------------------------------------------- tables
+def single_env_table(settings: Settings, results: dict[str, float]) -> list[str]:
+    auv_step, auv_close = _single_env_stepper(ENV_ID)
+    cart_step, cart_close = _single_env_stepper("CartPole-v1")
+    auv_rate, cart_rate = interleaved_rates([auv_step, cart_step], settings, min_calls=100)
+    auv_close()
+    cart_close()
+    auv, cartpole = 1e6 / auv_rate, 1e6 / cart_rate
+    results["single_ratio"] = auv / cartpole
+    return [
+        "| single env, gym.make | us per step | ratio to CartPole-v1 |",
+        "|---|---:|---:|",
+        f"| {ENV_ID} (10 RK4 substeps of a 6-DOF model) | {auv:.1f} | {auv / cartpole:.2f}x |",
+        f"| CartPole-v1 | {cartpole:.1f} | 1.00x |",
+    ]
+
+
+def _rk4_block_driver():
+    """A compiled loop of RK4 control periods over one block, so that the timing excludes
+    Python's call overhead; the block is restored before every period."""
+    from numba import njit
+
+    from auv_env.dynamics.model import rk4_block
+
+    @njit
+    def periods(start, sb, pb, ab, work, n, dt, n_sub, repeats):
+        for _ in range(repeats):
+            sb[:] = start
+            rk4_block(sb, pb, ab, n, dt, n_sub, work)
+
+    return periods
+
+
+def simd_table(settings: Settings, results: dict[str, float]) -> list[str]:
+    """Microseconds of one control period (the env's RK4 substeps) per vehicle: lanes 0..15 of
+    a block at once against the same block one lane at a time (n = 1 is the scalar path)."""
+    from auv_env.dynamics.model import LANES, new_block, pack_lane
+
+    env = gym.make(ENV_ID, hydro_perturbation=0.2).unwrapped
+    rng = np.random.default_rng(0)
+    sb, pb, ab, _, work = new_block()
+    for lane in range(LANES):
+        env.reset(seed=lane)
+        fins = rng.uniform(-0.3, 0.3, 4)
+        pack_lane(lane, env._state, env._pv, env._beta, env._thrust, fins, 0.0, sb, pb, ab)
+    start = sb.copy()
+    periods = _rk4_block_driver()
+    dt, n_sub, repeats = env.physics_dt, env.n_substeps, 50
+    periods(start, sb, pb, ab, work, LANES, dt, n_sub, 1)  # compile
+    block = best_rate(
+        lambda k: periods(start, sb, pb, ab, work, LANES, dt, n_sub, repeats), settings
+    )
+    single = best_rate(lambda k: periods(start, sb, pb, ab, work, 1, dt, n_sub, repeats), settings)
+    block_us = 1e6 / (block * repeats * LANES)
+    single_us = 1e6 / (single * repeats)
+    results["block_us"] = block_us
+    return [
+        f"| one control period ({n_sub} RK4 substeps), 1 thread | us per vehicle | speed-up |",
+        "|---|---:|---:|",
+        f"| block of {LANES} vehicles (SIMD across vehicles) | {block_us:.2f} | "
+        f"{single_us / block_us:.1f}x |",
+        f"| block of 1 (the scalar path; the single env) | {single_us:.2f} | 1.0x |",
+    ]
+
+
+def _batched_rates(n: int, threads: tuple[int, ...], settings: Settings) -> list[float]:
+    """Env-steps per second of one batched env of n vehicles on each numba thread count, the
+    windows of the thread counts taken in turn."""
+    import numba
+
+    previous = numba.get_num_threads()
+    envs = gym.make_vec(ENV_ID, num_envs=n)
+    envs.reset(seed=0)
+    envs.action_space.seed(0)
+    actions = [envs.action_space.sample() for _ in range(16)]
+
+    def step(k: int) -> None:
+        envs.step(actions[k % 16])
+
+    def on(count: int) -> Callable[[], None]:
+        return lambda: numba.set_num_threads(count)
+
+    try:
+        for count in threads:  # warm-up, and the first launch of the thread pool
+            on(count)()
+            for k in range(3):
+                step(k)
+        rates = interleaved_rates(
+            [step] * len(threads), settings, before=[on(count) for count in threads]
+        )
+    finally:
+        numba.set_num_threads(previous)
+        envs.close()
+    return [rate * n for rate in rates]
+
+
+def vector_env_table(settings: Settings, results: dict[str, float]) -> list[str]:
+    """Batched env with one numba thread (like-for-like with the single-threaded sync env) and
+    with all of numba's threads (the vehicles are independent, so the batch spreads over cores)."""
+    import numba
+
+    cores = numba.config.NUMBA_NUM_THREADS
+    lines = [
+        f"| num_envs | batched, 1 thread (env-steps/s) | batched, {cores} threads | "
+        f"SyncVectorEnv of {ENV_ID} | batched / sync (1 thread) | batched / sync ({cores} threads) "
+        "| CartPole-v1 vector env |",
+        "|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for n in settings.sizes:
+        one, many = _batched_rates(n, (1, cores), settings)
+        sync = vector_env_steps_per_s(
+            lambda n=n: gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="sync"), settings
+        )
+        cartpole = vector_env_steps_per_s(
+            lambda n=n: gym.make_vec(
+                "CartPole-v1", num_envs=n, vectorization_mode="vector_entry_point"
+            ),
+            settings,
+        )
+        results[f"batched_1_{n}"], results[f"batched_many_{n}"] = one, many
+        lines.append(
+            f"| {n} | {one:,.0f} | {many:,.0f} | {sync:,.0f} | {one / sync:.1f}x | "
+            f"{many / sync:.1f}x | {cartpole:,.0f} |"
+        )
+    return lines
+
+
+def target_lines(results: dict[str, float]) -> list[str]:
+    """The three same-run ratios the env is held to (docs/performance.md)."""
+    import numba
+
+    cores = numba.config.NUMBA_NUM_THREADS
+    lines = [
+        f"single env / CartPole-v1 time per step: {results['single_ratio']:.2f}x (target <= 2)"
+    ]
+    n = max(int(key.rsplit("_", 1)[1]) for key in results if key.startswith("batched_1_"))
+    one, many = results[f"batched_1_{n}"], results[f"batched_many_{n}"]
+    limit = 1e6 / results["block_us"]
+    lines.append(
+        f"batched, {n} envs, 1 thread: {one:,.0f} env-steps/s = {one / limit:.0%} of the "
+        f"full-block limit {limit:,.0f}/s (1 / {results['block_us']:.2f} us) (target >= 80%)"
+    )
+    lines.append(
+        f"batched, {n} envs, {cores} threads / 1 thread: {many / one:.2f}x "
+        f"(layer {numba.threading_layer()}; target >= 1.7)"
+    )
+    return lines
+
+
+def ppo_throughput(
+    make_env: Callable[[], object], n_envs: int, timesteps: int
+) -> tuple[float, float]:
+    """(env-steps/s over the whole learn(), env-steps/s while collecting rollouts) of PPO."""
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class RolloutTimer(BaseCallback):
+        def __init__(self) -> None:
+            super().__init__()
+            self.rollout_s, self._start = 0.0, 0.0
+
+        def _on_rollout_start(self) -> None:
+            self._start = time.perf_counter()
+
+        def _on_rollout_end(self) -> None:
+            self.rollout_s += time.perf_counter() - self._start
+
+        def _on_step(self) -> bool:
+            return True
+
+    env = make_env()
+    n_steps = max(2048 // n_envs, 16)  # 2048 samples per rollout
+    model = PPO(
+        "MlpPolicy",
+        env,
+        n_steps=n_steps,
+        batch_size=256,
+        n_epochs=4,
+        device="cpu",
+        seed=0,
+        verbose=0,
+    )
+    model.learn(n_steps * n_envs)  # warm-up: JIT, torch kernels
+    timer = RolloutTimer()
+    start = time.perf_counter()
+    model.learn(timesteps, callback=timer, reset_num_timesteps=True)
+    total_s = time.perf_counter() - start
+    steps = model.num_timesteps
+    env.close()
+    return steps / total_s, steps / timer.rollout_s
+
+
+def sb3_table(settings: Settings) -> list[str]:
+    import torch
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from auv_env.sb3_vec import make_sb3_vec_env
+
+    torch.set_num_threads(1)
+    lines = [
+        "| PPO, n_envs | DummyVecEnv learn() env-steps/s | batched learn() | speed-up | "
+        "DummyVecEnv rollout env-steps/s | batched rollout | speed-up |",
+        "|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for n in settings.sb3_sizes:
+        dummy = ppo_throughput(
+            lambda n=n: make_vec_env(ENV_ID, n_envs=n, seed=0, vec_env_cls=DummyVecEnv),
+            n,
+            settings.sb3_timesteps,
+        )
+        batched = ppo_throughput(lambda n=n: make_sb3_vec_env(n, seed=0), n, settings.sb3_timesteps)
+        lines.append(
+            f"| {n} | {dummy[0]:,.0f} | {batched[0]:,.0f} | {batched[0] / dummy[0]:.1f}x"
+            f" | {dummy[1]:,.0f} | {batched[1]:,.0f} | {batched[1] / dummy[1]:.1f}x |"
+        )
+    return lines
+
+
+def header() -> list[str]:
+    import numba
+
+    return [
+        f"python {platform.python_version()}, numpy {np.__version__}, numba "
+        f"{numba.__version__}, gymnasium {gym.__version__}, {platform.machine()}, "
+        f"{os.cpu_count()} logical CPUs; one process; torch and BLAS 1 thread; numba threads "
+        "as stated per column"
+    ]
+
+
+def main(argv: list[str] | None = None) -> None:
+    """``scripts/bench_env.py``."""
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    args = parse_args(argv)
+    settings = QUICK if args.quick else FULL
+    if args.sizes:
+        settings = Settings(
+            settings.window_s,
+            settings.repeats,
+            tuple(args.sizes),
+            settings.sb3_sizes,
+            settings.sb3_timesteps,
+        )
+    results: dict[str, float] = {}
+    print("\n".join(header()) + "\n", flush=True)
+    for table in (single_env_table, simd_table, vector_env_table):
+        print("\n".join(table(settings, results)) + "\n", flush=True)
+    print("\n".join(target_lines(results)) + "\n", flush=True)
+    if not args.no_sb3:
+        print("\n".join(sb3_table(settings)), flush=True)
+
+
+if __name__ == "__main__":
+    main()
