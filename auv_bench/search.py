@@ -33,6 +33,12 @@ improved by no more than ``--plateau-delta`` over the last ``--plateau-trials`` 
 or when ``--time-budget-s`` of wall time has passed, or after ``--trials`` trials, whichever
 comes first (the running trial is cut; it is recorded as such and not counted as finished).
 
+Resuming: ``--resume <out>/<target>.json`` continues a search that stopped (on its time budget,
+say, at the end of a session): the earlier finished trials are not run again, Optuna is told
+their configurations and scores, they count for the stopping rule and stay first in the curve,
+and the new report lists every run (``runs``) and their total wall time. ASHA's rungs start
+afresh: the new trials are compared at a rung with each other, not with the earlier ones.
+
 Results: ``<out>/<target>.json`` (objective, search space, tuning episodes, scheduler, stopping
 rule and why the search stopped, every trial with its status and, for ppo, its curve of scores,
 the best-so-far curve against finished trials and against the trials' CPU seconds, the best
@@ -44,6 +50,8 @@ the best setting as a zoo file ``<out>/ppo_searched.yml`` that ``scripts/train_r
     python scripts/search.py --target ppo --concurrent 1 --time-budget-s 3400   # committed run
     python scripts/train_rl.py --train --agent ppo_searched --hyperparams results/search \\
         --seeds 0 1 2 3 4                                           # train the best PPO setting
+    python scripts/search.py --target sac --concurrent 2 --time-budget-s 4800
+    python scripts/search.py --target sac --resume results/search/sac.json   # go on
     python scripts/search.py --redraw results/search/mrac.json      # .md, figure, yml again
     python scripts/search.py --ray auto ...                         # on a running cluster
 """
@@ -588,6 +596,36 @@ class TrialRecords:
         if trial_id in self.trials:
             self.trials[trial_id]["status"] = "error"
 
+    def preload(self, previous: dict) -> None:
+        """Take over the finished trials of an earlier run of the same search (its report), in
+        the order they finished: they count for the stopping rule and the curve, and this run's
+        wall-clock times continue after that run's."""
+        old = sorted(
+            previous["trials"],
+            key=lambda t: (t.get("finish_order") is None, t.get("finish_order") or 0),
+        )
+        walls = {r["trial_id"]: r["search_wall_s"] for r in previous.get("curve", [])}
+        offset = float(previous.get("wall_time_s", 0.0))
+        self.start -= offset
+        for trial in old:
+            reports = trial.get("curve") or [_metrics(trial)]
+            record = {
+                "trial_id": trial["trial_id"],
+                "config": dict(trial["config"]),
+                "reports": [{**_metrics(trial), **r} for r in reports],
+                "status": trial["status"],
+                "finished_wall_s": float(walls.get(trial["trial_id"], offset)),
+                "resumed": True,
+            }
+            record["reports"][-1] = _metrics(trial)  # the trial's own last report, whole
+            self.trials[trial["trial_id"]] = record
+            if trial.get("finish_order") is None:  # cut or failed: kept, not counted
+                record.pop("finished_wall_s")
+                continue
+            self.order.append(trial["trial_id"])
+            record["finish_order"] = len(self.order)
+            self.rule.finished(trial["score"])
+
     def curve(self) -> list[dict]:
         """Best-so-far against finished trials and the finished trials' cumulative CPU s."""
         rows, cpu = [], 0.0
@@ -685,6 +723,7 @@ class Args:
     n_envs: int | None = PPO_DEFAULTS["n_envs"]  # RL: training envs (None: the zoo file's)
     hyperparams: Path = PPO_DEFAULTS["hyperparams"]  # RL: the zoo file searched around
     redraw: Path | None = None  # rewrite the .md, figure (and yml) of this report; no search
+    resume: Path | None = None  # continue the search of this report (its finished trials)
     argv: list[str] = field(default_factory=list)  # as given, for the report
 
 
@@ -764,6 +803,15 @@ def parse_args(argv: list[str] | None = None) -> Args:
     ppo.add_argument("--n-envs", type=int, help="training envs (default: the zoo file's)")
     ppo.add_argument("--hyperparams", type=Path, help="the zoo file (hyperparams/<target>.yml)")
     p.add_argument(
+        "--resume",
+        type=Path,
+        default=None,
+        metavar="JSON",
+        help="continue the search of this report: its finished trials count for the sampler "
+        "(Optuna is told their scores), the stopping rule and the curve; the new trials are "
+        "added (the same target, objective and tuning episodes)",
+    )
+    p.add_argument(
         "--redraw",
         type=Path,
         default=None,
@@ -820,6 +868,10 @@ def _check(p: argparse.ArgumentParser, ns: argparse.Namespace) -> None:
         )
     if ns.redraw is not None and not ns.redraw.is_file():
         p.error(f"--redraw {ns.redraw}: no such report (a <target>.json of this script)")
+    if ns.resume is not None and not ns.resume.is_file():
+        p.error(f"--resume {ns.resume}: no such report (a <target>.json of this script)")
+    if ns.resume is not None and ns.redraw is not None:
+        p.error("--resume continues a search and --redraw runs none: give one of them")
 
 
 def trial_settings(args: Args) -> dict:
@@ -895,8 +947,29 @@ def run_search(args: Args) -> dict:
     ship_scripts_by_value(_trial)
     space = SPACES[args.target]
     settings = trial_settings(args)
-    points = first_points(args, settings)
-    searcher = OptunaSearch(metric="score", mode="max", seed=args.seed, points_to_evaluate=points)
+    previous = None
+    param_space = {name: getattr(tune, kind)(*a) for name, (kind, a, _) in space.items()}
+    if args.resume is None:
+        points = first_points(args, settings)
+        searcher = OptunaSearch(
+            metric="score", mode="max", seed=args.seed, points_to_evaluate=points
+        )
+    else:
+        previous = resumable(args, settings)
+        points = previous["first_points"]
+        done = sorted(
+            (t for t in previous["trials"] if t.get("finish_order") is not None),
+            key=lambda t: t["finish_order"],
+        )
+        searcher = OptunaSearch(  # Optuna is told the earlier trials and their scores
+            space=optuna_space(space),
+            metric="score",
+            mode="max",
+            seed=args.seed,
+            points_to_evaluate=[t["config"] for t in done],
+            evaluated_rewards=[t["score"] for t in done],
+        )
+        param_space = None  # the searcher holds the space
     asha = scheduler_settings(args)
     scheduler = None
     if asha is not None:
@@ -910,11 +983,13 @@ def run_search(args: Args) -> dict:
         )
     rule = StoppingRule(args.plateau_trials, args.plateau_delta, args.time_budget_s)
     records = TrialRecords(rule, None if asha is None else asha["max_t"])
+    if previous is not None:
+        records.preload(previous)
     stopper, callback = _tune_hooks(records)
     storage = tempfile.mkdtemp(prefix="auv_search_")
     tuner = tune.Tuner(
         tune.with_parameters(_trial, target=args.target, settings=settings),
-        param_space={name: getattr(tune, kind)(*a) for name, (kind, a, _) in space.items()},
+        param_space=param_space,
         tune_config=tune.TuneConfig(
             search_alg=searcher,
             scheduler=scheduler,
@@ -938,7 +1013,77 @@ def run_search(args: Args) -> dict:
         raise RuntimeError(
             f"no trial of the {args.target} search finished ({errors}); see {storage}"
         )
-    return _report(args, points, settings, asha, records, errors, wall, ray.cluster_resources())
+    report = _report(args, points, settings, asha, records, errors, wall, ray.cluster_resources())
+    return _with_earlier_runs(report, previous)
+
+
+def _with_earlier_runs(report: dict, previous: dict | None) -> dict:
+    """``report`` with ``runs``: every run of the search (earlier ones from ``previous``, the
+    report it resumed), and the search's total wall time."""
+    this = {k: report[k] for k in ("command", "wall_time_s", "trials_started", "concurrent")}
+    this["stopped_by"] = report["stopping_rule"]["stopped_by"]
+    if previous is None:
+        report["runs"] = [this]
+        return report
+    earlier = previous.get("runs") or [
+        {
+            "command": previous.get("command"),
+            "wall_time_s": previous.get("wall_time_s"),
+            "trials_started": previous.get("trials_started"),
+            "concurrent": previous.get("concurrent"),
+            "stopped_by": previous.get("stopping_rule", {}).get("stopped_by"),
+        }
+    ]
+    this["trials_started"] -= previous.get("trials_started", 0)
+    report["runs"] = [*earlier, this]
+    report["wall_time_s"] = round(sum(float(r["wall_time_s"] or 0.0) for r in report["runs"]), 1)
+    return report
+
+
+def optuna_space(space: dict[str, tuple[str, tuple, str]]) -> dict:
+    """A space of this module as Optuna distributions (what ``OptunaSearch`` needs when it is
+    told earlier trials' scores)."""
+    from optuna.distributions import CategoricalDistribution, FloatDistribution
+
+    out = {}
+    for name, (kind, arguments, _) in space.items():
+        if kind == "choice":
+            out[name] = CategoricalDistribution(list(arguments[0]))
+        elif kind in ("uniform", "loguniform"):
+            out[name] = FloatDistribution(*arguments, log=kind == "loguniform")
+        else:
+            raise ValueError(f"{name}: no Optuna form of the distribution {kind!r}")
+    return out
+
+
+def resumable(args: Args, settings: dict) -> dict:
+    """The report of ``--resume``, checked to be the same search: target, objective, space
+    and tuning episodes.
+
+    :raises ValueError: naming what differs
+    """
+    previous = json.loads(Path(args.resume).read_text(encoding="utf-8"))
+    mine = {
+        "target": args.target,
+        "objective": _objective(),
+        "space": list(SPACES[args.target]),
+        "episodes": settings["episodes"],
+    }
+    theirs = {
+        "target": previous.get("target"),
+        "objective": previous.get("objective"),
+        "space": list(previous.get("space", {})),
+        "episodes": previous.get("trial_settings", {}).get("episodes"),
+    }
+    for key, value in mine.items():
+        if theirs[key] != value:
+            raise ValueError(
+                f"--resume {args.resume}: its {key} is {theirs[key]!r}, but this search's is "
+                f"{value!r}; a search resumes only itself"
+            )
+    if not any(t.get("finish_order") is not None for t in previous["trials"]):
+        raise ValueError(f"--resume {args.resume}: the report has no finished trial")
+    return previous
 
 
 def _metrics(metrics: dict) -> dict:
@@ -958,6 +1103,7 @@ def _report(args, points, settings, asha, records, errors, wall, resources) -> d
             **reports[-1],
             "status": record.get("status", CUT),
             "finish_order": record.get("finish_order"),
+            **({"earlier_run": True} if record.get("resumed") else {}),
         }
         if asha is not None:
             trial["curve"] = [{k: r[k] for k in ("timesteps", "score", "cpu_s")} for r in reports]

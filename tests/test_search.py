@@ -392,3 +392,54 @@ def test_sac_search_trains_sac_and_writes_its_own_yml(local_ray, tmp_path):
         load_hyperparams(train_rl.settings_of(args, "sac_searched", 0)["hyperparams"])
     )
     assert trained == zoo_to_sb3(report["best"]["hyperparams"])
+
+
+def test_a_resumed_search_continues_the_same_trials_rule_and_curve(local_ray, tmp_path):
+    """--resume: the earlier report's finished trials are not run again; they count for the
+    stopping rule (a window of 2 over 2 earlier + 1 new trials), the curve keeps their order,
+    and the report lists both runs; a report of another target or objective is refused."""
+    first = tmp_path / "first"
+    argv = ["--trials", "2", "--time-budget-s", "0", "--tuning-duration-s", "10"]
+    assert search.main([*argv, "--out", str(first)]) == 0
+    earlier = json.loads((first / "mrac.json").read_text())
+    second = tmp_path / "second"
+    resume = ["--trials", "1", "--time-budget-s", "0", "--tuning-duration-s", "10"]
+    resume += ["--resume", str(first / "mrac.json"), "--out", str(second)]
+    resume += ["--plateau-trials", "2", "--plateau-delta", "0"]
+    assert search.main(resume) == 0
+    report = json.loads((second / "mrac.json").read_text())
+    assert report["trials_finished"] == 3 and report["trials_started"] == 3
+    old = {t["trial_id"]: t for t in earlier["trials"]}
+    by_order = sorted(report["trials"], key=lambda t: t["finish_order"])
+    for trial in by_order[:2]:
+        assert trial["earlier_run"] and trial["score"] == old[trial["trial_id"]]["score"]
+        assert trial["config"] == old[trial["trial_id"]]["config"]
+    new = by_order[2]
+    assert "earlier_run" not in new and new["trial_id"] not in old
+    assert new["config"] not in [t["config"] for t in earlier["trials"]]  # sampled, not re-run
+    assert [r["trial_id"] for r in report["curve"]][:2] == [r["trial_id"] for r in earlier["curve"]]
+    assert report["curve"][-1]["best_score"] == max(t["score"] for t in report["trials"])
+    assert [r["trials_started"] for r in report["runs"]] == [2, 1]
+    assert report["wall_time_s"] == pytest.approx(
+        earlier["wall_time_s"] + report["runs"][1]["wall_time_s"], abs=0.2
+    )
+    assert report["trial_cpu_s"] >= earlier["trial_cpu_s"]
+    # the stopping rule of a resumed run starts from the earlier finished trials
+    rule = search.StoppingRule(2, 0.0, None)
+    records = search.TrialRecords(rule, None)
+    records.preload(earlier)
+    assert rule.scores == [r["score"] for r in earlier["curve"]] and not rule.should_stop()
+    for trial_id in ("new1", "new2"):  # two that gain nothing: the window of 2 has no gain
+        records.result(trial_id, new["config"], {"score": min(rule.scores) - 1.0})
+        records.complete(trial_id)
+    assert rule.should_stop() and rule.reason.startswith("plateau")
+    assert [r["trial_id"] for r in records.curve()][:2] == [r["trial_id"] for r in earlier["curve"]]
+
+    other = json.loads((first / "mrac.json").read_text())
+    other["objective"] = "something else"
+    (tmp_path / "other.json").write_text(json.dumps(other))
+    args = search.parse_args(["--resume", str(tmp_path / "other.json")])
+    with pytest.raises(ValueError, match="its objective is 'something else'"):
+        search.resumable(args, search.trial_settings(args))
+    with pytest.raises(SystemExit):
+        search.parse_args(["--resume", str(tmp_path / "missing.json")])
