@@ -86,6 +86,13 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     add("--run-dir", type=Path, default=ROOT / "runs", help="where training writes")
     add("--ship-to", type=Path, default=None, help="copy the best seed's agent into this folder")
     add(
+        "--add-to",
+        type=Path,
+        default=None,
+        help="add the trained seeds to the agent shipped in this folder (same hyperparameters, "
+        "new seeds) and choose its shipped seed again",
+    )
+    add(
         "--ship-from",
         type=Path,
         default=None,
@@ -123,8 +130,13 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         parser.error("--ship-from ships an existing run; it cannot be combined with --train")
     if (args.ship_from is not None or args.train) and not args.agent:
         parser.error("--train and --ship-from need --agent NAME")
-    if args.ship_to is not None and not (args.train or args.ship_from):
-        parser.error("--ship-to needs --train or --ship-from")
+    if args.ship_to is not None and args.add_to is not None:
+        parser.error("--ship-to replaces an agent folder and --add-to adds to one: give one")
+    for flag, value in (("--ship-to", args.ship_to), ("--add-to", args.add_to)):
+        if value is not None and not (args.train or args.ship_from):
+            parser.error(f"{flag} needs --train or --ship-from")
+    if args.add_to is not None and args.agent and len(args.agent) > 1:
+        parser.error(f"--add-to names one folder, but --agent lists {args.agent}")
     if args.ship_to is not None and args.agent and len(args.agent) > 1:
         parser.error(f"--ship-to names one folder, but --agent lists {args.agent}")
     for name in args.agent or []:
@@ -488,13 +500,21 @@ def train_seeds(args: argparse.Namespace, agent: str) -> list[dict[str, Any]]:
     return ray.get([task.remote(s) for s in settings])
 
 
-def ship(agent: str, source: Path, target: Path) -> dict[str, Any]:
-    """Copy the best seed's selected policy from ``source`` (<run-dir>/<agent>) to ``target``."""
+def ship(agent: str, source: Path, target: Path, add: bool = False) -> dict[str, Any]:
+    """Copy the best seed's selected policy from ``source`` (<run-dir>/<agent>) to ``target``.
+
+    :param add: keep the seeds already shipped in ``target`` and add those of ``source`` (more
+        seeds of the same setting, trained in another session or on another machine): the
+        hyperparameters must be the same and no seed may be in both; the shipped seed is then
+        chosen again among all of them
+    """
     records = []
     for path in sorted(source.glob("seed*/record.json")):
         records.append(json.loads(path.read_text(encoding="utf-8")))
     if not records:
         raise SystemExit(f"--ship: no seed*/record.json under {source}; train first")
+    if add:
+        return _add_seeds(agent, records, source, target)
     best = max(records, key=lambda r: r["final_eval"]["mean_reward"])
     policy_dir = source / f"seed{best['seed']}" / best["selected_model"]["which"]
     if target.exists():
@@ -530,6 +550,46 @@ def ship(agent: str, source: Path, target: Path) -> dict[str, Any]:
     metadata["shipped_seed"] = choose_shipped_seed(target)["shipped_seed"]
     print(f"[{agent}] shipped seed {metadata['shipped_seed']} to {target}", flush=True)
     return metadata
+
+
+def _add_seeds(
+    agent: str, records: list[dict[str, Any]], source: Path, target: Path
+) -> dict[str, Any]:
+    """:func:`ship` with ``add``: the new seeds join the shipped agent in ``target``."""
+    meta_path = target / "metadata.json"
+    if not meta_path.is_file():
+        raise SystemExit(f"--add-to {target}: no metadata.json there (ship with --ship-to first)")
+    meta = json.loads(meta_path.read_text(encoding="utf-8"))
+    shipped = {int(s["seed"]) for s in meta["training_seeds"]}
+    for record in records:
+        if record["seed"] in shipped:
+            raise SystemExit(
+                f"--add-to {target}: seed {record['seed']} is shipped already "
+                f"(shipped seeds {sorted(shipped)}); train other seeds"
+            )
+        if record["hyperparameters"] != meta["hyperparameters"]:
+            raise SystemExit(
+                f"--add-to {target}: seed {record['seed']} was trained with other "
+                "hyperparameters than the shipped seeds; ship it as its own agent"
+            )
+    for record in records:
+        seed_dir = source / f"seed{record['seed']}" / record["selected_model"]["which"]
+        (target / "seeds" / f"seed{record['seed']}").mkdir(parents=True)
+        for name in ("policy.json", "policy.npz"):
+            shutil.copyfile(seed_dir / name, target / "seeds" / f"seed{record['seed']}" / name)
+    meta["training_seeds"] = sorted(
+        meta["training_seeds"] + [_seed_summary(r) for r in records], key=lambda s: s["seed"]
+    )
+    meta["commands"] = meta.get("commands", []) + [r["command"] for r in records]
+    meta_path.write_text(json.dumps(meta, indent=2) + "\n", encoding="utf-8")
+    from auv_bench.tuning import choose_shipped_seed
+
+    chosen = choose_shipped_seed(target)["shipped_seed"]
+    print(
+        f"[{agent}] added seeds {[r['seed'] for r in records]} to {target}; shipped seed {chosen}",
+        flush=True,
+    )
+    return json.loads(meta_path.read_text(encoding="utf-8"))
 
 
 def _seed_summary(record: dict[str, Any]) -> dict[str, Any]:
@@ -642,8 +702,9 @@ def main(argv: list[str] | None = None) -> int:
                     f"held-out return {r['final_eval']['mean_reward']:.1f}, plateau "
                     f"{r['plateau'].get('relative_improvement')}"
                 )
-        if args.ship_to is not None:
-            ship(agent, args.ship_from or args.run_dir / agent, args.ship_to)
+        if args.ship_to is not None or args.add_to is not None:
+            folder = args.add_to if args.add_to is not None else args.ship_to
+            ship(agent, args.ship_from or args.run_dir / agent, folder, add=args.add_to is not None)
         print(f"[{agent}] runs: {(args.ship_from or args.run_dir / agent).resolve()}")
     return 0
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import re
+import shutil
 from pathlib import Path
 
 import gymnasium as gym
@@ -458,6 +459,31 @@ def test_script_trains_seeds_ships_the_best_and_checks(tmp_path, vec, capsys):
     assert script.main(["--agents", str(agents), "--report-seeds", "10000", "10001"]) == 0
     assert "recorded" in capsys.readouterr().out
 
+    # --add-to: seed 1, trained elsewhere, joins an agent shipped with seed 0 alone; the result
+    # is the agent shipped with both at once
+    for seed in (0, 1):
+        shutil.copytree(
+            runs / "ppo" / f"seed{seed}", tmp_path / f"runs{seed}" / "ppo" / f"seed{seed}"
+        )
+    ship = ["--agent", "ppo", "--report-seeds", "10000", "10001"]
+    one = tmp_path / "one" / "ppo"
+    assert (
+        script.main(["--ship-from", str(tmp_path / "runs0" / "ppo"), "--ship-to", str(one), *ship])
+        == 0
+    )
+    assert json.loads((one / "metadata.json").read_text())["shipped_seed"] == 0
+    assert (
+        script.main(["--ship-from", str(tmp_path / "runs1" / "ppo"), "--add-to", str(one), *ship])
+        == 0
+    )
+    added = json.loads((one / "metadata.json").read_text())
+    assert added["training_seeds"] == meta["training_seeds"]
+    assert added["selection_scores"] == meta["selection_scores"]
+    assert added["shipped_seed"] == meta["shipped_seed"]
+    assert (one / "policy.npz").read_bytes() == (agents / "ppo" / "policy.npz").read_bytes()
+    with pytest.raises(SystemExit, match="seed 1 is shipped already"):
+        script.main(["--ship-from", str(tmp_path / "runs1" / "ppo"), "--add-to", str(one), *ship])
+
 
 @pytest.mark.parametrize(
     "argv, message",
@@ -465,6 +491,8 @@ def test_script_trains_seeds_ships_the_best_and_checks(tmp_path, vec, capsys):
         (["--timesteps", "5000"], "only apply with --train"),
         (["--seeds", "0", "1"], "only apply with --train"),
         (["--ship-to", "x"], "needs --train or --ship-from"),
+        (["--add-to", "x"], "needs --train or --ship-from"),
+        (["--ship-from", "r", "--agent", "ppo", "--ship-to", "x", "--add-to", "y"], "give one"),
         (["--train"], "need --agent"),
         (["--train", "--agent", "td3"], "no .*td3.yml"),
         (["--train", "--agent", "ppo", "--seeds", "1", "1"], "distinct"),
