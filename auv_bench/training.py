@@ -99,6 +99,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         help="ship from an existing <run-dir>/<agent> without training",
     )
     add("--agents", type=Path, default=ROOT / "agents", help="shipped agents to check")
+    add(
+        "--table",
+        type=Path,
+        default=None,
+        help="no evaluation: write the shipped agents' table (from their metadata) to this file",
+    )
     add("--hyperparams", type=Path, default=ROOT / "hyperparams", help="folder of <agent>.yml")
     add(
         "--eval-seeds",
@@ -611,6 +617,57 @@ def _seed_summary(record: dict[str, Any]) -> dict[str, Any]:
 
 
 # ---------------------------------------------------------------------- checking
+#: the agents' names in the table, in its order
+AGENT_LABELS = {"ppo": "PPO", "sac": "SAC", "ppo_adaptive": "adaptive PPO"}
+
+
+def agents_table(folder: Path, names: list[str] | None = None) -> str:
+    """The shipped agents as a Markdown table, from their ``metadata.json``: seeds, env steps
+    and wall time per seed, each seed's held-out return (``final_eval``), the shipped seed and
+    each seed's plateau (change of the evaluation return over the last 20 % of its budget;
+    flat means below 2 % either way)."""
+    from auv_env.rl import load_metadata
+
+    if names is None:
+        found = sorted(p.parent.name for p in Path(folder).glob("*/metadata.json"))
+        names = [n for n in AGENT_LABELS if n in found] + [
+            n for n in found if n not in AGENT_LABELS
+        ]
+    lines = [
+        "| agent | training seeds | env steps per seed | wall time per seed | held-out return "
+        "per seed (10 episodes) | shipped (best tuning score) | last-20 % change of the eval "
+        "return | flat both ways |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for name in names:
+        meta = load_metadata(Path(folder) / name)
+        seeds = sorted(meta["training_seeds"], key=lambda s: s["seed"])
+        steps = sorted({s["timesteps"] for s in seeds})
+        walls = [s["wall_time_s"] / 60 for s in seeds]
+        flat = [s["plateau"].get("flat") for s in seeds]
+        lines.append(
+            "| "
+            + " | ".join(
+                [
+                    AGENT_LABELS.get(name, name),
+                    f"{len(seeds)} ({', '.join(str(s['seed']) for s in seeds)})",
+                    ", ".join(f"{t / 1e6:.2f}M" for t in steps),
+                    f"{min(walls):.0f}-{max(walls):.0f} min"
+                    if round(min(walls)) != round(max(walls))
+                    else f"{walls[0]:.0f} min",
+                    ", ".join(f"{s['final_eval']['mean_reward']:.0f}" for s in seeds),
+                    f"seed {meta['shipped_seed']}",
+                    ", ".join(
+                        f"{100 * s['plateau']['relative_improvement']:+.1f} %" for s in seeds
+                    ),
+                    f"{sum(map(bool, flat))} of {len(flat)}",
+                ]
+            )
+            + " |"
+        )
+    return "\n".join(lines) + "\n"
+
+
 def check(args: argparse.Namespace) -> int:
     """Evaluate every shipped agent (or --agent) on the report seeds, next to zero action."""
     from auv_env.rl import RLPolicy, ZeroPolicy, evaluate_tracking, load_metadata
@@ -619,6 +676,10 @@ def check(args: argparse.Namespace) -> int:
     if not names:
         print(f"no shipped agents under {args.agents}", file=sys.stderr)
         return 1
+    if args.table is not None:
+        args.table.write_text(agents_table(args.agents, args.agent), encoding="utf-8")
+        print(f"wrote {args.table}")
+        return 0
     rows = {"zero_action": evaluate_tracking(ZeroPolicy(), args.report_seeds).summary()}
     for name in names:
         directory = args.agents / name

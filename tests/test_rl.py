@@ -549,3 +549,27 @@ def test_script_trains_seeds_in_parallel_on_ray(tmp_path):
         record = json.loads((runs / "ppo" / f"seed{seed}" / "record.json").read_text())
         assert record["seed"] == seed and record["timesteps"] >= 256
         assert record["hardware"]["torch_threads"] == 1
+
+
+def test_the_agents_table_is_the_metadata_of_every_shipped_seed(tmp_path):
+    """The docs' agents table (``train_rl.py --table``) is generated from ``metadata.json``:
+    one row per agent with every seed's held-out return, the shipped seed and how many seeds
+    are flat both ways."""
+    from auv_env.rl import load_metadata
+
+    script = _script()
+    out = tmp_path / "agents.md"
+    assert script.main(["--table", str(out)]) == 0
+    rows = out.read_text().splitlines()[2:]
+    agents = [n for n in script.AGENT_LABELS if (AGENTS / n / "metadata.json").is_file()]
+    assert len(rows) == len(agents)
+    for name, row in zip(agents, rows, strict=True):
+        meta = load_metadata(AGENTS / name)
+        cells = [c.strip() for c in row.strip("|").split("|")]
+        seeds = sorted(meta["training_seeds"], key=lambda s: s["seed"])
+        assert cells[0] == script.AGENT_LABELS[name]
+        assert cells[1].startswith(f"{len(seeds)} (")
+        assert cells[4] == ", ".join(f"{s['final_eval']['mean_reward']:.0f}" for s in seeds)
+        assert cells[5] == f"seed {meta['shipped_seed']}"
+        flat = sum(abs(s["plateau"]["relative_improvement"]) < 0.02 for s in seeds)
+        assert cells[7] == f"{flat} of {len(seeds)}"
