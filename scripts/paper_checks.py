@@ -44,7 +44,7 @@ def sweep_point(n_centers: int, duration: float | None) -> dict:
     trace = run_episode(env, policy, seed=0, options=options, function_estimate=_f_hat)
     m = episode_metrics(trace, *reference_matrices())
     return {
-        "n_centers": policy.n_centres,
+        "n_centers": policy.n_centers,
         "mean_error_norm_ref": m["mean_error_norm_ref"],
         "mean_function_error": m["mean_function_error"],
         "compute_us_per_step": m["compute_us_per_step"],

@@ -379,12 +379,12 @@ def test_cardinal_hot_path_agrees_with_cholesky(
 # ------------------------------------------------------------------------------------------
 
 
-def test_power_function_zero_at_centres_positive_elsewhere(
+def test_power_function_zero_at_centers_positive_elsewhere(
     basis20: KernelBasis, rng: np.random.Generator
 ) -> None:
     k0 = 0.1
-    at_centres = basis20.power_function_many(basis20.centers)
-    assert np.all(at_centres <= 1e-6 * math.sqrt(k0))
+    at_centers = basis20.power_function_many(basis20.centers)
+    assert np.all(at_centers <= 1e-6 * math.sqrt(k0))
     points = random_centers(rng, 300)
     p_s = basis20.power_function_many(points)
     assert np.all(p_s > 1e-3 * math.sqrt(k0)) and np.all(p_s <= math.sqrt(k0))
@@ -395,7 +395,7 @@ def test_power_function_zero_at_centres_positive_elsewhere(
     np.testing.assert_allclose(single, p_s[:20], rtol=1e-12)
 
 
-def test_power_function_at_centres_with_jitter_bounded_by_jitter(rng: np.random.Generator) -> None:
+def test_power_function_at_centers_with_jitter_bounded_by_jitter(rng: np.random.Generator) -> None:
     basis = KernelBasis(paper_kernel(), random_centers(rng, 20), jitter=1e-8)
     # analytic: P^2(xi_i) = lam - lam^2 [(Ks + lam I)^{-1}]_ii <= lam = jitter k(0)
     assert np.all(basis.power_function_many(basis.centers) ** 2 <= 1e-8 * 0.1 * (1 + 1e-3))
@@ -456,7 +456,7 @@ def test_power_function_bound_is_attained_by_kernel_section(
     assert a @ residual == pytest.approx(basis20.operator_power_function(x0, a) ** 2, rel=1e-9)
 
 
-def test_power_function_decreases_when_centres_are_added(rng: np.random.Generator) -> None:
+def test_power_function_decreases_when_centers_are_added(rng: np.random.Generator) -> None:
     centres = random_centers(rng, 25)
     small = KernelBasis(paper_kernel(), centres[:15])
     large = KernelBasis(paper_kernel(), centres)
@@ -584,7 +584,7 @@ def test_grid_centers_validation(
 # ------------------------------------------------------------------------------------------
 
 
-def test_ill_conditioned_gram_error_on_nearly_coincident_centres(
+def test_ill_conditioned_gram_error_on_nearly_coincident_centers(
     rng: np.random.Generator,
 ) -> None:
     centres = random_centers(rng, 10)

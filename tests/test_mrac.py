@@ -232,7 +232,7 @@ def test_rkhs_norm_tracking_and_power_function() -> None:
     assert final.rkhs_norm_sq[0] == pytest.approx(exact, rel=1e-9)
     # at a centre P_s^2 = jitter k(0) (the jittered Gram), i.e. zero up to the jitter
     jitter_floor = math.sqrt(policy.settings.jitter * policy.settings.amplitude)
-    assert np.all(policy.power_function(policy.centres[:5]) <= 1.001 * jitter_floor)
+    assert np.all(policy.power_function(policy.centers[:5]) <= 1.001 * jitter_floor)
     z = np.array([0.05, -0.1, 0.0, 0.01, 0.0, 0.0, 1.5, 0.0, 0.02])
     p_s = policy.power_function(z)
     assert 0.0 < p_s <= math.sqrt(policy.settings.amplitude)
@@ -250,7 +250,7 @@ def test_ultimate_bound_quantities() -> None:
 
     def inside(z):
         return np.atleast_2d(
-            policy.basis.kernel.scalar(z, policy.centres) @ coef @ policy.kernel.output_matrix
+            policy.basis.kernel.scalar(z, policy.centers) @ coef @ policy.kernel.output_matrix
         )
 
     ub = policy.ultimate_bound(samples, inside)
@@ -279,7 +279,7 @@ def test_linear_plant_with_f_in_rkhs_ends_inside_dead_zone() -> None:
     policy = small_policy(n_centers=81, dead_zone=0.004, rkhs_norm_bound=None)
     rng = np.random.default_rng(3)
     coef = rng.normal(size=(81, 3))
-    kernel, centres, bk = policy.basis.kernel.scalar, policy.centres, policy.kernel.output_matrix
+    kernel, centres, bk = policy.basis.kernel.scalar, policy.centers, policy.kernel.output_matrix
 
     def f_true(z):
         return (kernel(z, centres) @ coef @ bk)[0]
@@ -429,7 +429,7 @@ def test_save_load_round_trip_and_errors(tmp_path) -> None:
     path = policy.save(tmp_path / "policy.npz", state)
     loaded = RKHSMRAC.load(path, env=DesignOnlyEnv())
     assert loaded.settings == policy.settings
-    assert np.array_equal(loaded.centres, policy.centres)
+    assert np.array_equal(loaded.centers, policy.centers)
     for name in MRACState.ARRAY_FIELDS:
         assert np.array_equal(getattr(loaded.saved_state, name), getattr(state, name))
     a1, s1 = policy.predict(observations[-1], state)
@@ -491,15 +491,15 @@ def test_heading_unwrap_has_no_jumps() -> None:
     assert abs(states[-1].yaw_unwrapped[0] - math.radians(20.0)) < math.radians(1.0)
 
 
-def test_p_greedy_and_explicit_centres() -> None:
+def test_p_greedy_and_explicit_centers() -> None:
     env = DesignOnlyEnv()
     rng = np.random.default_rng(4)
     low, high = MRACSettings().box()
     candidates = rng.uniform(low, high, size=(400, 9))
     greedy = RKHSMRAC.from_env(env, n_centers=30, centers="p-greedy", candidates=candidates)
-    assert greedy.n_centres == 30
-    explicit = RKHSMRAC.from_env(env, centers=greedy.centres)
-    assert np.array_equal(explicit.centres, greedy.centres)
+    assert greedy.n_centers == 30
+    explicit = RKHSMRAC.from_env(env, centers=greedy.centers)
+    assert np.array_equal(explicit.centers, greedy.centers)
 
 
 # --------------------------------------------------------------------- AUVAttitude-v0
@@ -545,7 +545,7 @@ def test_env_rkhs_beats_baselines(exp1_errors) -> None:
 
 
 @pytest.mark.slow
-def test_env_error_falls_with_number_of_centres(exp1_errors) -> None:
+def test_env_error_falls_with_number_of_centers(exp1_errors) -> None:
     """Fig. 1's trend on a shortened paper-exp1 (27 -> 243 -> 1458 grid centres)."""
     assert exp1_errors["rkhs_27"] > exp1_errors["rkhs_243"] > exp1_errors["rkhs_1458"]
 
@@ -602,3 +602,29 @@ def test_kernel_input_heading_is_wrapped_when_the_command_runs_ahead() -> None:
     assert code in (law.INSIDE_DEAD_ZONE, law.OUTSIDE_DEAD_ZONE)
     assert z[2] == pytest.approx(math.radians(76.0), abs=1e-12)
     assert z[2] == pytest.approx(policy.kernel_input(obs)[2], abs=1e-12)
+
+
+def test_the_old_centre_spellings_keep_working_and_warn() -> None:
+    """Identifiers spell "center"; the names users had before still work, with a warning."""
+    import gymnasium as gym
+
+    import auv_env  # noqa: F401
+    import controllers.mrac as mrac
+    from controllers.mrac import MRACPolicy
+    from controllers.mrac import policy as policy_module
+
+    env = gym.make("AUVAttitude-v0")
+    policy = RKHSMRAC.from_env(env, n_centers=243)
+    policy_module._WARNED.clear()
+    with pytest.warns(DeprecationWarning, match="n_centres is now MRACPolicy.n_centers"):
+        assert policy.n_centres == policy.n_centers == 243
+    with pytest.warns(DeprecationWarning, match="centres is now MRACPolicy.centers"):
+        np.testing.assert_array_equal(policy.centres, policy.centers)
+    with pytest.warns(DeprecationWarning, match="MAX_CENTRES is now MAX_CENTERS"):
+        assert mrac.MAX_CENTRES == mrac.MAX_CENTERS
+    rebuilt = MRACPolicy(policy.settings, policy.design, centres=policy.centers)
+    assert rebuilt.n_centers == 243
+    with pytest.raises(ValueError, match="give centers"):
+        MRACPolicy(policy.settings, policy.design, policy.centers, centres=policy.centers)
+    with pytest.raises(AttributeError, match="no attribute 'MAX_CENTRS'"):
+        mrac.MAX_CENTRS  # noqa: B018

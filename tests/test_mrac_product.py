@@ -96,9 +96,9 @@ def test_product_controller_equals_the_law_with_a_dense_product_basis() -> None:
     assert isinstance(policy.basis, TensorProductBasis)
     settings = policy.settings
     low, high = settings.box()  # the dense path's box and grid layout
-    expected_centres = grid_centers(low, high, grid_counts(48, settings.dims_priority))
-    assert np.array_equal(policy.centres, expected_centres)
-    reference = RKHSMRAC(settings, policy.design, basis=DenseProductBasis(settings, policy.centres))
+    expected_centers = grid_centers(low, high, grid_counts(48, settings.dims_priority))
+    assert np.array_equal(policy.centers, expected_centers)
+    reference = RKHSMRAC(settings, policy.design, basis=DenseProductBasis(settings, policy.centers))
     assert reference.adaptation_bandwidth == policy.adaptation_bandwidth
     sequences = [_few_steps(policy, 40, seed)[1] for seed in (0, 1)]
     actions, states = _run(policy, sequences)
@@ -130,11 +130,11 @@ def test_product_kernel_at_1e5_centres_builds_steps_batches_saves_and_bounds(tmp
     env = DesignOnlyEnv()
     policy = RKHSMRAC.from_env(env, n_centers=10**5, kernel="product", dead_zone=0.0)
     counts = grid_counts(10**5, policy.settings.dims_priority)
-    assert policy.basis.counts == counts and policy.n_centres == math.prod(counts) > 95_000
+    assert policy.basis.counts == counts and policy.n_centers == math.prod(counts) > 95_000
     sequences = [_few_steps(policy, 12, seed)[1] for seed in (0, 1)]
     actions, states = _run(policy, [sequences[0]])
     assert np.all(np.isfinite(actions)) and states[-1].rkhs_norm_sq[0] > 0.0
-    assert states[-1].coefficients_t.shape == (1, 3, policy.n_centres)
+    assert states[-1].coefficients_t.shape == (1, 3, policy.n_centers)
     # a batch of two equals the two single-env runs bit for bit
     single = [None, None]
     batch = None
@@ -176,7 +176,7 @@ def test_product_kernel_errors_name_the_argument() -> None:
         RKHSMRAC.from_env(env, n_centers=30_000)  # the dense cap points to the product kernel
     with pytest.raises(ValueError, match="centers='p-greedy' is not available with kernel="):
         RKHSMRAC.from_env(env, n_centers=10, kernel="product", centers="p-greedy")
-    grid = RKHSMRAC.from_env(env, n_centers=48, kernel="product").centres
+    grid = RKHSMRAC.from_env(env, n_centers=48, kernel="product").centers
     with pytest.raises(ValueError, match="centers must be a full tensor grid"):
         RKHSMRAC.from_env(env, kernel="product", centers=grid[:-1])
     with pytest.raises(ValueError, match="kernel must be one of .*'product'"):
@@ -198,7 +198,7 @@ def test_product_policy_file_cannot_be_read_as_another_grid(tmp_path) -> None:
         arrays = {k: data[k] for k in data.files}
     import json
 
-    from controllers.mrac import _checksum, _metadata_checksum
+    from controllers.mrac.files import _checksum, _metadata_checksum
 
     arrays["centres"] = arrays["centres"][::-1].copy()  # same points, not grid_centers order
     meta = json.loads(str(arrays.pop("metadata")))

@@ -201,7 +201,7 @@ def test_separable_kernel_blocks(rng: np.random.Generator) -> None:
 
 
 @pytest.mark.parametrize("counts", SMALL_COUNTS + ((5, 5, 5, 4, 4, 1, 1, 1, 1),))
-def test_centres_are_grid_centers_in_order(counts: tuple[int, ...]) -> None:
+def test_centers_are_grid_centers_in_order(counts: tuple[int, ...]) -> None:
     basis = make_basis(counts, 0.3)
     expected = grid_centers(LOW, HIGH, counts)
     assert basis.n_centers == expected.shape[0] == math.prod(counts)
@@ -420,7 +420,7 @@ def test_rkhs_norm_matches_dense_quadratic_form(
 # ------------------------------------------------------------------------------------------
 
 
-def test_million_centres_product_structure(rng: np.random.Generator) -> None:
+def test_million_centers_product_structure(rng: np.random.Generator) -> None:
     counts = (5, 5, 5, 5, 5, 5, 4, 4, 4)
     basis = make_basis(counts, 0.3)
     n = basis.n_centers

@@ -25,7 +25,7 @@ from controllers import (
     PolicyFileError,
     noise_dead_zone,
 )
-from controllers.mrac import _metadata_checksum
+from controllers.mrac.files import _metadata_checksum
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -207,7 +207,7 @@ def _members(path):
 def _rewrite(path, out, edit_meta=None, edit_arrays=None, rechecksum=True):
     """A copy of a policy file with edited metadata / arrays, checksums recomputed (a forger's
     file) unless ``rechecksum`` is False."""
-    from controllers.mrac import _checksum
+    from controllers.mrac.files import _checksum
 
     arrays = _members(path)
     meta = json.loads(str(arrays.pop("metadata")))

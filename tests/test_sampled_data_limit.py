@@ -31,9 +31,9 @@ from auv_env.env import AUVAttitudeEnv
 #: The controller's validation of dt * adaptation_bandwidth, lifted to measure above it.
 VALIDATION_CONSTANT = "controllers.mrac.settings.MAX_SAMPLED_GAIN"
 #: Centres of the small-signal runs (the limit depends on N only through k^T u).
-SMALL_SIGNAL_CENTRES = 243
+SMALL_SIGNAL_CENTERS = 243
 #: The paper's grid, on which the issue measured paper-exp2.
-LARGE_SIGNAL_CENTRES = 1458
+LARGE_SIGNAL_CENTERS = 1458
 #: Just below and clearly above the measured paper-exp2 onset (about 480).
 LARGE_SIGNAL_STABLE, LARGE_SIGNAL_CHATTER = 450.0, 540.0
 LARGE_SIGNAL_DURATION_S = 60.0  # the onset is the same over 60, 200, 400 and 800 s
@@ -51,7 +51,7 @@ def env() -> AUVAttitudeEnv:
 @pytest.fixture(scope="module")
 def probe(env):
     """A valid controller (gamma_f = 20) for the design quantities of the loop model."""
-    return sdl.build_policy(env, 20.0, SMALL_SIGNAL_CENTRES)
+    return sdl.build_policy(env, 20.0, SMALL_SIGNAL_CENTERS)
 
 
 @pytest.fixture(scope="module")
@@ -65,7 +65,7 @@ def test_small_signal_limit_is_the_linearised_loop_limit(monkeypatch, env, probe
     worst = sdl.analytic_limit(model, k0)
     assert 1.6 < sdl.sampled_gain(probe, worst) < 1.9
 
-    below = sdl.small_signal_run(env, 0.9 * worst, SMALL_SIGNAL_CENTRES)
+    below = sdl.small_signal_run(env, 0.9 * worst, SMALL_SIGNAL_CENTERS)
     assert not below.unstable, below
     assert below.peak_rad < sdl.LINEAR_AMPLITUDE_RAD
     predicted = model.spectral_radius(below.gamma_f, below.kappa)
@@ -73,7 +73,7 @@ def test_small_signal_limit_is_the_linearised_loop_limit(monkeypatch, env, probe
 
     at_kappa = sdl.analytic_limit(model, below.kappa)  # the limit at this run's k^T u
     assert worst <= at_kappa < worst / 0.9
-    above = sdl.small_signal_run(env, 1.1 * at_kappa, SMALL_SIGNAL_CENTRES)
+    above = sdl.small_signal_run(env, 1.1 * at_kappa, SMALL_SIGNAL_CENTERS)
     assert above.unstable, above
     assert above.peak_rad < sdl.LINEAR_AMPLITUDE_RAD  # still the linear regime
     predicted = model.spectral_radius(above.gamma_f, above.kappa)
@@ -86,12 +86,12 @@ def test_paper_exp2_onset_is_four_times_the_small_signal_limit(
 ) -> None:
     monkeypatch.setattr(VALIDATION_CONSTANT, math.inf)
     stable = sdl.scenario_run(
-        env, LARGE_SIGNAL_STABLE, LARGE_SIGNAL_CENTRES, LARGE_SIGNAL_DURATION_S
+        env, LARGE_SIGNAL_STABLE, LARGE_SIGNAL_CENTERS, LARGE_SIGNAL_DURATION_S
     )
     assert not stable.chatters(), stable
     assert stable.fin_rate_dps < 5.0 and stable.saturated == 0.0
     chatter = sdl.scenario_run(
-        env, LARGE_SIGNAL_CHATTER, LARGE_SIGNAL_CENTRES, LARGE_SIGNAL_DURATION_S
+        env, LARGE_SIGNAL_CHATTER, LARGE_SIGNAL_CENTERS, LARGE_SIGNAL_DURATION_S
     )
     assert chatter.chatters(), chatter
     assert chatter.fin_rate_dps > 30.0  # not a borderline case of the 10 deg/s criterion
@@ -111,7 +111,7 @@ def test_gain_law_limit_is_a_heading_error(env, probe, model) -> None:
         runs[step] = sdl.scenario_run(  # the gain laws without the heading bound
             env,
             probe.settings.gamma_f,
-            SMALL_SIGNAL_CENTRES,
+            SMALL_SIGNAL_CENTERS,
             60.0,
             commands,
             heading_bound_deg=None,
@@ -119,5 +119,5 @@ def test_gain_law_limit_is_a_heading_error(env, probe, model) -> None:
     assert runs[HEADING_STEP_CLEAN].fin_rate_dps < 1.0, runs
     assert runs[HEADING_STEP_CHATTER].chatters(), runs
     # the default law relaxes its gains beyond the heading bound instead: no chatter
-    bounded = sdl.scenario_run(env, probe.settings.gamma_f, SMALL_SIGNAL_CENTRES, 60.0, commands)
+    bounded = sdl.scenario_run(env, probe.settings.gamma_f, SMALL_SIGNAL_CENTERS, 60.0, commands)
     assert not bounded.chatters(), bounded

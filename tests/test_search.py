@@ -285,7 +285,7 @@ def test_mrac_search_reports_its_best_trial_and_the_benchmark_reads_it(local_ray
     assert (tmp_path / "mrac_curve.png").stat().st_size > 0
 
     policy = _Searched(tmp_path / "mrac.json")(gym.make("AUVAttitude-v0"), None)
-    assert policy.n_centres == report["best"]["config"]["n_centers"]
+    assert policy.n_centers == report["best"]["config"]["n_centers"]
     assert policy.settings.gamma_f == pytest.approx(report["best"]["config"]["gamma_f"])
     with pytest.raises(FileNotFoundError, match="scripts/search.py"):
         _Searched(tmp_path / "missing.json")(gym.make("AUVAttitude-v0"), None)

@@ -271,7 +271,7 @@ def sweep_point(kind: str, n_centers: int, duration_s: float | None) -> dict:
     steady_max = float(np.max(e[e.size // 2 :]))
     out = {
         "kernel": kind,
-        "n_centers": policy.n_centres,
+        "n_centers": policy.n_centers,
         "counts": list(getattr(policy.basis, "counts", ())) or None,
         "duration_s": float(trace.time_s[-1]),
         "steps": int(trace.time_s.size - 1),

@@ -57,7 +57,7 @@ class Args:
 class Timing:
     """One line of the table (microseconds per step)."""
 
-    n_centres: int
+    n_centers: int
     predict_us: float
     floor_us: float
     ratio: float
@@ -73,8 +73,8 @@ def parse_args() -> Args:
     return Args(quick=ns.quick, repeats=max(1, ns.repeats), json_path=ns.json_path)
 
 
-def _loops_for(n_centres: int) -> int:
-    return int(np.clip(4e8 / n_centres**2, 20, 4000))
+def _loops_for(n_centers: int) -> int:
+    return int(np.clip(4e8 / n_centers**2, 20, 4000))
 
 
 def _time_per_call(fn: Callable[[], object], loops: int) -> float:
@@ -85,13 +85,13 @@ def _time_per_call(fn: Callable[[], object], loops: int) -> float:
     return (time.perf_counter() - start) / loops * 1e6
 
 
-def time_predict(env: gym.Env, n_centres: int, repeats: int) -> Timing:
+def time_predict(env: gym.Env, n_centers: int, repeats: int) -> Timing:
     """Time ``predict`` and the floor for one N (same kernel routine, centres and Ks^{-1}).
 
     Floor and predict are timed alternately in each repeat (the machine may be shared); the
     minimum of each over the repeats is reported, and their ratio.
     """
-    policy = RKHSMRAC.from_env(env, n_centers=n_centres, dead_zone=0.0)
+    policy = RKHSMRAC.from_env(env, n_centers=n_centers, dead_zone=0.0)
     obs, _ = env.reset(seed=0)
     action, state = policy.predict(obs)
     for _ in range(20):  # move away from the initial state so that every step adapts
@@ -107,13 +107,13 @@ def time_predict(env: gym.Env, n_centres: int, repeats: int) -> Timing:
     def step() -> None:
         policy.predict(obs, state)
 
-    loops = _loops_for(n_centres)
+    loops = _loops_for(n_centers)
     floors, predicts = [], []
     for _ in range(repeats):
         floors.append(_time_per_call(floor, loops))
         predicts.append(_time_per_call(step, loops))
     floor_us, predict_us = min(floors), min(predicts)
-    return Timing(n_centres, predict_us, floor_us, predict_us / floor_us)
+    return Timing(n_centers, predict_us, floor_us, predict_us / floor_us)
 
 
 def _adapting_policy(env: gym.Env, **kwargs: object) -> tuple[RKHSMRAC, np.ndarray, object]:
@@ -138,26 +138,26 @@ def time_product(env: gym.Env, repeats: int, quick: bool) -> dict[str, float]:
         products.append(_time_per_call(lambda: product.predict(obs_p, state_p), 40))
         denses.append(_time_per_call(lambda: dense.predict(obs_d, state_d), 40))
     out = {
-        "product_n_centres": product.n_centres,
+        "product_n_centers": product.n_centers,
         "product_predict_us": min(products),
-        "dense_n_centres": dense.n_centres,
+        "dense_n_centers": dense.n_centers,
         "dense_predict_us": min(denses),
     }
     out["ratio"] = out["product_predict_us"] / out["dense_predict_us"]
     if not quick:
         del product, state_p
         large, obs_l, state_l = _adapting_policy(env, n_centers=PRODUCT_LARGE, kernel="product")
-        out["large_n_centres"] = large.n_centres
+        out["large_n_centers"] = large.n_centers
         out["large_predict_us"] = min(
             _time_per_call(lambda: large.predict(obs_l, state_l), 5) for _ in range(repeats)
         )
     return out
 
 
-def time_paper_exp2(n_centres: int = 1458) -> dict[str, float]:
+def time_paper_exp2(n_centers: int = 1458) -> dict[str, float]:
     """Wall time of one whole paper-exp2 episode (13000 steps)."""
     env = gym.make("AUVAttitude-v0", scenario="paper-exp2")
-    policy = RKHSMRAC.from_env(env, n_centers=n_centres)
+    policy = RKHSMRAC.from_env(env, n_centers=n_centers)
     obs, _ = env.reset(seed=0)
     state, steps, controller_s = None, 0, 0.0
     start = time.perf_counter()
@@ -171,7 +171,7 @@ def time_paper_exp2(n_centres: int = 1458) -> dict[str, float]:
             break
     wall = time.perf_counter() - start
     return {
-        "n_centres": n_centres,
+        "n_centers": n_centers,
         "steps": steps,
         "wall_s": wall,
         "controller_s": controller_s,
@@ -190,21 +190,21 @@ def main() -> None:
         row = time_predict(env, n, args.repeats)
         rows.append(row)
         print(
-            f"{row.n_centres:>6} {row.predict_us:>13.1f} {row.floor_us:>11.1f} {row.ratio:>6.2f}",
+            f"{row.n_centers:>6} {row.predict_us:>13.1f} {row.floor_us:>11.1f} {row.ratio:>6.2f}",
             flush=True,
         )
     result: dict = {"predict": [asdict(r) for r in rows]}
     prod = time_product(env, args.repeats, args.quick)
     result["product_kernel"] = prod
     print(
-        f"product kernel, N = {prod['product_n_centres']}: {prod['product_predict_us']:.1f} us; "
-        f"dense, N = {prod['dense_n_centres']}: {prod['dense_predict_us']:.1f} us; "
+        f"product kernel, N = {prod['product_n_centers']}: {prod['product_predict_us']:.1f} us; "
+        f"dense, N = {prod['dense_n_centers']}: {prod['dense_predict_us']:.1f} us; "
         f"ratio {prod['ratio']:.2f} (target <= 1)",
         flush=True,
     )
     if "large_predict_us" in prod:
         print(
-            f"product kernel, N = {prod['large_n_centres']}: "
+            f"product kernel, N = {prod['large_n_centers']}: "
             f"{prod['large_predict_us'] / 1e3:.1f} ms per predict "
             f"({prod['large_predict_us'] / 1e5:.0%} of the 100 ms control period)",
             flush=True,
@@ -213,7 +213,7 @@ def main() -> None:
         run = time_paper_exp2()
         result["paper_exp2"] = run
         print(
-            f"paper-exp2, N = {run['n_centres']}: {run['steps']} steps in {run['wall_s']:.1f} s "
+            f"paper-exp2, N = {run['n_centers']}: {run['steps']} steps in {run['wall_s']:.1f} s "
             f"(controller {run['controller_s']:.1f} s, env {run['env_s']:.1f} s)"
         )
     if args.json_path:

@@ -142,41 +142,22 @@ from controllers.kernels import (
     ScalarKernel,
     SeparableKernel,
 )
-from controllers.mrac import law as _compiled
 from controllers.mrac.bounds import UltimateBound
 from controllers.mrac.design import (
-    _MIX,
-    _UNMIX,
     EnvDesign,
-    _Layout,
-    _layout,
     applied_virtual_fins,
     env_design,
     env_fin_rate_limit,
 )
-from controllers.mrac.files import (
-    _META_FIELDS,
-    FILE_FORMAT,
-    PolicyFileError,
-    _checksum,
-    _compare_design,
-    _finite_float_array,
-    _metadata_checksum,
-    _read_metadata,
-    _read_policy_file,
-    _stored_state,
-)
-from controllers.mrac.kernel_space import centres_for as _centres_for
-from controllers.mrac.policy import _TWO_PI, RKHSMRAC, MRACPolicy, _episode_start_mask, _wrap_array
+from controllers.mrac.files import FILE_FORMAT, PolicyFileError
+from controllers.mrac.policy import RKHSMRAC, MRACPolicy
 from controllers.mrac.settings import (
-    _FLOAT_FIELDS,
-    _OPTIONAL_FLOAT_FIELDS,
     COMMAND_NAMES,
     KERNEL_CHOICES,
     KERNEL_FAMILIES,
     KERNEL_INPUT_NAMES,
-    MAX_CENTRES,
-    MAX_PRODUCT_CENTRES,
+    MAX_CENTERS,
+    MAX_PRODUCT_CENTERS,
     MAX_SAMPLED_GAIN,
     NOISE_LEAKAGE,
     NOISE_QUANTILE,
@@ -188,28 +169,12 @@ from controllers.mrac.settings import (
     VELOCITY_NAMES,
     Array,
     MRACSettings,
-    _default_halfwidth,
-    _noise_std_per_unit,
-    _tuple_of,
     noise_aware_settings,
     noise_dead_zone,
     strict_paper_settings,
 )
-from controllers.mrac.state import SIGNAL_COLUMNS, MRACState, _readonly
-from controllers.mrac.step import (
-    _COEFFICIENTS_UPDATED,
-    _COUNTERS_SHAPE,
-    _FLOAT32,
-    _FLOAT64,
-    _GAINS_SHAPE,
-    _GAINS_UPDATED,
-    _NON_FINITE,
-    _OUTSIDE_DEAD_ZONE,
-    _SIGNALS_SHAPE,
-    NonFiniteError,
-    _new_object,
-    _raise_non_finite,
-)
+from controllers.mrac.state import SIGNAL_COLUMNS, MRACState
+from controllers.mrac.step import NonFiniteError
 from controllers.reference_model import (
     DiscreteReferenceModel,
     ReferenceModel,
@@ -239,11 +204,12 @@ __all__ = [
     "noise_dead_zone",
 ]
 
-#: Names of the former single module ``controllers.mrac`` (still importable from here) and
-#: the limits of the kernel choices.
+#: Public names of the former single module ``controllers.mrac``, still importable from here
+#: (the private ones live in the submodules that define them: ``controllers.mrac.files``,
+#: ``.design``, ``.step``, ...).
 _FORMER_MODULE_NAMES = (
     KERNEL_CHOICES,
-    MAX_PRODUCT_CENTRES,
+    MAX_PRODUCT_CENTERS,
     PRODUCT_KERNEL,
     COMMAND_NAMES,
     DiscreteReferenceModel,
@@ -252,7 +218,7 @@ _FORMER_MODULE_NAMES = (
     Gaussian,
     KERNEL_FAMILIES,
     KernelBasis,
-    MAX_CENTRES,
+    MAX_CENTERS,
     MAX_SAMPLED_GAIN,
     Matern12,
     Matern32,
@@ -276,38 +242,13 @@ _FORMER_MODULE_NAMES = (
     natural_frequency_for_fin_authority,
     p_greedy,
     second_order_reference_model,
-    _COEFFICIENTS_UPDATED,
-    _COUNTERS_SHAPE,
-    _FLOAT32,
-    _FLOAT64,
-    _FLOAT_FIELDS,
-    _GAINS_SHAPE,
-    _GAINS_UPDATED,
-    _META_FIELDS,
-    _MIX,
-    _NON_FINITE,
-    _OPTIONAL_FLOAT_FIELDS,
-    _OUTSIDE_DEAD_ZONE,
-    _SIGNALS_SHAPE,
-    _TWO_PI,
-    _UNMIX,
-    _Layout,
-    _centres_for,
-    _checksum,
-    _compare_design,
-    _compiled,
-    _default_halfwidth,
-    _episode_start_mask,
-    _finite_float_array,
-    _layout,
-    _metadata_checksum,
-    _new_object,
-    _noise_std_per_unit,
-    _raise_non_finite,
-    _read_metadata,
-    _read_policy_file,
-    _readonly,
-    _stored_state,
-    _tuple_of,
-    _wrap_array,
 )
+
+
+def __getattr__(name: str):
+    """The old names of renamed constants (``MAX_CENTRES``, ...), with a DeprecationWarning."""
+    from controllers.mrac import settings
+
+    if name in settings._OLD_NAMES:
+        return getattr(settings, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

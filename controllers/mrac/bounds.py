@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from controllers.basis import KernelBasisLike, kernel_expansion
-from controllers.mrac.settings import MAX_LEAST_SQUARES_CENTRES
+from controllers.mrac.settings import MAX_LEAST_SQUARES_CENTERS
 
 __all__ = ["UltimateBound", "dead_zone_lower_bound", "ultimate_bound"]
 
@@ -185,10 +185,10 @@ def _empirical_c(
         if values_s.shape != (pts.shape[0], 3):
             raise ValueError(f"f_samples must have shape ({pts.shape[0]}, 3), got {values_s.shape}")
         n = basis.n_centers
-        if n > MAX_LEAST_SQUARES_CENTRES:
+        if n > MAX_LEAST_SQUARES_CENTERS:
             raise ValueError(
                 f"the least-squares comparison (f_samples an array) solves an N x N system: "
-                f"it is limited to N <= {MAX_LEAST_SQUARES_CENTRES}, the basis has N = {n}; "
+                f"it is limited to N <= {MAX_LEAST_SQUARES_CENTERS}, the basis has N = {n}; "
                 f"pass f_samples as a callable (the interpolant Pi_N f, O(N) memory)"
             )
         kmat = basis.kernel_matrix(pts)  # (M, N)

@@ -49,14 +49,14 @@ def save_policy(policy: MRACPolicy, path: str | Path, state: MRACState | None = 
     :param state: state to store (``RKHSMRAC.load(path).saved_state``), or None.
     """
     arrays: dict[str, np.ndarray] = {
-        "centres": np.asarray(policy.centres),
+        "centres": np.asarray(policy.centers),
         "design_a": policy.design.design_a,
         "design_b": policy.design.design_b,
     }
     if state is not None:
-        if state.coefficients_t.shape[2] != policy.n_centres:
+        if state.coefficients_t.shape[2] != policy.n_centers:
             raise ValueError(
-                f"state has N={state.coefficients_t.shape[2]}, policy N={policy.n_centres}"
+                f"state has N={state.coefficients_t.shape[2]}, policy N={policy.n_centers}"
             )
         arrays.update({f"state.{n}": np.asarray(getattr(state, n)) for n in MRACState.ARRAY_FIELDS})
     meta = {
@@ -111,7 +111,7 @@ def load_policy(cls: type[MRACPolicy], path: str | Path, env: Any = None) -> MRA
     except (TypeError, ValueError, np.linalg.LinAlgError) as exc:
         raise PolicyFileError(f"{path}: the stored policy cannot be built: {exc}") from None
     if meta["has_state"]:
-        policy.saved_state = _stored_state(arrays, policy.n_centres, path)
+        policy.saved_state = _stored_state(arrays, policy.n_centers, path)
     return policy
 
 
@@ -209,7 +209,7 @@ def _finite_float_array(array: np.ndarray, name: str) -> Array:
     return np.asarray(array, dtype=np.float64)
 
 
-def _stored_state(arrays: dict[str, np.ndarray], n_centres: int, path: Any) -> MRACState:
+def _stored_state(arrays: dict[str, np.ndarray], n_centers: int, path: Any) -> MRACState:
     """The MRACState of a file, checked: present, of the right dtypes and shapes, finite."""
     parts = {}
     for name in MRACState.ARRAY_FIELDS:
@@ -225,7 +225,7 @@ def _stored_state(arrays: dict[str, np.ndarray], n_centres: int, path: Any) -> M
         parts[name] = _readonly(np.array(arr, dtype=np.int64 if kind == "i" else np.float64))
     state = MRACState(**parts)
     try:
-        state.validate(n_centres)
+        state.validate(n_centers)
     except ValueError as exc:
         raise PolicyFileError(f"{path}: {exc}") from None
     return state

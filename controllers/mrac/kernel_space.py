@@ -2,11 +2,11 @@
 
 * :func:`basis_for`: the basis of ``RKHSMRAC.from_env``: the grid of the settings' box with the
   ``grid_counts`` layout, P-greedy among candidates, or given centres; a dense
-  :class:`controllers.centers.KernelBasis` for the radial kernels (N <= :data:`MAX_CENTRES`),
+  :class:`controllers.centers.KernelBasis` for the radial kernels (N <= :data:`MAX_CENTERS`),
   a :class:`controllers.product_basis.TensorProductBasis` for ``kernel="product"``
-  (a full tensor grid, N <= :data:`MAX_PRODUCT_CENTRES`);
+  (a full tensor grid, N <= :data:`MAX_PRODUCT_CENTERS`);
 * :func:`build_basis`: the basis on given centres (N, 9), e.g. those of a saved policy;
-* :func:`centres_for`: the centres of the dense kernels.
+* :func:`centers_for`: the centres of the dense kernels.
 
 Both bases use the same box, input scaling, length scale, amplitude and Bk of the settings and
 are used by the policy only through :mod:`controllers.basis`.
@@ -24,14 +24,14 @@ from controllers.centers import KernelBasis, grid_centers, grid_counts, p_greedy
 from controllers.kernels import ScalarKernel, SeparableKernel
 from controllers.mrac.settings import (
     KERNEL_FAMILIES,
-    MAX_CENTRES,
-    MAX_PRODUCT_CENTRES,
+    MAX_CENTERS,
+    MAX_PRODUCT_CENTERS,
     PRODUCT_KERNEL,
     MRACSettings,
 )
 from controllers.product_basis import ProductMatern52, ProductSeparableKernel, TensorProductBasis
 
-__all__ = ["basis_for", "build_basis", "centres_for", "scalar_kernel"]
+__all__ = ["basis_for", "build_basis", "centers_for", "scalar_kernel"]
 
 Array = NDArray[np.float64]
 
@@ -69,9 +69,9 @@ def build_basis(settings: MRACSettings, centres: ArrayLike) -> KernelBasisLike:
     kernel = _operator_kernel(settings)
     if isinstance(kernel, ProductSeparableKernel):
         n = np.shape(centres)[0] if np.ndim(centres) == 2 else 0
-        if not 1 <= n <= MAX_PRODUCT_CENTRES:
+        if not 1 <= n <= MAX_PRODUCT_CENTERS:
             raise ValueError(
-                f"centers array must have shape (N, 9) with 1 <= N <= {MAX_PRODUCT_CENTRES} "
+                f"centers array must have shape (N, 9) with 1 <= N <= {MAX_PRODUCT_CENTERS} "
                 f"for kernel='product', got {np.shape(centres)}"
             )
         return TensorProductBasis.from_centers(
@@ -83,21 +83,21 @@ def build_basis(settings: MRACSettings, centres: ArrayLike) -> KernelBasisLike:
 
 
 def basis_for(
-    settings: MRACSettings, kernel_centres: Any, n_centers: Any, candidates: ArrayLike | None
+    settings: MRACSettings, kernel_centers: Any, n_centers: Any, candidates: ArrayLike | None
 ) -> KernelBasisLike:
-    """The basis of ``RKHSMRAC.from_env`` (arguments as :func:`centres_for`).
+    """The basis of ``RKHSMRAC.from_env`` (arguments as :func:`centers_for`).
 
     :raises ValueError: naming the argument that is out of range or does not fit the kernel.
     """
     if settings.kernel != PRODUCT_KERNEL:
-        return build_basis(settings, centres_for(settings, kernel_centres, n_centers, candidates))
-    if isinstance(kernel_centres, str):
-        if kernel_centres != "grid":
+        return build_basis(settings, centers_for(settings, kernel_centers, n_centers, candidates))
+    if isinstance(kernel_centers, str):
+        if kernel_centers != "grid":
             raise ValueError(
-                f"centers={kernel_centres!r} is not available with kernel='product', whose "
+                f"centers={kernel_centers!r} is not available with kernel='product', whose "
                 f"centres form a full tensor grid: use centers='grid' or an (N, 9) tensor grid"
             )
-        _check_n_centers(n_centers, MAX_PRODUCT_CENTRES, _product_memory)
+        _check_n_centers(n_centers, MAX_PRODUCT_CENTERS, _product_memory)
         low, high = settings.box()
         return TensorProductBasis.from_box(
             low,
@@ -110,7 +110,7 @@ def basis_for(
             jitter=settings.jitter,
             max_condition=settings.max_condition,
         )
-    return build_basis(settings, np.asarray(kernel_centres, dtype=float))
+    return build_basis(settings, np.asarray(kernel_centers, dtype=float))
 
 
 def _check_n_centers(n_centers: Any, limit: int, why: Any) -> None:
@@ -124,7 +124,7 @@ def _check_n_centers(n_centers: Any, limit: int, why: Any) -> None:
 def _dense_memory(n: int) -> str:
     return (
         f"the Gram matrix and its inverse take 16 N^2 bytes: {16 * float(n) ** 2 / 1e9:.3g} GB "
-        f"here; kernel='product' allows up to {MAX_PRODUCT_CENTRES} centres on a tensor grid"
+        f"here; kernel='product' allows up to {MAX_PRODUCT_CENTERS} centres on a tensor grid"
     )
 
 
@@ -135,23 +135,23 @@ def _product_memory(n: int) -> str:
     )
 
 
-def centres_for(
-    settings: MRACSettings, kernel_centres: Any, n_centers: int, candidates: ArrayLike | None
+def centers_for(
+    settings: MRACSettings, kernel_centers: Any, n_centers: int, candidates: ArrayLike | None
 ) -> Array:
     """Centres (N, 9) in kernel-input units of the dense kernels.
 
     :param settings: the settings (box, layout priority, kernel for P-greedy).
-    :param kernel_centres: ``"grid"``, ``"p-greedy"`` or an (N, 9) array.
+    :param kernel_centers: ``"grid"``, ``"p-greedy"`` or an (N, 9) array.
     :param n_centers: N for ``"grid"`` and ``"p-greedy"``.
     :param candidates: (M, 9) candidates of P-greedy.
     :raises ValueError: naming the argument that is out of range.
     """
     low, high = settings.box()
-    if isinstance(kernel_centres, str):
-        _check_n_centers(n_centers, MAX_CENTRES, _dense_memory)
-        if kernel_centres == "grid":
+    if isinstance(kernel_centers, str):
+        _check_n_centers(n_centers, MAX_CENTERS, _dense_memory)
+        if kernel_centers == "grid":
             return grid_centers(low, high, grid_counts(n_centers, settings.dims_priority))
-        if kernel_centres == "p-greedy":
+        if kernel_centers == "p-greedy":
             if candidates is None:
                 raise ValueError("centers='p-greedy' needs candidates (M, 9) in kernel-input units")
             scalar = scalar_kernel(settings)
@@ -159,12 +159,12 @@ def centres_for(
             index, _ = p_greedy(scalar, cand, n_centers)
             return cand[index]
         raise ValueError(
-            f"centers must be 'grid', 'p-greedy' or an (N, 9) array, got {kernel_centres!r}"
+            f"centers must be 'grid', 'p-greedy' or an (N, 9) array, got {kernel_centers!r}"
         )
-    arr = np.asarray(kernel_centres, dtype=float)
-    if arr.ndim != 2 or arr.shape[1] != 9 or not 1 <= arr.shape[0] <= MAX_CENTRES:
+    arr = np.asarray(kernel_centers, dtype=float)
+    if arr.ndim != 2 or arr.shape[1] != 9 or not 1 <= arr.shape[0] <= MAX_CENTERS:
         raise ValueError(
-            f"centers array must have shape (N, 9) with 1 <= N <= {MAX_CENTRES}, got {arr.shape}"
+            f"centers array must have shape (N, 9) with 1 <= N <= {MAX_CENTERS}, got {arr.shape}"
         )
     if not np.all(np.isfinite(arr)):
         raise ValueError("centers array must be finite")

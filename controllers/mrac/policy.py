@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import inspect
 import math
+import warnings
 from dataclasses import replace
 from pathlib import Path
 from typing import Any, ClassVar
@@ -48,7 +49,7 @@ __all__ = ["MRACPolicy", "RKHSMRAC"]
 
 Array = NDArray[np.float64]
 _TWO_PI = 2.0 * math.pi
-_NO_CENTRES = _readonly(np.zeros((0, 9)))
+_NO_CENTERS = _readonly(np.zeros((0, 9)))
 _MISSING = object()
 _BASIS_MEMBERS = tuple(
     name for name in vars(KernelBasisLike) if not name.startswith("_") and name != "__init__"
@@ -62,9 +63,9 @@ class MRACPolicy:
 
     :param settings: design settings.
     :param design: env design information (:func:`env_design`).
-    :param centres: (N, 9) kernel centres in kernel-input units (required iff use_kernel,
+    :param centers: (N, 9) kernel centres in kernel-input units (required iff use_kernel,
         unless ``basis`` is given); a full tensor grid for ``kernel="product"``.
-    :param basis: the kernel basis itself (:mod:`controllers.basis`) instead of ``centres``,
+    :param basis: the kernel basis itself (:mod:`controllers.basis`) instead of ``centers``,
         e.g. that of another policy with the same kernel settings; it must have the settings'
         kernel (product or not, amplitude, Bk).
     """
@@ -76,10 +77,16 @@ class MRACPolicy:
         self,
         settings: MRACSettings,
         design: EnvDesign,
-        centres: ArrayLike | None = None,
+        centers: ArrayLike | None = None,
         *,
         basis: KernelBasisLike | None = None,
+        centres: ArrayLike | None = None,
     ) -> None:
+        if centres is not None:  # the package's earlier spelling
+            _renamed("centres", "centers")
+            if centers is not None:
+                raise ValueError("give centers (or its old name centres), not both")
+            centers = centres
         if not isinstance(settings, MRACSettings):
             raise ValueError(f"settings must be MRACSettings, got {type(settings).__name__}")
         if not (design.control_dt > 0.0 and design.fin_limit_rad > 0.0):
@@ -107,7 +114,7 @@ class MRACPolicy:
         self._proj_eps = settings.projection_tolerance
         self._build_reference(settings, design)
         self._build_gains(settings)
-        self._build_kernel(settings, centres, basis)
+        self._build_kernel(settings, centers, basis)
         self._check_sampled_gain()
         self._build_step()
 
@@ -161,23 +168,23 @@ class MRACPolicy:
         self._gain_leak = s.leakage * self.design.control_dt if self._gain_rate is not None else 0.0
 
     def _build_kernel(
-        self, s: MRACSettings, centres: ArrayLike | None, basis: KernelBasisLike | None
+        self, s: MRACSettings, centers: ArrayLike | None, basis: KernelBasisLike | None
     ) -> None:
         self.kernel: OutputKernelLike | None = None
         self.basis: KernelBasisLike | None = None
         self._coef_rate = 0.0
         self._coef_keep = 1.0
         if not s.use_kernel:
-            if (centres is not None and np.size(centres) > 0) or basis is not None:
-                raise ValueError("centres or a basis given but use_kernel is False")
+            if (centers is not None and np.size(centers) > 0) or basis is not None:
+                raise ValueError("centers or a basis given but use_kernel is False")
             return
         if basis is None:
-            if centres is None:
-                raise ValueError("use_kernel=True needs centres (N, 9) in kernel-input units")
-            basis = build_basis(s, centres)
+            if centers is None:
+                raise ValueError("use_kernel=True needs centers (N, 9) in kernel-input units")
+            basis = build_basis(s, centers)
         else:
-            if centres is not None:
-                raise ValueError("give centres or a basis, not both")
+            if centers is not None:
+                raise ValueError("give centers or a basis, not both")
             _check_basis(basis, s)
         self.basis = basis
         self.kernel = basis.kernel
@@ -233,14 +240,26 @@ class MRACPolicy:
         return math.radians(rate) * self.design.control_dt / self.design.fin_limit_rad
 
     @property
-    def n_centres(self) -> int:
+    def n_centers(self) -> int:
         """Number of kernel centres N (0 without kernel term)."""
         return 0 if self.basis is None else int(self.basis.n_centers)
 
     @property
-    def centres(self) -> np.ndarray:
+    def centers(self) -> np.ndarray:
         """(N, 9) kernel centres in kernel-input units, read-only ((0, 9) without the kernel)."""
-        return _NO_CENTRES if self.basis is None else self.basis.centers
+        return _NO_CENTERS if self.basis is None else self.basis.centers
+
+    @property
+    def n_centres(self) -> int:
+        """Deprecated name of :attr:`n_centers` (warns once)."""
+        _renamed("n_centres", "n_centers")
+        return self.n_centers
+
+    @property
+    def centres(self) -> np.ndarray:
+        """Deprecated name of :attr:`centers` (warns once)."""
+        _renamed("centres", "centers")
+        return self.centers
 
     @property
     def ideal_gains(self) -> np.ndarray:
@@ -302,7 +321,7 @@ class MRACPolicy:
         signals[:, 8] = _wrap_array(g[:, 8] - g[:, 2])  # command, shortest way round
         return MRACState(
             gains=_readonly(np.repeat(self._ideal_gains[None], n, axis=0)),
-            coefficients_t=_readonly(np.zeros((n, 3, self.n_centres))),
+            coefficients_t=_readonly(np.zeros((n, 3, self.n_centers))),
             signals=_readonly(signals),
             counters=_readonly(np.zeros((n, 2), dtype=np.int64)),
         )
@@ -313,10 +332,10 @@ class MRACPolicy:
             return self.initial_state(obs)
         if type(state) is not MRACState:
             raise ValueError(f"state must be None or an MRACState, got {type(state).__name__}")
-        if state.gains.shape[0] != n or state.coefficients_t.shape[2] != self.n_centres:
+        if state.gains.shape[0] != n or state.coefficients_t.shape[2] != self.n_centers:
             raise ValueError(
                 f"state has n_envs={state.n_envs} and N={state.coefficients.shape[1]}; the "
-                f"observation batch has n={n} and the policy N={self.n_centres}"
+                f"observation batch has n={n} and the policy N={self.n_centers}"
             )
         if episode_start is None:
             return state
@@ -555,7 +574,7 @@ class MRACPolicy:
 
     def __repr__(self) -> str:
         return (
-            f"{type(self).__name__}(N={self.n_centres}, gamma_f={self.settings.gamma_f}, "
+            f"{type(self).__name__}(N={self.n_centers}, gamma_f={self.settings.gamma_f}, "
             f"dead_zone={self.settings.dead_zone}, saturation={self.settings.saturation!r})"
         )
 
@@ -661,8 +680,8 @@ class RKHSMRAC(MRACPolicy):
 
         :param env: gym env (wrapped or not) or a VecEnv.
         :param n_centers: number of centres for ``centers="grid"`` (layout from grid_counts;
-            paper: 1458) or ``"p-greedy"``: at most :data:`MAX_CENTRES` for the dense radial
-            kernels, :data:`MAX_PRODUCT_CENTRES` for ``kernel="product"`` (the tensor-product
+            paper: 1458) or ``"p-greedy"``: at most :data:`MAX_CENTERS` for the dense radial
+            kernels, :data:`MAX_PRODUCT_CENTERS` for ``kernel="product"`` (the tensor-product
             Matern-5/2 on the same grid, O(N) per step; :class:`MRACSettings`).
         :param centers: ``"grid"``, ``"p-greedy"`` (with ``candidates``) or an (N, 9) array
             (for ``kernel="product"``: ``"grid"`` or a full tensor grid).
@@ -688,3 +707,18 @@ class RKHSMRAC(MRACPolicy):
     def check_kind_settings(cls, settings: MRACSettings) -> None:
         if not settings.use_kernel:
             raise ValueError("RKHSMRAC needs use_kernel=True; use ClassicMRAC for no kernel term")
+
+
+_WARNED: set[str] = set()
+
+
+def _renamed(old: str, new: str) -> None:
+    """One DeprecationWarning per old name and process: ``old`` is now ``new``."""
+    if old not in _WARNED:
+        _WARNED.add(old)
+        warnings.warn(
+            f"MRACPolicy.{old} is now MRACPolicy.{new} (one spelling, 'center', in identifiers); "
+            f"the old name keeps working",
+            DeprecationWarning,
+            stacklevel=3,
+        )

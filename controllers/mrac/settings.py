@@ -7,7 +7,7 @@
   noisy measurements; :func:`strict_paper_settings` and :data:`STRICT_PAPER`: only what the
   paper has;
 * the observation names the controller reads, the kernel-input layout and the limits
-  (:data:`MAX_CENTRES`, :data:`MAX_SAMPLED_GAIN`).
+  (:data:`MAX_CENTERS`, :data:`MAX_SAMPLED_GAIN`).
 """
 
 from __future__ import annotations
@@ -35,8 +35,8 @@ __all__ = [
     "KERNEL_FAMILIES",
     "KERNEL_INPUT_NAMES",
     "KERNEL_CHOICES",
-    "MAX_CENTRES",
-    "MAX_PRODUCT_CENTRES",
+    "MAX_CENTERS",
+    "MAX_PRODUCT_CENTERS",
     "PRODUCT_KERNEL",
     "MAX_SAMPLED_GAIN",
     "MRACSettings",
@@ -87,13 +87,13 @@ KERNEL_INPUT_NAMES = (
 
 #: Largest number of kernel centres: the Gram matrix and its inverse take 16 N^2 bytes
 #: (6.4 GB at N = 20,000).
-MAX_CENTRES = 20_000
+MAX_CENTERS = 20_000
 #: Largest number of centres of the tensor-product kernel (``kernel="product"``): nothing is
 #: N x N, but a state holds 3 N coefficients per env (24 MB at N = 10^6) and an adapting step
 #: writes a new copy.
-MAX_PRODUCT_CENTRES = 1_000_000
+MAX_PRODUCT_CENTERS = 1_000_000
 #: The least-squares comparison of :meth:`MRACPolicy.ultimate_bound` solves an N x N system.
-MAX_LEAST_SQUARES_CENTRES = MAX_CENTRES
+MAX_LEAST_SQUARES_CENTERS = MAX_CENTERS
 #: Largest accepted sampled-data gain dt * adaptation_bandwidth of the kernel law: where the
 #: linearised loop of a fresh controller (f_hat = 0; ZOH plant, one explicit Euler step of (28)
 #: per period, k^T u = k(0)) reaches spectral radius 1, 1.745 for the VT 690 at 1.5 m/s and
@@ -166,9 +166,9 @@ class MRACSettings:
     :param rkhs_norm_bound: theta_max of the RKHS-norm projection; None for no projection.
     :param projection_tolerance: eps of the Lavretsky-Gibson projection function, > 0.
     :param kernel: scalar kernel: a radial family (``matern12``, ``matern32``, ``matern52``,
-        ``gaussian``; dense basis, any centres, N <= :data:`MAX_CENTRES`) or ``"product"``, the
+        ``gaussian``; dense basis, any centres, N <= :data:`MAX_CENTERS`) or ``"product"``, the
         tensor product of 1-D Matern-5/2 kernels (:mod:`controllers.product_basis`; centres on a
-        full tensor grid, k(z) and u(z) exact in O(N), N <= :data:`MAX_PRODUCT_CENTRES`). The
+        full tensor grid, k(z) and u(z) exact in O(N), N <= :data:`MAX_PRODUCT_CENTERS`). The
         product kernel spans another function class than the isotropic Matern-5/2 of the paper
         (a deviation from it, not an acceleration).
     :param amplitude: k(x, x) of the scalar kernel (paper: 0.1).
@@ -470,3 +470,23 @@ def strict_paper_settings(strict_paper: Any, settings: Mapping[str, Any]) -> dic
         )
     out.update(STRICT_PAPER)
     return out
+
+
+#: the names these constants had before the package spelt "center" in every identifier
+_OLD_NAMES = {
+    "MAX_CENTRES": "MAX_CENTERS",
+    "MAX_PRODUCT_CENTRES": "MAX_PRODUCT_CENTERS",
+    "MAX_LEAST_SQUARES_CENTRES": "MAX_LEAST_SQUARES_CENTERS",
+}
+
+
+def __getattr__(name: str):
+    """The old names of the renamed constants, with a DeprecationWarning."""
+    if name in _OLD_NAMES:
+        import warnings
+
+        warnings.warn(
+            f"{__name__}.{name} is now {_OLD_NAMES[name]}", DeprecationWarning, stacklevel=2
+        )
+        return globals()[_OLD_NAMES[name]]
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -64,10 +64,10 @@ class MRACState:
 
     ARRAY_FIELDS: ClassVar[tuple[str, ...]] = ("gains", "coefficients_t", "signals", "counters")
 
-    def validate(self, n_centres: int | None = None) -> MRACState:
+    def validate(self, n_centers: int | None = None) -> MRACState:
         """Check that the shapes agree (and N, if given); return self.
 
-        :param n_centres: expected N, or None.
+        :param n_centers: expected N, or None.
         :raises ValueError: naming the inconsistent shapes.
         """
         n = self.gains.shape[0]
@@ -79,13 +79,13 @@ class MRACState:
             or coef.shape[1] != 3
             or self.signals.shape != (n, 10)
             or self.counters.shape != (n, 2)
-            or (n_centres is not None and coef.shape[2] != n_centres)
+            or (n_centers is not None and coef.shape[2] != n_centers)
         )
         if bad:
             raise ValueError(
                 f"inconsistent MRACState: gains {self.gains.shape}, coefficients "
                 f"{self.coefficients.shape}, signals {self.signals.shape}, counters "
-                f"{self.counters.shape} (expected (n, 9, 3), (n, {n_centres or 'N'}, 3), (n, 10), "
+                f"{self.counters.shape} (expected (n, 9, 3), (n, {n_centers or 'N'}, 3), (n, 10), "
                 f"(n, 2))"
             )
         return self

@@ -79,7 +79,7 @@ class LawStep:
         n = 0 if basis is None else int(basis.n_centers)
         self.consts = consts
         self.gather = gather
-        self.n_centres = n
+        self.n_centers = n
         self.obs_shape = (n_obs,)
         self.coef_shape = (1, 3, n)
         self.has_kernel = basis is not None
@@ -140,7 +140,7 @@ class LawStep:
         :param st: state of one env.
         """
         if not self.shapes_of_one(st):
-            st.validate(self.n_centres)
+            st.validate(self.n_centers)
         z = np.empty(9)
         outside = _law.kernel_input(obs, self.gather, st.signals, self.consts, z, False)
         return self._compiled(obs, st, z, outside)
@@ -219,7 +219,7 @@ class LawStep:
         try:
             return self._buffers.pair
         except AttributeError:
-            self._buffers.pair = (np.empty(self.n_centres), np.empty(self.n_centres))
+            self._buffers.pair = (np.empty(self.n_centers), np.empty(self.n_centers))
             return self._buffers.pair
 
     def batch(self, obs: Array, st: MRACState) -> tuple[np.ndarray, MRACState]:
@@ -239,7 +239,7 @@ class LawStep:
         :param obs: (n, n_obs) validated observations.
         :param st: state of the n envs.
         """
-        st.validate(self.n_centres)
+        st.validate(self.n_centers)
         n = obs.shape[0]
         obs = np.ascontiguousarray(obs)
         z = np.empty((n, 9))
@@ -247,14 +247,14 @@ class LawStep:
         _law.kernel_inputs(obs, self.gather, st.signals, self.consts, z, outside)
         any_outside = bool(np.any(outside == _OUTSIDE_DEAD_ZONE))
         adapt_coef = self.adapt_coefficients
-        n_centres = self.n_centres
+        n_centers = self.n_centers
         if self.has_kernel and self.batch_matmul and self.kernel_vectors_and_cardinals:
             need_card = outside == _OUTSIDE_DEAD_ZONE if adapt_coef else np.zeros(n, bool)
             kvecs, cards = self.kernel_vectors_and_cardinals(z, bool(need_card.any()))
         elif self.has_kernel:
-            kvecs = np.empty((n, n_centres))
+            kvecs = np.empty((n, n_centers))
             need_card = outside == _OUTSIDE_DEAD_ZONE if adapt_coef else np.zeros(n, bool)
-            cards = np.empty((n, n_centres if need_card.any() else 0))
+            cards = np.empty((n, n_centers if need_card.any() else 0))
             for i in range(n):
                 if need_card[i]:
                     kvecs[i], cards[i] = self.kernel_vector_and_cardinal(z[i])
@@ -266,7 +266,7 @@ class LawStep:
         signals = np.empty((n, 10))
         counters = np.empty((n, 2), np.int64)
         gains = np.empty((n if any_outside and self.adapt_gains else 0, 9, 3))
-        coef = np.empty((n if any_outside and adapt_coef else 0, 3, n_centres))
+        coef = np.empty((n if any_outside and adapt_coef else 0, 3, n_centers))
         codes = np.empty(n, np.int64)
         code = _law.step_batch(
             obs,
