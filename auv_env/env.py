@@ -16,7 +16,7 @@ from auv_env.dynamics.analysis import design_model, trim
 from auv_env.dynamics.model import STATE_DIM, make_state, pack_params
 from auv_env.dynamics.params import VEHICLE_PRESETS, VehicleParams, vehicle_params
 from auv_env.fins import mix_and_clip, unmix
-from auv_env.kernel import (
+from auv_env.physics_step import (
     INFO_DIM,
     INFO_SLICES,
     announce_compile_once,
@@ -707,7 +707,7 @@ def step_info(
 ) -> dict[str, Any]:
     """The info dict of a reset or step, shared by the single and the batched env.
 
-    :param diag: the kernel's diagnostics (:data:`auv_env.kernel.INFO_SLICES`): (INFO_DIM,) for
+    :param diag: the kernel's diagnostics (:data:`auv_env.physics_step.INFO_SLICES`): (INFO_DIM,) for
         one vehicle (entries become Python scalars), (n, INFO_DIM) for a batch (arrays of n; the
         array entries are views of ``diag``, so pass a copy)
     :param meas: measurement (..., 12) of :func:`auv_env.task.observation.measure`

@@ -3,9 +3,9 @@
 ``gym.make_vec("AUVAttitude-v0", num_envs=n)`` returns :class:`AUVAttitudeVectorEnv`. It runs the
 same code as the single env: episodes are drawn by :meth:`AUVAttitudeEnv.new_episode`, schedules
 advance with :func:`auv_env.env.advance_schedule`, and every control step of all n vehicles is
-one call of the compiled :func:`auv_env.kernel.control_step_batch`. That call cuts the batch into
+one call of the compiled :func:`auv_env.physics_step.control_step_batch`. That call cuts the batch into
 blocks of 16 vehicles, integrates each block with SIMD across its vehicles and spreads the blocks
-over numba's threads; the single env's :func:`auv_env.kernel.control_step` is the same code run
+over numba's threads; the single env's :func:`auv_env.physics_step.control_step` is the same code run
 on a block of one vehicle. The only per-vehicle Python work in a step
 is for vehicles whose episode starts (reset) or whose schedule switches, and the sensor-noise
 draw when ``sensor_noise`` > 0 (each vehicle has its own generator).
@@ -32,7 +32,7 @@ from auv_env.env import (
     real_array,
 )
 from auv_env.fins import unmix
-from auv_env.kernel import (
+from auv_env.physics_step import (
     INFO_DIM,
     INFO_SLICES,
     control_step_batch,
@@ -722,10 +722,10 @@ def _threading_layer() -> str:
 
 
 def _step_kernel(*args: Any) -> None:
-    """:func:`auv_env.kernel.control_step_batch` (one launch at a time, refused in a child
+    """:func:`auv_env.physics_step.control_step_batch` (one launch at a time, refused in a child
     forked after GNU OpenMP) for batches of at least :data:`PARALLEL_MIN_ENVS` vehicles with
     several numba threads on a layer other than workqueue; otherwise
-    :func:`auv_env.kernel.control_step_batch_serial`, the same arithmetic on this thread."""
+    :func:`auv_env.physics_step.control_step_batch_serial`, the same arithmetic on this thread."""
     if (
         args[0].shape[0] < PARALLEL_MIN_ENVS
         or numba.get_num_threads() == 1

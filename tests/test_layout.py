@@ -7,6 +7,8 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = "auv_env"
 
@@ -70,3 +72,15 @@ def test_auv_env_has_no_import_cycle():
     assert "auv_env.rl" in graph and "auv_env.policy_file" in graph["auv_env.rl"]
     cycle = _cycle(graph)
     assert cycle is None, " -> ".join(cycle)
+
+
+def test_the_old_step_module_name_still_resolves_with_a_warning():
+    """``auv_env.kernel`` became ``auv_env.physics_step``; the old name forwards every name."""
+    import importlib
+
+    import auv_env.kernel as old
+    from auv_env import physics_step
+
+    importlib.reload(old)
+    with pytest.warns(DeprecationWarning, match="auv_env.kernel is now auv_env.physics_step"):
+        assert old.control_step is physics_step.control_step

@@ -38,7 +38,7 @@ f_N* in H_N. Two estimates from the M = T/5 samples (z_j, f_true_j) of the run:
   reading of the ultimate bound, which is compared with the max ||e|| over that half).
 
 Why not the interpolant Pi_N f at the centres: the env's f_true is B2^{-1} x_ddot - delta
-(``auv_env.kernel.diagnostics``); it depends on the applied fins delta (the fin effectiveness
+(``auv_env.physics_step.diagnostics``); it depends on the applied fins delta (the fin effectiveness
 falls with u^2, so df/d delta is about -3 % at the cruise speed and -13 % at 1.4 m/s) and on
 the fin actuator state, not on z alone, so f(z) is not defined off the trajectory.
 

@@ -1,5 +1,5 @@
 """Weights of the tracking reward (documented in the env docstring); the reward itself is
-computed in the compiled step, :func:`auv_env.kernel.control_step`."""
+computed in the compiled step, :func:`auv_env.physics_step.control_step`."""
 
 from __future__ import annotations
 

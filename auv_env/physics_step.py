@@ -1,0 +1,609 @@
+"""The compiled control step shared by the single env and the batched vector env.
+
+A step advances each vehicle by one control period: fin mixing and clipping, RK4 substeps
+(with the optional fin lag and fin rate limit), measurement, envelope and divergence checks,
+observation and reward. Vehicles are processed in lane blocks
+(:data:`auv_env.dynamics.model.LANES` at a time): the RK4 substeps and the right-hand side run
+vectorised across the vehicles of a block, the cheap per-vehicle rest runs one vehicle after the
+other. The single env is a block of one (:func:`control_step`); the batched env loops
+over blocks inside compiled code (:func:`control_step_batch`), so a batch pays no per-vehicle
+Python overhead and both envs run the same code and produce the same numbers, bit for bit.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from auv_env.dynamics.model import (
+    A_SLOWED,
+    I_STUCK,
+    I_STUCK_ANGLE,
+    LANES,
+    PARAM_DIM,
+    STATE_DIM,
+    new_block,
+    pack_lane,
+    pack_lane_inputs,
+    rk4_block,
+    state_derivative_block,
+    unpack_lane,
+    virtual_from_physical,
+)
+from auv_env.task.observation import OBS_DIM, measure, measure_with_rates
+
+__all__ = [
+    "INFO_DIM",
+    "INFO_SLICES",
+    "control_step",
+    "control_step_batch",
+    "control_step_one",
+    "pack_param_blocks",
+    "pack_reward",
+]
+
+# layout of the per-step diagnostics vector
+INFO_SLICES = {
+    "tracking_error": slice(0, 3),
+    "error_norm": 3,
+    "fins_rad": slice(4, 8),
+    "applied_virtual_rad": slice(8, 11),
+    "saturated": 11,
+    "depth_m": 12,
+    "speed_mps": 13,
+    "f_true": slice(14, 17),
+    "reward_tracking": 17,
+    "reward_effort": 18,
+    "reward_smoothness": 19,
+    "reward": 20,
+    "numerical_ok": 21,
+    "envelope_ok": 22,
+    "rate_limited": 23,
+}
+INFO_DIM = 24
+
+
+def pack_reward(weights) -> np.ndarray:
+    """Reward weights as the float64 vector the kernel reads."""
+    return np.array(
+        [
+            weights.roll,
+            weights.pitch,
+            weights.yaw,
+            weights.sigma_rad,
+            weights.effort,
+            weights.smoothness,
+        ]
+    )
+
+
+@njit(cache=True)
+def _wrap(angle):
+    """``angle`` wrapped to [-pi, pi), in float64 (compiled code promotes a float32 argument;
+    the explicit conversion makes plain Python, where NumPy would keep float32, agree)."""
+    angle = float(angle)
+    shifted = angle + math.pi
+    if 0.0 <= shifted < 2.0 * math.pi:  # already in range: the modulo would return it as is
+        return shifted - math.pi
+    return shifted % (2.0 * math.pi) - math.pi
+
+
+@njit(cache=True)
+def _mix_clip(action, limit, fins):
+    """Fins (top, bottom, port, starboard) of the normalised action (first clipped to [-1, 1]),
+    each clipped to +-limit."""
+    roll = min(1.0, max(-1.0, action[0])) * limit
+    elev = min(1.0, max(-1.0, action[1])) * limit
+    rud = min(1.0, max(-1.0, action[2])) * limit
+    fins[0], fins[1] = roll - rud, roll + rud
+    fins[2], fins[3] = roll + elev, roll - elev
+    for k in range(4):
+        fins[k] = min(limit, max(-limit, fins[k]))
+
+
+@njit(cache=True)
+def write_observation(meas, command, noise, prev_action, obs_low, obs_high, obs):
+    """Observation vector (float32) from the measurement, the command and the noise draw."""
+    for i in range(9):
+        obs[i] = meas[i] + noise[i]
+    obs[2] = _wrap(meas[2] + noise[2])
+    obs[9], obs[10], obs[11] = command[0], command[1], _wrap(command[2])
+    obs[12] = obs[0] - obs[9]
+    obs[13] = obs[1] - obs[10]
+    obs[14] = _wrap(obs[2] - obs[11])
+    for i in range(3):
+        obs[15 + i] = prev_action[i]
+    for i in range(OBS_DIM):
+        obs[i] = min(obs_high[i], max(obs_low[i], obs[i]))
+
+
+@njit(cache=True)
+def diagnostics(state, meas, command, applied, limit, design_b, info):
+    """Fill the tracking error, fin and f_true entries of ``info`` (see :data:`INFO_SLICES`)."""
+    e0, e1, e2 = meas[0] - command[0], meas[1] - command[1], _wrap(meas[2] - command[2])
+    info[0], info[1], info[2] = e0, e1, e2
+    info[3] = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
+    sat = 0.0
+    for k in range(4):
+        info[4 + k] = state[13 + k]
+        if abs(state[13 + k]) >= limit - 1e-12:
+            sat = 1.0
+    info[8], info[9], info[10] = applied[0], applied[1], applied[2]
+    info[11] = sat
+    info[12], info[13] = state[2], state[7]
+    # matched uncertainty of (27): x_ddot = B2 (delta + f)  =>  f = B2^-1 x_ddot - delta
+    for i in range(3):
+        info[14 + i] = meas[9 + i] / design_b[i] - applied[i]
+
+
+@njit(cache=True)
+def _measurement_ok(meas, obs_high):
+    """Rates and velocities within the observation bounds, accelerations finite."""
+    for i in range(3, 9):
+        if not (abs(meas[i]) < obs_high[i] and math.isfinite(meas[i])):
+            return False
+    for i in range(9, 12):
+        if not math.isfinite(meas[i]):
+            return False
+    return True
+
+
+@njit(cache=True)
+def _finish_vehicle(
+    state,
+    ok_num,
+    limit,
+    max_att,
+    command,
+    noise,
+    prev_action,
+    rw,
+    design_b,
+    obs_low,
+    obs_high,
+    meas,
+    obs,
+    info,
+):
+    """Envelope check, diagnostics, reward and observation of one vehicle after its step;
+    ``meas`` is the measurement of ``state``."""
+    ok_env = abs(meas[0]) <= max_att and abs(meas[1]) <= max_att
+    applied = info[8:11]  # diagnostics writes the applied virtual fins there
+    applied[0], applied[1], applied[2] = virtual_from_physical(
+        state[13], state[14], state[15], state[16]
+    )
+    diagnostics(state, meas, command, applied, limit, design_b, info)
+    # reward (auv_env.task.reward): tracking - effort - smoothness
+    s = rw[3]
+    track = (
+        rw[0] * math.exp(-abs(info[0]) / s)
+        + rw[1] * math.exp(-abs(info[1]) / s)
+        + rw[2] * math.exp(-abs(info[2]) / s)
+    )
+    effort = 0.0
+    smooth = 0.0
+    for i in range(3):
+        a = applied[i] / limit
+        effort += a * a
+        smooth += (a - prev_action[i]) * (a - prev_action[i])
+        prev_action[i] = a
+    effort *= rw[4] / 3.0
+    smooth *= rw[5] / 3.0
+    info[17], info[18], info[19] = track, effort, smooth
+    info[20] = track - effort - smooth
+    info[21] = 1.0 if ok_num else 0.0
+    info[22] = 1.0 if ok_env else 0.0
+    if ok_num:
+        write_observation(meas, command, noise, prev_action, obs_low, obs_high, obs)
+    return ok_num and ok_env
+
+
+@njit(cache=True)
+def _control_block(
+    start,
+    n,
+    states,
+    pvs,
+    betas,
+    thrusts,
+    actions,
+    limits,
+    fin_taus,
+    fin_rates,
+    dt,
+    n_sub,
+    max_att,
+    commands,
+    noises,
+    prev_actions,
+    rw,
+    design_bs,
+    obs_low,
+    obs_high,
+    meas,
+    obs,
+    info,
+    valid,
+    pblocks,
+):
+    """Vehicles ``start .. start + n - 1`` (n <= LANES) of the batch arrays as one lane block:
+    fin mixing per vehicle, the RK4 substeps and the measurement's right-hand side for the
+    whole block (:func:`auv_env.dynamics.model.rk4_block`), then checks, reward and observation
+    per vehicle. The single env is a batch of one, so both envs run this code.
+
+    ``pblocks`` (blocks, PARAM_DIM * LANES) holds every block's parameters already packed (block
+    ``start // LANES``: the rows of ``pvs`` in lane layout), or is empty: then they are packed
+    from ``pvs`` here. The stuck-fin entries are read from ``pvs`` (they may change during an
+    episode without a repack); the fin effectiveness from the packed block."""
+    sb, pb, ab, dsb, work = new_block()
+    packed = pblocks.shape[0] > 0
+    if packed:
+        pb = pblocks[start // LANES]
+    fins = np.empty(4)
+    for b in range(n):
+        i = start + b
+        _mix_clip(actions[i], limits[i], fins)
+        for k in range(4):  # a stuck fin is commanded to where it is stuck, whatever the action
+            if pvs[i, I_STUCK + k] > 0.5:
+                fins[k] = pvs[i, I_STUCK_ANGLE + k]
+        if packed:
+            pack_lane_inputs(
+                b, states[i], betas[i], thrusts[i], fins, fin_taus[i], sb, ab, fin_rates[i]
+            )
+        else:
+            pack_lane(
+                b,
+                states[i],
+                pvs[i],
+                betas[i],
+                thrusts[i],
+                fins,
+                fin_taus[i],
+                sb,
+                pb,
+                ab,
+                fin_rates[i],
+            )
+    rk4_block(sb, pb, ab, n, dt, n_sub, work)
+    # the accelerations of the new states for the measurement: the fins held in the state
+    # (with the fin lag on, only the fin rows of the derivative would differ; they are not used)
+    state_derivative_block(sb, pb, ab, dsb, n)
+    new_state = np.empty(STATE_DIM)
+    for b in range(n):
+        i = start + b
+        unpack_lane(b, sb, new_state)
+        ok_num = True
+        for k in range(STATE_DIM):
+            if not math.isfinite(new_state[k]):
+                ok_num = False
+        if ok_num:
+            ok_num = measure_with_rates(
+                new_state, dsb[10 * LANES + b], dsb[11 * LANES + b], dsb[12 * LANES + b], meas[i]
+            )
+        if ok_num:
+            ok_num = _measurement_ok(meas[i], obs_high)
+        if ok_num:
+            states[i, :] = new_state
+        else:  # states[i] keeps the start state, the last valid one
+            measure(states[i], pvs[i], betas[i], thrusts[i], meas[i])
+        valid[i] = _finish_vehicle(
+            states[i],
+            ok_num,
+            limits[i],
+            max_att,
+            commands[i],
+            noises[i],
+            prev_actions[i],
+            rw,
+            design_bs[i],
+            obs_low,
+            obs_high,
+            meas[i],
+            obs[i],
+            info[i],
+        )
+        info[i, 23] = ab[A_SLOWED * LANES + b]  # rate_limited
+
+
+@njit(cache=True)
+def control_step(
+    state,
+    pv,
+    beta,
+    thrust,
+    action,
+    limit,
+    fin_tau,
+    fin_rate,
+    dt,
+    n_sub,
+    max_att,
+    command,
+    noise,
+    prev_action,
+    rw,
+    design_b,
+    obs_low,
+    obs_high,
+    meas,
+    obs,
+    info,
+):
+    """Advance one vehicle by one control period and fill ``obs`` and ``info``.
+
+    ``fin_tau`` is the first-order fin lag, s, and ``fin_rate`` the fins' rate (slew) limit,
+    rad/s (0 for none, each; see :func:`auv_env.dynamics.model.rk4_block`).
+
+    ``prev_action`` (3,) is read for the smoothness term and then overwritten with the applied
+    normalised fins. On a numerical failure the state is restored to its value at the start of
+    the step, so that the returned observation is the last valid one; ``obs`` is then left as
+    it was. Returns True when the step was valid (finite, within bounds and envelope).
+
+    This is :func:`control_step_batch` for a batch of one (the same compiled block code).
+    """
+    return control_step_one(
+        state,
+        pv,
+        beta,
+        thrust,
+        action[0],
+        action[1],
+        action[2],
+        limit,
+        fin_tau,
+        fin_rate,
+        dt,
+        n_sub,
+        max_att,
+        command,
+        noise,
+        prev_action,
+        rw,
+        design_b,
+        obs_low,
+        obs_high,
+        meas,
+        obs,
+        info,
+    )
+
+
+@njit(cache=True)
+def control_step_one(
+    state,
+    pv,
+    beta,
+    thrust,
+    roll,
+    elevator,
+    rudder,
+    limit,
+    fin_tau,
+    fin_rate,
+    dt,
+    n_sub,
+    max_att,
+    command,
+    noise,
+    prev_action,
+    rw,
+    design_b,
+    obs_low,
+    obs_high,
+    meas,
+    obs,
+    info,
+):
+    """:func:`control_step` with the action given as three floats (roll, elevator, rudder), the
+    single env's step: the same compiled block code, without an action array to convert."""
+    action = np.empty((1, 3))
+    action[0, 0], action[0, 1], action[0, 2] = roll, elevator, rudder
+    valid = np.empty(1, dtype=np.bool_)
+    _control_block(
+        0,
+        1,
+        state[None, :],
+        pv[None, :],
+        np.full(1, beta),
+        np.full(1, thrust),
+        action,
+        np.full(1, limit),
+        np.full(1, fin_tau),
+        np.full(1, fin_rate),
+        dt,
+        n_sub,
+        max_att,
+        command[None, :],
+        noise[None, :],
+        prev_action[None, :],
+        rw,
+        design_b[None, :],
+        obs_low,
+        obs_high,
+        meas[None, :],
+        obs[None, :],
+        info[None, :],
+        valid,
+        np.empty((0, PARAM_DIM * LANES)),  # no packed parameters: packed from pv
+    )
+    return valid[0]
+
+
+@njit(cache=True, parallel=True)
+def control_step_batch(
+    states,
+    pvs,
+    betas,
+    thrusts,
+    actions,
+    limits,
+    fin_taus,
+    fin_rates,
+    dt,
+    n_sub,
+    max_att,
+    commands,
+    noises,
+    prev_actions,
+    rw,
+    design_bs,
+    obs_low,
+    obs_high,
+    meas,
+    obs,
+    info,
+    valid,
+    pblocks,
+):
+    """:func:`control_step` for every row of the batch arrays; ``valid[i]`` receives the flag.
+
+    ``pblocks``: the parameters packed per block (:func:`pack_param_blocks`), or an empty
+    (0, PARAM_DIM * LANES) array to pack them from ``pvs`` at every step.
+
+    The batch is cut into blocks of :data:`~auv_env.dynamics.model.LANES` vehicles, advanced
+    with SIMD across the vehicles of a block; blocks are spread over numba's threads
+    (``prange``). Every vehicle's arithmetic is the same whichever block, lane or thread it
+    lands in, so results do not depend on the batch size or on ``numba.set_num_threads``.
+    """
+    n_total = states.shape[0]
+    n_blocks = (n_total + LANES - 1) // LANES
+    for blk in prange(n_blocks):
+        start = blk * LANES
+        _control_block(
+            start,
+            min(LANES, n_total - start),
+            states,
+            pvs,
+            betas,
+            thrusts,
+            actions,
+            limits,
+            fin_taus,
+            fin_rates,
+            dt,
+            n_sub,
+            max_att,
+            commands,
+            noises,
+            prev_actions,
+            rw,
+            design_bs,
+            obs_low,
+            obs_high,
+            meas,
+            obs,
+            info,
+            valid,
+            pblocks,
+        )
+
+
+@njit(cache=True)
+def control_step_batch_serial(
+    states,
+    pvs,
+    betas,
+    thrusts,
+    actions,
+    limits,
+    fin_taus,
+    fin_rates,
+    dt,
+    n_sub,
+    max_att,
+    commands,
+    noises,
+    prev_actions,
+    rw,
+    design_bs,
+    obs_low,
+    obs_high,
+    meas,
+    obs,
+    info,
+    valid,
+    pblocks,
+):
+    """:func:`control_step_batch` on the calling thread alone, block after block: the same
+    arithmetic for every vehicle, without a launch of numba's thread pool (the fork-safe
+    workqueue layer costs about 0.2 ms per launch, more than a step of 256 vehicles gains)."""
+    n_total = states.shape[0]
+    for start in range(0, n_total, LANES):
+        _control_block(
+            start,
+            min(LANES, n_total - start),
+            states,
+            pvs,
+            betas,
+            thrusts,
+            actions,
+            limits,
+            fin_taus,
+            fin_rates,
+            dt,
+            n_sub,
+            max_att,
+            commands,
+            noises,
+            prev_actions,
+            rw,
+            design_bs,
+            obs_low,
+            obs_high,
+            meas,
+            obs,
+            info,
+            valid,
+            pblocks,
+        )
+
+
+@njit(cache=True)
+def pack_param_blocks(pvs, rows, pblocks):
+    """Copy the parameter vectors ``pvs[i]`` of the vehicles ``rows`` into lane ``i % LANES``
+    of block ``i // LANES`` of ``pblocks`` (blocks, PARAM_DIM * LANES), the layout of
+    :func:`auv_env.dynamics.model.pack_lane`."""
+    for i in rows:
+        block = pblocks[i // LANES]
+        lane = i % LANES
+        for k in range(PARAM_DIM):
+            block[k * LANES + lane] = pvs[i, k]
+
+
+@njit(cache=True, parallel=True)
+def probe_threading_layer(out):
+    """A trivial parallel loop: after it, ``numba.threading_layer()`` names the layer in use."""
+    for i in prange(out.shape[0]):
+        out[i] = i
+
+
+_ANNOUNCED = []
+
+
+def announce_compile_once() -> None:
+    """Say once per process, on stderr, that numba is compiling when its cache is cold (the
+    first env of a fresh install takes about 15 s before its first step)."""
+    if _ANNOUNCED:
+        return
+    _ANNOUNCED.append(True)
+    import os
+    import sys
+    from pathlib import Path
+
+    import numba
+
+    here = Path(__file__).resolve().parent
+    # numba caches next to the module, or only under NUMBA_CACHE_DIR when that is set
+    places = [Path(numba.config.CACHE_DIR)] if numba.config.CACHE_DIR else [here / "__pycache__"]
+    if any(any(p.rglob("kernel.*.nbi")) for p in places if p.is_dir()):
+        return
+    if os.environ.get("NUMBA_DISABLE_JIT") == "1":
+        return
+    print(
+        "auv_env: compiling the vehicle model with numba (first use: about 15 s; "
+        "cached afterwards)...",
+        file=sys.stderr,
+        flush=True,
+    )
