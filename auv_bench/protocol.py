@@ -44,7 +44,11 @@ __all__ = [
     "TEST_SCENARIOS",
     "REPRODUCTION_SCENARIOS",
     "TUNING_EPISODES",
+    "ADAPTIVE_TUNING_EPISODES",
+    "TUNING_SCENARIOS",
     "BenchScenario",
+    "scenario_named",
+    "tuning_episodes_for",
     "episode_seeds",
     "normalised_score",
     "require_purpose",
@@ -206,6 +210,49 @@ SUITE: Mapping[str, BenchScenario] = MappingProxyType(
     }
 )
 TEST_SCENARIOS = tuple(name for name, s in SUITE.items() if not s.reproduction)
+
+#: Scenarios of the tuning range only, never tested: the randomised distribution the adaptive
+#: RL agents train on (buoyancy within ±2 % with mid-episode changes, every hydrodynamic
+#: coefficient x U(0.7, 1.3) per episode), on which they are searched and selected. Their
+#: design env is made as that of the test suite's ``hydro-30pct``.
+TUNING_SCENARIOS: Mapping[str, BenchScenario] = MappingProxyType(
+    {
+        s.name: s
+        for s in (
+            BenchScenario(
+                "random-2pct-hydro",
+                {"scenario": "random-2pct", "hydro_perturbation": 0.3},
+                0,
+                "tuning only: the adaptive agents' training distribution, random steps with "
+                "buoyancy within ±2 % and hydrodynamic coefficients x U(0.7, 1.3)",
+            ),
+            BenchScenario(
+                "paper-like-2pct-hydro",
+                {"scenario": "paper-like-2pct", "hydro_perturbation": 0.3},
+                0,
+                "tuning only: paper-like with a ±U(1.5, 2.5) % buoyancy change and hydrodynamic "
+                "coefficients x U(0.7, 1.3)",
+            ),
+        )
+    }
+)
+
+
+def scenario_named(name: str) -> BenchScenario:
+    """The scenario ``name`` of the test suite or of the tuning-only scenarios.
+
+    :raises ValueError: neither has it
+    """
+    if name in SUITE:
+        return SUITE[name]
+    if name in TUNING_SCENARIOS:
+        return TUNING_SCENARIOS[name]
+    raise ValueError(
+        f"scenario {name!r} is not one of the suite's {list(SUITE)} or the tuning-only "
+        f"{list(TUNING_SCENARIOS)}"
+    )
+
+
 REPRODUCTION_SCENARIOS = tuple(name for name, s in SUITE.items() if s.reproduction)
 
 #: Episode length of ``--quick`` (every scenario), s: a smoke test of everything. The paper-like
@@ -249,8 +296,11 @@ class TuningEpisodes:
 
     def __post_init__(self) -> None:
         for scenario, seeds, _ in self.entries:
-            if scenario not in SUITE:
-                raise ValueError(f"tuning scenario {scenario!r} is not one of {list(SUITE)}")
+            if scenario not in SUITE and scenario not in TUNING_SCENARIOS:
+                raise ValueError(
+                    f"tuning scenario {scenario!r} is not one of {list(SUITE)} or "
+                    f"{list(TUNING_SCENARIOS)}"
+                )
             require_purpose(seeds, "tuning", f"tuning episodes of {scenario!r}")
 
     def shortened(self, duration_s: float) -> TuningEpisodes:
@@ -272,6 +322,30 @@ class TuningEpisodes:
 
 
 TUNING_EPISODES = TuningEpisodes()
+#: The tuning episodes of an agent that trains on a randomised distribution (the adaptive
+#: agents): every episode of :data:`TUNING_EPISODES`, which every controller is tuned on, and
+#: as many again from that distribution (:data:`TUNING_SCENARIOS`, seeds of their own), so that
+#: the agent is chosen on what it was trained for without leaving the common tuning set.
+ADAPTIVE_TUNING_EPISODES = TuningEpisodes(
+    (
+        *TUNING_EPISODES.entries,
+        ("paper-like-2pct-hydro", (30_200, 30_201), {}),
+        ("random-2pct-hydro", (30_300, 30_301, 30_302, 30_303, 30_304, 30_305), {}),
+    )
+)
+
+
+def tuning_episodes_for(train_env_kwargs: Mapping[str, Any] | None) -> TuningEpisodes:
+    """The tuning episodes an RL agent is searched and selected on, from its training env's
+    keyword arguments: :data:`ADAPTIVE_TUNING_EPISODES` when it trains on randomised buoyancy
+    (``random-2pct``) or hydrodynamics (``hydro_perturbation`` > 0), else
+    :data:`TUNING_EPISODES`, the episodes of every other controller."""
+    kwargs = dict(train_env_kwargs or {})
+    randomised = (
+        kwargs.get("scenario", "random") != "random"
+        or float(kwargs.get("hydro_perturbation", 0.0) or 0.0) > 0.0
+    )
+    return ADAPTIVE_TUNING_EPISODES if randomised else TUNING_EPISODES
 
 
 def reward_upper_bound_per_step(reward_weights: Mapping[str, float] | None = None) -> float:

@@ -28,6 +28,7 @@ from auv_bench.protocol import (
     BenchScenario,
     episode_seeds,
     quick_options,
+    scenario_named,
 )
 
 __all__ = ["Job", "design_env", "reference_matrices", "run_episodes", "run_job", "run_jobs"]
@@ -131,7 +132,7 @@ def run_episodes(
     from auv_env.evaluation import Trace, episode_metrics
     from auv_env.vector_env import AUVAttitudeVectorEnv
 
-    scenario = SUITE[scenario_name] if isinstance(scenario_name, str) else scenario_name
+    scenario = scenario_named(scenario_name) if isinstance(scenario_name, str) else scenario_name
     scenario_name = scenario.name
     n = len(seeds)
     if n == 0:

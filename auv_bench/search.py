@@ -137,6 +137,11 @@ SAC_SPACE: dict[str, tuple[str, tuple, str]] = {
     "log_std_init": ("uniform", (-4.0, -1.0), "initial log std of the gSDE exploration"),
     **{k: PPO_SPACE[k] for k in ("coarse_weight", "extra_effort", "rate_weight", "max_step")},
 }  # fmt: skip
+#: RecurrentPPO's keys: PPO's, and the width of its LSTM (actor and critic alike)
+RECURRENT_PPO_SPACE: dict[str, tuple[str, tuple, str]] = {
+    **PPO_SPACE,
+    "lstm_hidden_size": ("choice", ([32, 64, 128],), "hidden units of the LSTM"),
+}
 #: the searched shaping keys (TrackingRewardShaping's keyword arguments of the same names)
 SHAPING_KEYS = ("coarse_weight", "extra_effort", "rate_weight")
 
@@ -159,9 +164,16 @@ class RLTarget:
 #: (the shipped PPO is at 55 % of its final held-out return there). SAC learns later: its
 #: shipped seeds are at 14-24 % of their final return after 100k steps, 37-42 % after 150k
 #: and 98-107 % after 900k (``agents/sac/metadata.json``), so its first rung is 150k.
+#: The adaptive agents (frame-stacked PPO, RecurrentPPO) train on a randomised distribution and
+#: are searched on it too (``auv_bench.protocol.tuning_episodes_for``); their budgets follow
+#: PPO's, scaled to their 4M-step files.
 RL_TARGETS: dict[str, RLTarget] = {
     "ppo": RLTarget("ppo", "ppo.yml", PPO_SPACE, 900_000, 100_000, 50_000),
     "sac": RLTarget("sac", "sac.yml", SAC_SPACE, 900_000, 150_000, 50_000),
+    "ppo_adaptive": RLTarget("ppo", "ppo_adaptive.yml", PPO_SPACE, 1_200_000, 150_000, 50_000),
+    "recurrent_ppo": RLTarget(
+        "recurrent_ppo", "recurrent_ppo.yml", RECURRENT_PPO_SPACE, 1_200_000, 150_000, 50_000
+    ),
 }
 
 
@@ -257,6 +269,8 @@ def rl_point(target: str, base: dict) -> dict:
             point[name] = int(entry[name])
     if "tau" in space:
         point["tau"] = float(entry["tau"])
+    if "lstm_hidden_size" in space:
+        point["lstm_hidden_size"] = int(kwargs.get("lstm_hidden_size", 256))  # sb3-contrib's
     point = {name: point[name] for name in space}  # the space's order
     for name, value in point.items():
         kind, arguments, _ = space[name]
@@ -290,6 +304,8 @@ def rl_entry(target: str, base: dict, config: dict, n_envs: int, timesteps: int)
     else:
         kwargs["net_arch"] = [width] * len(arch)
     kwargs["log_std_init"] = float(config["log_std_init"])
+    if "lstm_hidden_size" in space:
+        kwargs["lstm_hidden_size"] = int(config["lstm_hidden_size"])
     entry.update(
         n_envs=int(n_envs),
         n_timesteps=int(timesteps),
@@ -394,14 +410,13 @@ def score_rl(config: dict, settings: dict, report: Callable[[dict], None]) -> di
     :return: the last report: the tuning-score metrics, ``timesteps``, ``cpu_s`` and
         ``wall_s`` of the trial so far
     """
-    import stable_baselines3
     import torch
 
     import auv_env  # noqa: F401
     from auv_bench.controllers import ControllerSpec
     from auv_bench.training import make_train_env, sb3_policy
     from auv_bench.tuning import tuning_score
-    from auv_env.rl import zoo_to_sb3
+    from auv_env.rl import algo_class, zoo_to_sb3
 
     torch.set_num_threads(1)
     cpu, wall = time.process_time(), time.perf_counter()
@@ -410,7 +425,7 @@ def score_rl(config: dict, settings: dict, report: Callable[[dict], None]) -> di
     entry = rl_entry(target, settings["base_entry"], config, n_envs, settings["timesteps"])
     zoo = zoo_to_sb3(entry)
     train_env, vec_normalize = make_train_env(zoo, n_envs, settings["seed"], settings["vec"])
-    algo = getattr(stable_baselines3, RL_TARGETS[target].algo.upper())
+    algo = algo_class(RL_TARGETS[target].algo)
     model = algo(
         zoo.policy, train_env, seed=settings["seed"], device="cpu", verbose=0, **zoo.algo_kwargs
     )
@@ -777,7 +792,7 @@ def parse_args(argv: list[str] | None = None) -> Args:
         help="shorten every tuning episode to this many seconds (a smoke test; the report "
         "records it; default: the protocol's episodes as they are)",
     )
-    ppo = p.add_argument_group("RL targets only (ppo, sac); defaults per target")
+    ppo = p.add_argument_group("RL targets only (ppo, sac, ppo_adaptive, recurrent_ppo); defaults per target")
     ppo.add_argument(
         "--timesteps",
         type=int,
@@ -877,10 +892,13 @@ def _check(p: argparse.ArgumentParser, ns: argparse.Namespace) -> None:
 def trial_settings(args: Args) -> dict:
     """The plain settings every trial of ``args.target`` receives, and the tuning episodes
     (recorded in the report; the trials read them from the protocol)."""
-    from auv_bench.protocol import FIN_RATE_LIMIT_DPS, TUNING_EPISODES
+    from auv_bench.protocol import FIN_RATE_LIMIT_DPS, TUNING_EPISODES, tuning_episodes_for
     from auv_env.rl import load_hyperparams
 
-    episodes = TUNING_EPISODES.as_dict()
+    base = None if args.target == "mrac" else load_hyperparams(args.hyperparams, ENV_ID)
+    # an agent that trains on randomised buoyancy or hydrodynamics is searched on that too
+    chosen = TUNING_EPISODES if base is None else tuning_episodes_for(base.get("env_kwargs"))
+    episodes = chosen.as_dict()
     if args.tuning_duration_s is not None:
         for entry in episodes:
             entry["options"] = {**entry["options"], "duration_s": args.tuning_duration_s}
@@ -891,7 +909,7 @@ def trial_settings(args: Args) -> dict:
         **common,
         "hyperparams": _shown(args.hyperparams),
         "target": args.target,
-        "base_entry": load_hyperparams(args.hyperparams, ENV_ID),
+        "base_entry": base,
         "timesteps": args.timesteps,
         "report_every": args.report_every,
         "n_envs": args.n_envs,

@@ -173,12 +173,17 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 
 
 def algo_of(agent: str) -> str:
-    """``ppo_adaptive`` -> ``ppo``: the algorithm is the agent name's first part."""
-    algo = agent.split("_")[0]
-    from auv_env.rl import ALGOS
+    """``ppo_adaptive`` -> ``ppo``: the algorithm is the agent name's first part
+    (``recurrent_ppo...`` -> ``recurrent_ppo``, sb3-contrib's RecurrentPPO)."""
+    from auv_env.rl import POLICY_ALGOS
 
-    if algo not in ALGOS:
-        raise ValueError(f"agent {agent!r}: its algorithm {algo!r} is not one of {list(ALGOS)}")
+    if agent == "recurrent_ppo" or agent.startswith("recurrent_ppo_"):
+        return "recurrent_ppo"
+    algo = agent.split("_")[0]
+    if algo not in POLICY_ALGOS:
+        raise ValueError(
+            f"agent {agent!r}: its algorithm {algo!r} is not one of {list(POLICY_ALGOS)}"
+        )
     return algo
 
 
@@ -216,11 +221,10 @@ def command_line(args: argparse.Namespace, agent: str, seed: int) -> str:
 
 def train_one(settings: dict[str, Any]) -> dict[str, Any]:
     """Train one (agent, seed) and return its record (also written to <run>/record.json)."""
-    import stable_baselines3
     import torch
 
     import auv_env  # noqa: F401  (registers the env)
-    from auv_env.rl import load_hyperparams, zoo_to_sb3
+    from auv_env.rl import algo_class, load_hyperparams, zoo_to_sb3
 
     torch.set_num_threads(1)
     agent, seed = settings["agent"], settings["seed"]
@@ -234,7 +238,7 @@ def train_one(settings: dict[str, Any]) -> dict[str, Any]:
         shutil.rmtree(run_dir)
     run_dir.mkdir(parents=True)
     train_env, vec_normalize = make_train_env(config, n_envs, seed, settings["vec"])
-    model = getattr(stable_baselines3, algo.upper())(
+    model = algo_class(algo)(
         config.policy,
         train_env,
         seed=seed,
@@ -371,9 +375,11 @@ class PeriodicEvaluation:
     def __init__(
         self, model, vec_normalize, config, run_dir: Path, seeds, freq: int, tuning_s=None
     ) -> None:
-        from auv_bench.protocol import TUNING_EPISODES
+        from auv_bench.protocol import tuning_episodes_for
 
-        self.episodes = TUNING_EPISODES.shortened(tuning_s) if tuning_s else TUNING_EPISODES
+        # an agent trained on randomised buoyancy or hydrodynamics is chosen on that too
+        episodes = tuning_episodes_for(getattr(config, "env_kwargs", None))
+        self.episodes = episodes.shortened(tuning_s) if tuning_s else episodes
         self.model, self.vec_normalize, self.config = model, vec_normalize, config
         self.run_dir, self.seeds, self.freq = run_dir, list(seeds), int(freq)
         self.history: list[dict[str, Any]] = []

@@ -87,7 +87,9 @@ def tuning_score(
 def choose_shipped_seed(folder: str | Path) -> dict[str, Any]:
     """Ship the training seed with the best tuning score: score every seed of an agent folder
     (``<folder>/seeds/seed<k>``) with :func:`tuning_score`, copy the best seed's policy files to
-    ``<folder>`` and record the choice and every seed's score in ``metadata.json``.
+    ``<folder>`` and record the choice and every seed's score in ``metadata.json``. The tuning
+    episodes are the agent's (:func:`auv_bench.protocol.tuning_episodes_for` of its training
+    env: an agent trained on randomised buoyancy or hydrodynamics is chosen on that too).
 
     :return: ``{"shipped_seed": k, "scores": {k: score}}``
     """
@@ -95,26 +97,30 @@ def choose_shipped_seed(folder: str | Path) -> dict[str, Any]:
     import shutil
 
     from auv_bench.controllers import _Agent
+    from auv_bench.protocol import tuning_episodes_for
 
     folder = Path(folder)
     agent = _Agent(folder.name, folder)
+    meta_path = folder / "metadata.json"
+    meta = json.loads(meta_path.read_text(encoding="utf-8"))
+    episodes = tuning_episodes_for(meta.get("hyperparameters", {}).get("env_kwargs"))
     seeds = [s for s in agent.seeds() if s is not None]
     if not seeds:
         raise ValueError(f"{folder} has no seeds/seed<k>/policy.json to choose from")
     scores = {
-        int(s): tuning_score(ControllerSpec(folder.name, agent), run=s)["score"] for s in seeds
+        int(s): tuning_score(ControllerSpec(folder.name, agent), run=s, episodes=episodes)["score"]
+        for s in seeds
     }
     best = max(scores, key=scores.get)
     for name in ("policy.json", "policy.npz"):
         shutil.copyfile(folder / "seeds" / f"seed{best}" / name, folder / name)
-    meta_path = folder / "metadata.json"
-    meta = json.loads(meta_path.read_text(encoding="utf-8"))
     meta["shipped_seed"] = best
     meta["selection"] = (
         "the training seed with the highest benchmark score on the tuning episodes "
         "(auv_bench.tuning.choose_shipped_seed)"
     )
     meta["selection_scores"] = {str(k): v for k, v in scores.items()}
+    meta["selection_episodes"] = episodes.as_dict()
     meta_path.write_text(json.dumps(meta, indent=2) + "\n", encoding="utf-8")
     return {"shipped_seed": best, "scores": scores}
 

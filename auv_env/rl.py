@@ -453,11 +453,24 @@ class Predictor(Protocol):
 
 
 def _algo_class(algo: str):
+    if algo == "recurrent_ppo":
+        from sb3_contrib import RecurrentPPO
+
+        return RecurrentPPO
     if algo not in ALGOS:
-        raise ValueError(f"algo={algo!r} is not supported; valid: {list(ALGOS)}")
+        raise ValueError(f"algo={algo!r} is not supported; valid: {list(POLICY_ALGOS)}")
     import stable_baselines3
 
     return getattr(stable_baselines3, algo.upper())
+
+
+def algo_class(algo: str):
+    """The training class of ``algo``: stable-baselines3's PPO or SAC, or sb3-contrib's
+    RecurrentPPO (``"recurrent_ppo"``, needs the ``rl`` extra's sb3-contrib).
+
+    :raises ValueError: another algorithm
+    """
+    return _algo_class(algo)
 
 
 def load_sb3_files_unsafe(
@@ -592,6 +605,9 @@ class SB3Policy:
             }
         obs_dim = int(model.observation_space.shape[-1]) // max(int(frame_stack), 1)
         self.chain = ChainTransforms(obs_dim, frame_stack=frame_stack, max_step=max_step, **stats)
+        #: sb3-contrib's RecurrentPPO: the LSTM state (h, c) is the ``state`` (as in the safe
+        #: format), and episode starts reset it
+        self.recurrent = hasattr(getattr(model, "policy", None), "lstm_actor")
 
     def predict(
         self,
@@ -600,6 +616,17 @@ class SB3Policy:
         episode_start: Any = None,
         deterministic: bool = True,
     ) -> tuple[np.ndarray, Any]:
+        if self.recurrent:
+            obs, x, _, single = self.chain.inputs(observation, None, episode_start)
+            starts = np.zeros(x.shape[0], dtype=bool) if episode_start is None else episode_start
+            starts = np.ones(x.shape[0], dtype=bool) if state is None else starts
+            action, state = self.model.predict(
+                x.astype(np.float32),
+                state=state,
+                episode_start=np.asarray(starts, dtype=bool).reshape(-1),
+                deterministic=deterministic,
+            )
+            return self.chain.actions(obs, action, single), state
         obs, x, state, single = self.chain.inputs(observation, state, episode_start)
         action, _ = self.model.predict(x.astype(np.float32), deterministic=deterministic)
         return self.chain.actions(obs, action, single), state

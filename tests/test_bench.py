@@ -45,6 +45,28 @@ def test_every_declared_episode_lies_in_its_purpose():
         assert all(protocol.purpose_of(s) == "tuning" for s in seeds)
 
 
+def test_adaptive_agents_tune_on_their_distribution_and_the_common_episodes():
+    """An RL agent trained on randomised buoyancy or hydrodynamics is searched and selected on
+    the common tuning episodes plus as many of its distribution, from seeds of their own; its
+    tuning-only scenarios are not test scenarios and its seeds overlap no other episode."""
+    adaptive = protocol.ADAPTIVE_TUNING_EPISODES
+    assert adaptive.entries[: len(TUNING_EPISODES.entries)] == TUNING_EPISODES.entries
+    own = adaptive.entries[len(TUNING_EPISODES.entries) :]
+    assert {s for s, _, _ in own} == set(protocol.TUNING_SCENARIOS)
+    assert not set(protocol.TUNING_SCENARIOS) & set(SUITE)
+    seeds = [seed for _, group, _ in adaptive.entries for seed in group]
+    assert len(seeds) == len(set(seeds)) and all(protocol.purpose_of(s) == "tuning" for s in seeds)
+    for name in protocol.TUNING_SCENARIOS:
+        kwargs = protocol.scenario_named(name).env_kwargs
+        assert kwargs["hydro_perturbation"] == 0.3 and kwargs["scenario"].endswith("2pct")
+    assert protocol.tuning_episodes_for({"scenario": "random-2pct"}) is adaptive
+    assert protocol.tuning_episodes_for({"hydro_perturbation": 0.3}) is adaptive
+    assert protocol.tuning_episodes_for({}) is TUNING_EPISODES
+    assert protocol.tuning_episodes_for(None) is TUNING_EPISODES
+    with pytest.raises(ValueError, match="scenario 'nope' is not one of the suite's"):
+        protocol.scenario_named("nope")
+
+
 def test_a_search_or_selection_refuses_test_seeds():
     test_seed = SEED_RANGES["test"][0]
     with pytest.raises(ValueError, match=rf"seed {test_seed} is not a tuning seed.*'test'"):

@@ -573,3 +573,48 @@ def test_the_agents_table_is_the_metadata_of_every_shipped_seed(tmp_path):
         assert cells[5] == f"seed {meta['shipped_seed']}"
         flat = sum(abs(s["plateau"]["relative_improvement"]) < 0.02 for s in seeds)
         assert cells[7] == f"{flat} of {len(seeds)}"
+
+
+@pytest.mark.filterwarnings("ignore:You have specified a mini-batch size")
+def test_a_recurrent_agent_trains_ships_and_acts_as_its_safe_file(tmp_path):
+    """RecurrentPPO through train_rl: a tiny run on its randomised distribution, selected on
+    the adaptive tuning episodes, shipped in the safe format; SB3Policy (the model itself, the
+    training chain's transforms, the LSTM state as ``state``) and the shipped numpy policy give
+    the same actions over an episode with a reset in the middle."""
+    pytest.importorskip("sb3_contrib")
+    from sb3_contrib import RecurrentPPO
+
+    from auv_bench.protocol import ADAPTIVE_TUNING_EPISODES
+    from auv_env.policy_file import load_policy_file
+
+    script = _script()
+    runs, folder = tmp_path / "runs", tmp_path / "agents" / "recurrent_ppo"
+    argv = ["--train", "--agent", "recurrent_ppo", "--seeds", "0", "--timesteps", "512"]
+    argv += ["--n-envs", "2", "--eval-freq", "256", "--checkpoint-freq", "512"]
+    argv += ["--eval-seeds", "20000", "--report-seeds", "10000", "--tuning-duration-s", "10"]
+    argv += ["--run-dir", str(runs), "--ship-to", str(folder)]
+    assert script.main(argv) == 0
+    meta = json.loads((folder / "metadata.json").read_text())
+    assert meta["algo"] == "recurrent_ppo" and meta["shipped_seed"] == 0
+    assert meta["selection_episodes"] == ADAPTIVE_TUNING_EPISODES.as_dict()
+    shipped = load_policy_file(folder)
+    assert shipped.algo == "recurrent_ppo" and len(shipped.lstm) == 1
+    assert RLPolicy.load("recurrent_ppo", folder) is not None
+
+    run = runs / "recurrent_ppo" / "seed0" / meta["training_seeds"][0]["selected_model"]["which"]
+    model = RecurrentPPO.load(run / "model.zip", device="cpu")
+    venv = VecNormalize.load(str(run / "vecnormalize.pkl"), make_vec_env(ENV_ID, n_envs=1))
+    config = zoo_to_sb3(load_hyperparams(ROOT / "hyperparams" / "recurrent_ppo.yml"))
+    torch_policy = script.sb3_policy(model, venv, config)
+    assert torch_policy.recurrent
+    env = gym.make(ENV_ID, scenario="random-2pct", hydro_perturbation=0.3)
+    obs, _ = env.reset(seed=5)
+    ours = theirs = None
+    for step in range(60):
+        start = np.array([step in (0, 30)])
+        if step == 30:
+            obs, _ = env.reset(seed=6)
+        a_np, ours = shipped.predict(obs[None], state=ours, episode_start=start)
+        a_sb3, theirs = torch_policy.predict(obs[None], state=theirs, episode_start=start)
+        np.testing.assert_allclose(a_np, a_sb3, atol=1e-5, rtol=0)
+        obs, *_ = env.step(a_sb3[0])

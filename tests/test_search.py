@@ -42,7 +42,7 @@ def test_trials_run_the_protocols_tuning_episodes_and_none_of_its_test_episodes(
         (["--plateau-trials", "-1"], "--plateau-trials must be >= 0 (0: no plateau rule), got -1"),
         (["--plateau-delta", "nan"], "--plateau-delta must be a finite number >= 0, got nan"),
         (["--grace-steps", "1000"],
-         "--grace-steps only apply to the RL targets ['ppo', 'sac'], got --target mrac"),
+         "--grace-steps only apply to the RL targets ['ppo', 'sac', 'ppo_adaptive', "),
         (["--target", "sac", "--grace-steps", "100000", "--timesteps", "50000"],
          "sac needs --report-every <= --grace-steps <= --timesteps"),
         (["--target", "ppo", "--reduction-factor", "1"], "--reduction-factor must be an integer >= 2, got 1"),
@@ -77,6 +77,31 @@ def test_sac_defaults_are_its_own_file_and_a_later_first_rung():
     assert asha["rungs"] == [150_000, 450_000] and asha["max_t"] == 900_000
     settings = search.trial_settings(args)
     assert settings["target"] == "sac" and settings["base_entry"] == load_hyperparams(SAC_YML)
+
+
+@pytest.mark.parametrize("target", ["ppo_adaptive", "recurrent_ppo"])
+def test_adaptive_targets_search_on_their_randomised_distribution_too(target):
+    """The adaptive agents train on randomised buoyancy and hydrodynamics: their trials score
+    on the common tuning episodes and as many of that distribution, none a test episode; their
+    first point is their own file's setting."""
+    from auv_bench.protocol import ADAPTIVE_TUNING_EPISODES, TUNING_EPISODES, purpose_of
+
+    args = search.parse_args(["--target", target])
+    assert args.hyperparams == ROOT / "hyperparams" / f"{target}.yml"
+    settings = search.trial_settings(args)
+    assert settings["episodes"] == ADAPTIVE_TUNING_EPISODES.as_dict()
+    assert settings["episodes"][: len(TUNING_EPISODES.entries)] == TUNING_EPISODES.as_dict()
+    assert all(purpose_of(s) == "tuning" for e in settings["episodes"] for s in e["seeds"])
+    base = settings["base_entry"]
+    point = search.rl_point(target, base)
+    assert list(point) == list(search.RL_TARGETS[target].space)
+    entry = search.rl_entry(
+        target, base, point, int(base["n_envs"]), int(float(base["n_timesteps"]))
+    )
+    assert zoo_to_sb3(entry) == zoo_to_sb3(base)
+    if target == "recurrent_ppo":
+        wider = search.rl_entry(target, base, {**point, "lstm_hidden_size": 128}, 32, 10_000)
+        assert zoo_to_sb3(wider).algo_kwargs["policy_kwargs"]["lstm_hidden_size"] == 128
 
 
 def test_the_first_sac_point_is_the_zoo_file_and_trains_as_the_file_does():
