@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import numbers
 from collections.abc import Mapping, Sequence
@@ -12,9 +13,10 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from auv_env.config import MAX_SPEED, MAX_SUBSTEPS, EnvConfig  # noqa: F401  (the limits: re-exported)
 from auv_env.dynamics.analysis import design_model, trim
 from auv_env.dynamics.model import STATE_DIM, make_state, pack_params
-from auv_env.dynamics.params import VEHICLE_PRESETS, VehicleParams, vehicle_params
+from auv_env.dynamics.params import VehicleParams
 from auv_env.fins import mix_and_clip, unmix
 from auv_env.physics_step import (
     INFO_DIM,
@@ -33,20 +35,34 @@ from auv_env.task.observation import (
     observation_bounds,
 )
 from auv_env.task.reward import RewardWeights
-from auv_env.task.scenarios import SCENARIOS, Scenario, make_scenario
+from auv_env.task.scenarios import Scenario, make_scenario
 from auv_env.task.schedules import PiecewiseConstant
-from auv_env.task.stressors import Stressors, current_in_body
+from auv_env.task.stressors import current_in_body
 
 __all__ = ["AUVAttitudeEnv", "check_seed", "episode_steps"]
 
 INITIAL_DEPTH_M = 100.0
 _FLOAT32 = np.dtype(np.float32)
 _FLOAT64 = np.dtype(np.float64)
-#: Largest accepted commanded speed, m/s: above it the fin forces (~ U^2) make RK4 at the
-#: default physics_dt stiff and the torpedo model (fitted at 1-2 m/s) is far outside its data.
-MAX_SPEED = 10.0
-#: Most RK4 substeps per control step (control_dt / physics_dt).
-MAX_SUBSTEPS = 10_000
+#: the config's defaults: what a keyword argument of the env is when not given
+_CONFIG_DEFAULTS = {f.name: f.default for f in dataclasses.fields(EnvConfig)}
+
+
+def _differs(value: Any, default: Any) -> bool:
+    """Whether a keyword argument was given another value than its default (an env made from a
+    config takes no other argument of the task)."""
+    if value is default:
+        return False
+    try:
+        return bool(value != default)
+    except (TypeError, ValueError):  # e.g. an array: given
+        return True
+
+
+def _bad_render_mode(render_mode: Any, modes: Sequence[str]) -> None:
+    raise ValueError(
+        f"render_mode={render_mode!r} is not supported; use one of {list(modes)} or None"
+    )
 
 
 @dataclass(frozen=True)
@@ -227,6 +243,7 @@ class AUVAttitudeEnv(gym.Env):
     | fin_effectiveness | 1.0 | factor of each fin's force and moment, in [0, 1]: one number or four |
     | stuck_fin | None | ``{"fin", "angle_deg", "at_s"}``: a fin stuck from a time on |
     | current | None | ``{"speed_mps", "direction_deg"}`` (optional ``"variation_std_mps"``, ``"time_constant_s"``): a horizontal ocean current |
+    | config | None | an ``auv_env.config.EnvConfig`` holding every argument above but ``render_mode`` (then give none of them): one validated configuration for the single and the batched env |
 
     Every numeric argument must be a real number (not a bool or a string); an invalid argument
     raises ``ValueError`` naming it, its value and what is allowed. Seeds are ``None`` or an
@@ -271,59 +288,53 @@ class AUVAttitudeEnv(gym.Env):
         fin_effectiveness: float | Sequence[float] = 1.0,
         stuck_fin: Mapping[str, Any] | None = None,
         current: Mapping[str, Any] | None = None,
+        config: EnvConfig | None = None,
     ) -> None:
         announce_compile_once()
         super().__init__()
-        if not isinstance(vehicle, (str, VehicleParams)):
-            raise ValueError(
-                f"vehicle must be a preset name {list(VEHICLE_PRESETS)} or a VehicleParams "
-                f"(VehicleParams.from_dict builds one from a dict), got {vehicle!r}"
-            )
-        self.nominal_params = vehicle_params(vehicle)
-        if not isinstance(scenario, str) or scenario not in SCENARIOS:
-            raise ValueError(
-                f"scenario={scenario!r} is not known; valid scenarios: {list(SCENARIOS)}"
-            )
+        given = {
+            "vehicle": vehicle,
+            "scenario": scenario,
+            "speed": speed,
+            "control_dt": control_dt,
+            "physics_dt": physics_dt,
+            "fin_time_constant": fin_time_constant,
+            "fin_rate_limit_dps": fin_rate_limit_dps,
+            "sensor_noise": sensor_noise,
+            "hydro_perturbation": hydro_perturbation,
+            "max_attitude_deg": max_attitude_deg,
+            "reward_weights": reward_weights,
+            "action_delay_steps": action_delay_steps,
+            "fin_effectiveness": fin_effectiveness,
+            "stuck_fin": stuck_fin,
+            "current": current,
+        }
+        if config is None:
+            config = EnvConfig(**given)
+        else:
+            if not isinstance(config, EnvConfig):
+                raise ValueError(
+                    f"config must be an auv_env.config.EnvConfig, got {type(config).__name__}"
+                )
+            also = [k for k, v in given.items() if _differs(v, _CONFIG_DEFAULTS[k])]
+            if also:
+                raise ValueError(
+                    f"give config or the env's keyword arguments, not both: got config and {also}"
+                )
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(
-                f"render_mode={render_mode!r} is not supported; use one of {self.metadata['render_modes']} or None"
-            )
-        speed = _check_positive("speed", speed)
-        if speed > MAX_SPEED:
-            raise ValueError(f"speed must be in (0, {MAX_SPEED}] m/s, got {speed!r}")
-        control_dt = _check_positive("control_dt", control_dt)
-        physics_dt = _check_positive("physics_dt", physics_dt)
-        n_sub = control_dt / physics_dt
-        if abs(n_sub - round(n_sub)) > 1e-9 or not 1 <= round(n_sub) <= MAX_SUBSTEPS:
-            raise ValueError(
-                f"physics_dt={physics_dt!r} must divide control_dt={control_dt!r} into a whole "
-                f"number of steps between 1 and {MAX_SUBSTEPS}"
-            )
-        for name, value in (
-            ("fin_time_constant", fin_time_constant),
-            ("sensor_noise", sensor_noise),
-        ):
-            if not _real(name, value) >= 0:
-                raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
-        fin_rate_limit_dps = _check_rate_limit(fin_rate_limit_dps)
-        if not (0.0 <= _real("hydro_perturbation", hydro_perturbation) < 1.0):
-            raise ValueError(f"hydro_perturbation must be in [0, 1), got {hydro_perturbation!r}")
-        if not (0.0 < _real("max_attitude_deg", max_attitude_deg) < 89.0):
-            raise ValueError(f"max_attitude_deg must be in (0, 89) deg, got {max_attitude_deg!r}")
-        if reward_weights is not None and not isinstance(reward_weights, Mapping):
-            raise ValueError(
-                f"reward_weights must be None or a dict of RewardWeights fields, got "
-                f"{reward_weights!r}"
-            )
-        _check_trim_speed(self.nominal_params, float(speed))
+            _bad_render_mode(render_mode, self.metadata["render_modes"])
+        #: the validated configuration (:class:`auv_env.config.EnvConfig`), shared with the
+        #: batched env
+        self.config = config
+        self.nominal_params = config.params
+        scenario, speed = config.scenario, config.speed
+        control_dt, physics_dt = config.control_dt, config.physics_dt
+        fin_time_constant, sensor_noise = config.fin_time_constant, config.sensor_noise
+        fin_rate_limit_dps = config.fin_rate_limit_dps
+        hydro_perturbation, max_attitude_deg = config.hydro_perturbation, config.max_attitude_deg
+        reward_weights, stuck_fin, current = config.reward_weights, config.stuck_fin, config.current
         #: the validated stressors (``auv_env.task.stressors``)
-        self.stressors = Stressors.from_args(
-            action_delay_steps,
-            fin_effectiveness,
-            stuck_fin,
-            current,
-            self.nominal_params.fin_limit_rad,
-        )
+        self.stressors = config.stressors
         self.action_delay_steps = self.stressors.action_delay_steps
         self.fin_effectiveness = self.stressors.fin_effectiveness
         self.stuck_fin = None if stuck_fin is None else dict(stuck_fin)
@@ -339,7 +350,7 @@ class AUVAttitudeEnv(gym.Env):
         self.speed = float(speed)
         self.control_dt = float(control_dt)
         self.physics_dt = float(physics_dt)
-        self.n_substeps = int(round(n_sub))
+        self.n_substeps = config.n_substeps
         self.fin_time_constant = float(fin_time_constant)
         #: the fins' rate (slew) limit, deg/s, or None: no limit
         self.fin_rate_limit_dps = fin_rate_limit_dps
@@ -849,38 +860,6 @@ def advance_schedule(schedule: PiecewiseConstant, index: int, t_next: float) -> 
     return new_index, bool(np.any(schedule.values[new_index] != schedule.values[index]))
 
 
-def _real(name: str, value: Any) -> float:
-    """``value`` as a finite float; anything else (bool, str, NaN, inf) is a ValueError."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ValueError(f"{name} must be a real number, got {value!r} ({type(value).__name__})")
-    out = float(value)
-    if not math.isfinite(out):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    return out
-
-
-def _check_rate_limit(value: Any) -> float | None:
-    """``fin_rate_limit_dps`` as a float (or None: no limit)."""
-    if value is None:
-        return None
-    allowed = "None (no rate limit) or a finite number > 0 (deg/s)"
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ValueError(
-            f"fin_rate_limit_dps must be {allowed}, got {value!r} ({type(value).__name__})"
-        )
-    out = float(value)
-    if not (math.isfinite(out) and out > 0):
-        raise ValueError(f"fin_rate_limit_dps must be {allowed}, got {value!r}")
-    return out
-
-
-def _check_positive(name: str, value: Any) -> float:
-    out = _real(name, value)
-    if not out > 0:
-        raise ValueError(f"{name} must be a positive finite number, got {value!r}")
-    return out
-
-
 def check_seed(seed: Any) -> int | None:
     """``seed`` as a Python int (or None); the one seed check of the single and the batched env.
 
@@ -905,16 +884,6 @@ def episode_steps(duration_s: float, control_dt: float) -> int:
     if abs(ratio - nearest) <= 1e-9 * max(1.0, ratio):
         return max(1, int(nearest))
     return max(1, math.ceil(ratio))
-
-
-def _check_trim_speed(params: VehicleParams, speed: float) -> None:
-    try:
-        trim(params, speed, 0.0)
-    except RuntimeError:
-        raise ValueError(
-            f"speed={speed!r} m/s: vehicle {params.name!r} has no level trim at this speed "
-            f"(neutral buoyancy); use a speed in (0, {MAX_SPEED}] m/s at which it trims"
-        ) from None
 
 
 def trimmable_buoyancy(params: VehicleParams, speed: float, beta: float) -> float:

@@ -23,6 +23,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from auv_env.config import EnvConfig
 from auv_env.dynamics.model import LANES, PARAM_DIM, STATE_DIM
 from auv_env.env import (
     AUVAttitudeEnv,
@@ -100,10 +101,13 @@ class AUVAttitudeVectorEnv(VectorEnv):
     each with a boolean ``"_key"`` mask (Gymnasium's vector convention).
 
     :param num_envs: number of vehicles n (>= 1)
-    :param vehicle, scenario, speed, control_dt, physics_dt, fin_time_constant,
-        fin_rate_limit_dps, sensor_noise, hydro_perturbation, max_attitude_deg, reward_weights,
-        action_delay_steps, fin_effectiveness, stuck_fin, current: as :class:`AUVAttitudeEnv`
-        (every sub-env alike)
+    :param vehicle: as :class:`AUVAttitudeEnv` (every sub-env alike)
+    :param scenario: as :class:`AUVAttitudeEnv`
+    :param config: an :class:`auv_env.config.EnvConfig` (then give no other argument of the
+        task)
+    :param env_kwargs: every other keyword argument of :class:`AUVAttitudeEnv` (``speed``,
+        ``control_dt``, ..., ``current``: the fields of :class:`auv_env.config.EnvConfig`),
+        checked by the same config as the single env's; an unknown one is an error
     :param render_mode: ``None`` or ``"rgb_array"`` (``render()`` returns one frame per sub-env)
     :param autoreset_mode: an :class:`~gymnasium.vector.AutoresetMode` or its value string
     :param max_episode_steps: truncate each episode after this many steps (what ``TimeLimit``
@@ -123,21 +127,10 @@ class AUVAttitudeVectorEnv(VectorEnv):
         scenario: str = "random",
         render_mode: str | None = None,
         *,
-        speed: float = 1.5,
-        control_dt: float = 0.1,
-        physics_dt: float = 0.01,
-        fin_time_constant: float = 0.0,
-        fin_rate_limit_dps: float | None = None,
-        sensor_noise: float = 0.0,
-        hydro_perturbation: float = 0.0,
-        max_attitude_deg: float = 60.0,
-        reward_weights: dict[str, float] | None = None,
-        action_delay_steps: int = 0,
-        fin_effectiveness: Any = 1.0,
-        stuck_fin: Any = None,
-        current: Any = None,
+        config: EnvConfig | None = None,
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         max_episode_steps: int | None = None,
+        **env_kwargs: Any,
     ) -> None:
         super().__init__()
         # first, so that close() (called by Gymnasium's __del__) works if a check below raises
@@ -155,25 +148,21 @@ class AUVAttitudeVectorEnv(VectorEnv):
             raise ValueError(
                 f"max_episode_steps must be None or an int >= 1, got {max_episode_steps!r}"
             )
-        # the template validates every other argument and draws the episodes
-        self._template = AUVAttitudeEnv(
-            vehicle,
-            scenario,
-            None,
-            speed=speed,
-            control_dt=control_dt,
-            physics_dt=physics_dt,
-            fin_time_constant=fin_time_constant,
-            fin_rate_limit_dps=fin_rate_limit_dps,
-            sensor_noise=sensor_noise,
-            hydro_perturbation=hydro_perturbation,
-            max_attitude_deg=max_attitude_deg,
-            reward_weights=reward_weights,
-            action_delay_steps=action_delay_steps,
-            fin_effectiveness=fin_effectiveness,
-            stuck_fin=stuck_fin,
-            current=current,
-        )
+        # one validated configuration, shared with the template that draws the episodes
+        if config is None:
+            config = EnvConfig.from_kwargs(vehicle=vehicle, scenario=scenario, **env_kwargs)
+        elif env_kwargs or vehicle != "vt690_rev12" or scenario != "random":
+            given = [
+                *(["vehicle"] if vehicle != "vt690_rev12" else []),
+                *(["scenario"] if scenario != "random" else []),
+                *sorted(env_kwargs),
+            ]
+            raise ValueError(
+                f"give config or the env's keyword arguments, not both: got config and {given}"
+            )
+        self._template = AUVAttitudeEnv(config=config)
+        #: the validated configuration (:class:`auv_env.config.EnvConfig`)
+        self.config = config
         self.autoreset_mode = _autoreset_mode(autoreset_mode)
         self.metadata = {**type(self).metadata, "autoreset_mode": self.autoreset_mode}
         self.num_envs = int(num_envs)

@@ -501,3 +501,50 @@ def test_rate_limit_accepts_real_numbers():
     for value in (40, 40.0, np.float32(40.0), np.int64(40), 1e-3, 1e6):
         env = auv_env.AUVAttitudeEnv(fin_rate_limit_dps=value)
         assert type(env.fin_rate_limit_dps) is float and env.fin_rate_limit_dps == float(value)
+
+
+def test_one_config_for_the_single_and_the_batched_env():
+    """``EnvConfig`` is the one validated configuration: an env made from it equals the env
+    made from the same keyword arguments bit for bit, in gym.make and gym.make_vec; the batched
+    env checks its arguments with the same messages; a config and other task arguments at once
+    are refused."""
+    from auv_env.config import EnvConfig
+    from auv_env.env import AUVAttitudeEnv
+    from auv_env.vector_env import AUVAttitudeVectorEnv
+
+    ENV_ID = "AUVAttitude-v0"
+    kwargs = {"scenario": "paper-like", "fin_rate_limit_dps": 40.0, "sensor_noise": 1.0,
+              "hydro_perturbation": 0.2, "action_delay_steps": 1}  # fmt: skip
+    config = EnvConfig(**kwargs)
+    assert config.as_kwargs()["fin_rate_limit_dps"] == 40.0 and config.n_substeps == 10
+    a, b = gym.make(ENV_ID, config=config), gym.make(ENV_ID, **kwargs)
+    assert a.unwrapped.config == b.unwrapped.config == config
+    vec = gym.make_vec(ENV_ID, 2, vectorization_mode="vector_entry_point", config=config)
+    assert vec.unwrapped.config == config
+    oa, _ = a.reset(seed=4)
+    ob, _ = b.reset(seed=4)
+    ov, _ = vec.reset(seed=4)
+    np.testing.assert_array_equal(oa, ob)
+    np.testing.assert_array_equal(ov[0], oa)
+    rng = np.random.default_rng(0)
+    for _ in range(30):
+        action = rng.uniform(-1, 1, 3).astype(np.float32)
+        ra, rb = a.step(action), b.step(action)
+        rv = vec.step(np.stack([action, action]))
+        np.testing.assert_array_equal(ra[0], rb[0])
+        np.testing.assert_array_equal(rv[0][0], ra[0])
+        assert ra[1] == rb[1] == rv[1][0]
+    with pytest.raises(ValueError, match=r"not both: got config and \['speed'\]"):
+        AUVAttitudeEnv(config=config, speed=1.0)
+    with pytest.raises(ValueError, match=r"not both: got config and \['scenario', 'speed'\]"):
+        AUVAttitudeVectorEnv(2, scenario="random-2pct", config=config, speed=1.0)
+    with pytest.raises(ValueError, match="config must be an auv_env.config.EnvConfig"):
+        AUVAttitudeEnv(config=kwargs)
+    for bad, match in [({"speed": -1.0}, "speed must be a positive"),
+                       ({"physics_dt": 0.03}, "must divide control_dt"),
+                       ({"scenario": "nope"}, "scenario='nope' is not known")]:  # fmt: skip
+        for make in (EnvConfig, AUVAttitudeEnv, lambda **k: AUVAttitudeVectorEnv(2, **k)):
+            with pytest.raises(ValueError, match=match):
+                make(**bad)
+    with pytest.raises(TypeError, match=r"unknown env argument\(s\) \['sped'\]"):
+        AUVAttitudeVectorEnv(2, sped=1.0)
