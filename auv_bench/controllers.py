@@ -24,8 +24,8 @@ from __future__ import annotations
 import importlib
 import inspect
 import json
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -61,12 +61,16 @@ class ControllerSpec:
     :param runs: the independent runs (training seeds); ``(None,)`` when not trained
     :param family: "reference" rows are read from the committed results when a user's rows are
         added; "user" rows are run
+    :param env_kwargs: what this controller's episodes add to the scenario's env: only the
+        observation may change (``privileged_obs``: an oracle's true parameters), never the
+        physics, so every controller still runs the same episodes
     """
 
     name: str
     build: Callable[[Any, Any], Any]
     runs: tuple[Any, ...] = (None,)
     family: str = "user"
+    env_kwargs: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name.strip():
@@ -77,6 +81,23 @@ class ControllerSpec:
             )
         if len(self.runs) == 0:
             raise ValueError(f"controller {self.name!r}: runs must name at least one run")
+        other = sorted(set(self.env_kwargs) - OBSERVATION_KWARGS)
+        if other:
+            raise ValueError(
+                f"controller {self.name!r}: env_kwargs may only change the observation "
+                f"({sorted(OBSERVATION_KWARGS)}), got {other}"
+            )
+
+
+#: the env keyword arguments a controller may add to its episodes: observation only
+OBSERVATION_KWARGS = frozenset({"privileged_obs"})
+
+
+def observation_kwargs(train_env_kwargs: Mapping[str, Any] | None) -> dict[str, Any]:
+    """The observation arguments of an RL agent's training env (``privileged_obs`` of an
+    oracle) that its evaluation episodes need too."""
+    kwargs = dict(train_env_kwargs or {})
+    return {k: kwargs[k] for k in sorted(OBSERVATION_KWARGS) if kwargs.get(k)}
 
 
 # ------------------------------------------------------------------ the reference controllers
@@ -137,6 +158,13 @@ class _Agent:
         directory = root if run is None else root / "seeds" / f"seed{run}"
         return RLPolicy.load(load_metadata(root)["algo"], directory)
 
+    def env_kwargs(self) -> dict[str, Any]:
+        """The observation arguments the agent trained with (an oracle's ``privileged_obs``)."""
+        from auv_env.rl import load_metadata
+
+        meta = load_metadata(self.root())
+        return observation_kwargs(meta.get("hyperparameters", {}).get("env_kwargs"))
+
     def seeds(self) -> tuple[Any, ...]:
         found = sorted(
             int(p.parent.name[len("seed") :]) for p in self.root().glob("seeds/seed*/policy.json")
@@ -188,7 +216,9 @@ def reference_specs(
             if not (agent.root() / "policy.json").is_file():
                 print(f"skip {name}: no shipped agent in {agent.root()}", file=sys.stderr)
                 continue
-            specs.append(ControllerSpec(name, agent, agent.seeds(), "reference"))
+            specs.append(
+                ControllerSpec(name, agent, agent.seeds(), "reference", agent.env_kwargs())
+            )
         elif name == "rkhs-mrac (tuned)":
             searched = _Searched(search_result or SEARCH_RESULT)
             if searched.kwargs is None:

@@ -275,7 +275,9 @@ def _run_cell(spec: ControllerSpec, run: Any, cell: Cell, seeds: list[int]) -> l
     from auv_bench.runner import run_episodes
 
     design = repr(sorted(cell.scenario.design_env_kwargs.items()))
-    cached = ControllerSpec(spec.name, _Built(spec, design), spec.runs, spec.family)
+    cached = ControllerSpec(
+        spec.name, _Built(spec, design), spec.runs, spec.family, spec.env_kwargs
+    )
     rows, _ = run_episodes(cached, run, cell.scenario, seeds, cell.options)
     keep = ("episode_return", "full_steps", "steps", "terminated", "mean_error_norm_ref")
     keep += ("rms_pitch_deg", "rms_yaw_deg", "mean_fin_rate_dps", "saturated_fraction")

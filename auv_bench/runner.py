@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -81,9 +81,10 @@ def reference_matrices() -> tuple[np.ndarray, np.ndarray]:
     return _REFERENCE["a_d"], _REFERENCE["b_d"]
 
 
-def design_env(scenario: BenchScenario) -> Any:
+def design_env(scenario: BenchScenario, extra: Mapping[str, Any] | None = None) -> Any:
     """The env a factory gets (:mod:`auv_bench.controllers`): the scenario's, with the
-    benchmark's fin servo, on the nominal vehicle when the scenario's vehicle is another."""
+    benchmark's fin servo, on the nominal vehicle when the scenario's vehicle is another, and
+    the controller's own observation arguments ``extra`` (``ControllerSpec.env_kwargs``)."""
     import gymnasium as gym
 
     import auv_env  # noqa: F401
@@ -93,7 +94,7 @@ def design_env(scenario: BenchScenario) -> Any:
         kwargs = {**scenario.design_env_kwargs, "fin_rate_limit_dps": FIN_RATE_LIMIT_DPS}
     if scenario.design_vehicle:
         kwargs["vehicle"] = scenario.design_vehicle
-    return gym.make("AUVAttitude-v0", **kwargs)
+    return gym.make("AUVAttitude-v0", **kwargs, **dict(extra or {}))
 
 
 def _f_hat_batch(policy: Any, state: Any, obs: np.ndarray) -> np.ndarray:
@@ -137,7 +138,7 @@ def run_episodes(
     n = len(seeds)
     if n == 0:
         raise ValueError("seeds must name at least one episode")
-    design = design_env(scenario)
+    design = design_env(scenario, controller.env_kwargs)
     try:
         policy = controller.build(design, run)
     finally:
@@ -145,7 +146,7 @@ def run_episodes(
     if hasattr(policy, "batch_matmul"):  # an MRAC: the whole batch's u(z) in one matrix product
         policy.batch_matmul = True
     estimates_f = getattr(policy, "basis", None) is not None and hasattr(policy, "kernel_input")
-    env = AUVAttitudeVectorEnv(n, **scenario.env_kwargs_with_servo())
+    env = AUVAttitudeVectorEnv(n, **scenario.env_kwargs_with_servo(), **controller.env_kwargs)
     try:
         obs, info = env.reset(seed=list(seeds), options=options)
         full_steps = np.array(env._episode_steps, dtype=int)  # the scenario's whole length

@@ -171,6 +171,7 @@ RL_TARGETS: dict[str, RLTarget] = {
     "ppo": RLTarget("ppo", "ppo.yml", PPO_SPACE, 900_000, 100_000, 50_000),
     "sac": RLTarget("sac", "sac.yml", SAC_SPACE, 900_000, 150_000, 50_000),
     "ppo_adaptive": RLTarget("ppo", "ppo_adaptive.yml", PPO_SPACE, 1_200_000, 150_000, 50_000),
+    "ppo_oracle": RLTarget("ppo", "ppo_oracle.yml", PPO_SPACE, 1_200_000, 150_000, 50_000),
     "recurrent_ppo": RLTarget(
         "recurrent_ppo", "recurrent_ppo.yml", RECURRENT_PPO_SPACE, 1_200_000, 150_000, 50_000
     ),
@@ -413,7 +414,7 @@ def score_rl(config: dict, settings: dict, report: Callable[[dict], None]) -> di
     import torch
 
     import auv_env  # noqa: F401
-    from auv_bench.controllers import ControllerSpec
+    from auv_bench.controllers import ControllerSpec, observation_kwargs
     from auv_bench.training import make_train_env, sb3_policy
     from auv_bench.tuning import tuning_score
     from auv_env.rl import algo_class, zoo_to_sb3
@@ -430,10 +431,12 @@ def score_rl(config: dict, settings: dict, report: Callable[[dict], None]) -> di
         zoo.policy, train_env, seed=settings["seed"], device="cpu", verbose=0, **zoo.algo_kwargs
     )
     episodes = _episodes(settings)
+    seen = observation_kwargs(zoo.env_kwargs)  # an oracle's privileged observation
 
     def evaluate() -> dict:
         policy = sb3_policy(model, vec_normalize, zoo)
-        out = tuning_score(ControllerSpec("trial", lambda env, run: policy), episodes=episodes)
+        spec = ControllerSpec("trial", lambda env, run: policy, env_kwargs=seen)
+        out = tuning_score(spec, episodes=episodes)
         out.pop("episodes")
         out["timesteps"] = int(model.num_timesteps)
         out["cpu_s"] = time.process_time() - cpu
@@ -792,7 +795,9 @@ def parse_args(argv: list[str] | None = None) -> Args:
         help="shorten every tuning episode to this many seconds (a smoke test; the report "
         "records it; default: the protocol's episodes as they are)",
     )
-    ppo = p.add_argument_group("RL targets only (ppo, sac, ppo_adaptive, recurrent_ppo); defaults per target")
+    ppo = p.add_argument_group(
+        "RL targets only (ppo, sac, ppo_adaptive, ppo_oracle, recurrent_ppo); defaults per target"
+    )
     ppo.add_argument(
         "--timesteps",
         type=int,

@@ -275,7 +275,10 @@ def train_one(settings: dict[str, Any]) -> dict[str, Any]:
             f"[{agent} seed {seed}] no periodic evaluation ran: using the final model", flush=True
         )
         best_dir, which = run_dir / "final", "final"
-    final_eval = evaluate_policy_dir(best_dir, settings["report_seeds"])
+    from auv_bench.controllers import observation_kwargs
+
+    seen = observation_kwargs(config.env_kwargs)
+    final_eval = evaluate_policy_dir(best_dir, settings["report_seeds"], seen)
     record = {
         "agent": agent,
         "algo": algo,
@@ -398,11 +401,13 @@ class PeriodicEvaluation:
             return
         self._last = steps
         policy = sb3_policy(self.model, self.vec_normalize, self.config)
-        returns = evaluate_returns_batched(policy, self.seeds)
-        from auv_bench.controllers import ControllerSpec
+        from auv_bench.controllers import ControllerSpec, observation_kwargs
         from auv_bench.tuning import tuning_score
 
-        spec = ControllerSpec("checkpoint", lambda env, run: policy)
+        # an oracle observes its privileged entries in every evaluation too
+        seen = observation_kwargs(getattr(self.config, "env_kwargs", None))
+        returns = evaluate_returns_batched(policy, self.seeds, env_kwargs=seen or None)
+        spec = ControllerSpec("checkpoint", lambda env, run: policy, env_kwargs=seen)
         score = tuning_score(spec, episodes=self.episodes)["score"]
         row = {
             "timesteps": steps,
@@ -486,12 +491,16 @@ def plateau(history: list[dict[str, Any]], total: int) -> dict[str, Any]:
     }
 
 
-def evaluate_policy_dir(directory: Path, seeds: list[int]) -> dict[str, float]:
-    """The safe policy in ``directory`` on held-out ``random`` episodes (one per seed)."""
+def evaluate_policy_dir(
+    directory: Path, seeds: list[int], env_kwargs: dict[str, Any] | None = None
+) -> dict[str, float]:
+    """The safe policy in ``directory`` on held-out ``random`` episodes (one per seed), with
+    the observation arguments ``env_kwargs`` it trained with (an oracle's)."""
     from auv_env.policy_file import load_policy_file
     from auv_env.rl import evaluate_tracking
 
-    return evaluate_tracking(load_policy_file(directory), seeds).summary()
+    policy = load_policy_file(directory)
+    return evaluate_tracking(policy, seeds, env_kwargs=env_kwargs or None).summary()
 
 
 # ---------------------------------------------------------------------- several seeds
@@ -676,6 +685,7 @@ def agents_table(folder: Path, names: list[str] | None = None) -> str:
 
 def check(args: argparse.Namespace) -> int:
     """Evaluate every shipped agent (or --agent) on the report seeds, next to zero action."""
+    from auv_bench.controllers import observation_kwargs
     from auv_env.rl import RLPolicy, ZeroPolicy, evaluate_tracking, load_metadata
 
     names = args.agent or sorted(p.parent.name for p in args.agents.glob("*/policy.json"))
@@ -691,7 +701,8 @@ def check(args: argparse.Namespace) -> int:
         directory = args.agents / name
         meta = load_metadata(directory)
         policy = RLPolicy.load(meta["algo"], directory)
-        rows[name] = evaluate_tracking(policy, args.report_seeds).summary()
+        seen = observation_kwargs(meta.get("hyperparameters", {}).get("env_kwargs"))
+        rows[name] = evaluate_tracking(policy, args.report_seeds, env_kwargs=seen or None).summary()
         recorded = next(s for s in meta["training_seeds"] if s["seed"] == meta["shipped_seed"])
         same = recorded["final_eval"]["seeds"] == list(args.report_seeds)
         note = f"recorded {recorded['final_eval']['mean_reward']:.1f}" if same else ""

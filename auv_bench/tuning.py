@@ -108,7 +108,11 @@ def choose_shipped_seed(folder: str | Path) -> dict[str, Any]:
     if not seeds:
         raise ValueError(f"{folder} has no seeds/seed<k>/policy.json to choose from")
     scores = {
-        int(s): tuning_score(ControllerSpec(folder.name, agent), run=s, episodes=episodes)["score"]
+        int(s): tuning_score(
+            ControllerSpec(folder.name, agent, env_kwargs=agent.env_kwargs()),
+            run=s,
+            episodes=episodes,
+        )["score"]
         for s in seeds
     }
     best = max(scores, key=scores.get)

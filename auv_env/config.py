@@ -63,6 +63,7 @@ class EnvConfig:
     fin_effectiveness: float | Sequence[float] = 1.0
     stuck_fin: Mapping[str, Any] | None = None
     current: Mapping[str, Any] | None = None
+    privileged_obs: bool = False
 
     def __post_init__(self) -> None:
         if not isinstance(self.vehicle, (str, VehicleParams)):
@@ -103,6 +104,11 @@ class EnvConfig:
             raise ValueError(
                 f"reward_weights must be None or a dict of RewardWeights fields, got "
                 f"{self.reward_weights!r}"
+            )
+        if not isinstance(self.privileged_obs, bool):
+            raise ValueError(
+                f"privileged_obs must be True or False, got {self.privileged_obs!r} "
+                f"({type(self.privileged_obs).__name__})"
             )
         _check_trim_speed(params, speed)
         stressors = Stressors.from_args(

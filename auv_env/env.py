@@ -31,8 +31,11 @@ from auv_env.task.observation import (
     NOISE_STD,
     OBS_DIM,
     OBS_NAMES,
+    PRIVILEGED_NAMES,
     measure,
     observation_bounds,
+    privileged_block,
+    privileged_bounds,
 )
 from auv_env.task.reward import RewardWeights
 from auv_env.task.scenarios import Scenario, make_scenario
@@ -243,6 +246,7 @@ class AUVAttitudeEnv(gym.Env):
     | fin_effectiveness | 1.0 | factor of each fin's force and moment, in [0, 1]: one number or four |
     | stuck_fin | None | ``{"fin", "angle_deg", "at_s"}``: a fin stuck from a time on |
     | current | None | ``{"speed_mps", "direction_deg"}`` (optional ``"variation_std_mps"``, ``"time_constant_s"``): a horizontal ocean current |
+    | privileged_obs | False | append the true buoyancy fraction and each hydrodynamic coefficient's relative change (``auv_env.task.observation.PRIVILEGED_NAMES``, 61 entries) to the observation: the input of an oracle, the upper reference of what adaptation can buy |
     | config | None | an ``auv_env.config.EnvConfig`` holding every argument above but ``render_mode`` (then give none of them): one validated configuration for the single and the batched env |
 
     Every numeric argument must be a real number (not a bool or a string); an invalid argument
@@ -288,6 +292,7 @@ class AUVAttitudeEnv(gym.Env):
         fin_effectiveness: float | Sequence[float] = 1.0,
         stuck_fin: Mapping[str, Any] | None = None,
         current: Mapping[str, Any] | None = None,
+        privileged_obs: bool = False,
         config: EnvConfig | None = None,
     ) -> None:
         announce_compile_once()
@@ -308,6 +313,7 @@ class AUVAttitudeEnv(gym.Env):
             "fin_effectiveness": fin_effectiveness,
             "stuck_fin": stuck_fin,
             "current": current,
+            "privileged_obs": privileged_obs,
         }
         if config is None:
             config = EnvConfig(**given)
@@ -367,6 +373,14 @@ class AUVAttitudeEnv(gym.Env):
 
         low, high = observation_bounds(self.speed)
         self._obs_low, self._obs_high = low, high
+        #: the oracle's input: the true buoyancy fraction and hydrodynamic factors appended
+        #: (``PRIVILEGED_NAMES``); off, the observation is the 18 sensor entries alone
+        self.privileged_obs = config.privileged_obs
+        self._privileged = np.zeros(len(PRIVILEGED_NAMES) - 1)
+        if self.privileged_obs:
+            plow, phigh = privileged_bounds()
+            low, high = np.concatenate([low, plow]), np.concatenate([high, phigh])
+            self.obs_names = (*self.obs_names, *PRIVILEGED_NAMES)
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32)
 
@@ -419,6 +433,8 @@ class AUVAttitudeEnv(gym.Env):
         self._pv, self._thrust = episode.param_vector, episode.thrust
         self._state, self._beta = episode.state, episode.beta
         self._command, self._prev_action = episode.command, episode.prev_action
+        if self.privileged_obs:
+            self._privileged = privileged_block(self.params, self.nominal_params)
         self._steps = 0
         self._episode_steps = episode_steps(self._scenario.duration_s, self.control_dt)
         self._cmd_index = self._buoy_index = 0
@@ -453,7 +469,7 @@ class AUVAttitudeEnv(gym.Env):
         info = self._info(diag, buoyancy_event=False, command_changed=False)
         if self.render_mode == "human":
             self.render()
-        return self._obs.copy(), info
+        return self._observation(), info
 
     def step(self, action):
         if self._scenario is None:
@@ -519,7 +535,7 @@ class AUVAttitudeEnv(gym.Env):
             self._history.append(np.concatenate([[self._time], self._meas[0:3], self._command]))
             if self.render_mode == "human":
                 self.render()
-        return self._obs.copy(), values[20], terminated, truncated, info
+        return self._observation(), values[20], terminated, truncated, info
 
     def render(self):
         if self.render_mode is None:
@@ -533,6 +549,15 @@ class AUVAttitudeEnv(gym.Env):
             self._renderer = AttitudeRenderer(self.render_mode, self.metadata["render_fps"])
         return self._renderer.draw(
             self._meas[0:3], self._command, self._history, self._prev_action, self._time
+        )
+
+    def _observation(self) -> np.ndarray:
+        """What ``reset`` and ``step`` return: a copy of the sensor observation, with the
+        privileged entries appended when ``privileged_obs``."""
+        if not self.privileged_obs:
+            return self._obs.copy()
+        return np.concatenate(
+            [self._obs, np.array([self._beta]), self._privileged], dtype=np.float32
         )
 
     def close(self):

@@ -43,7 +43,13 @@ from auv_env.physics_step import (
     probe_threading_layer,
     write_observation,
 )
-from auv_env.task.observation import NOISE_STD, OBS_DIM, measure
+from auv_env.task.observation import (
+    NOISE_STD,
+    OBS_DIM,
+    PRIVILEGED_NAMES,
+    measure,
+    privileged_block,
+)
 from auv_env.task.scenarios import Scenario
 from auv_env.task.stressors import current_in_body
 
@@ -293,7 +299,7 @@ class AUVAttitudeVectorEnv(VectorEnv):
         info = self._batch_info()
         if not mask.all():
             info = _masked_info(info, mask)
-        return self._obs.copy(), info
+        return self._observation(), info
 
     def step(
         self, actions: np.ndarray
@@ -370,7 +376,7 @@ class AUVAttitudeVectorEnv(VectorEnv):
             self._needs_reset[:] = False
         else:
             self._needs_reset = done
-        return self._obs.copy(), rewards, terminated, truncated, info
+        return self._observation(), rewards, terminated, truncated, info
 
     def render(self) -> tuple[np.ndarray, ...] | None:
         """One rgb frame per sub-env (``render_mode="rgb_array"``), each drawn by its own
@@ -424,6 +430,10 @@ class AUVAttitudeVectorEnv(VectorEnv):
         self._prev_actions = np.zeros((n, 3))
         self._meas = np.zeros((n, 12))
         self._obs = np.zeros((n, OBS_DIM), dtype=np.float32)
+        # the oracle's hydrodynamic entries per sub-env (privileged_obs), None without
+        self._privileged = (
+            np.zeros((n, len(PRIVILEGED_NAMES) - 1)) if self.config.privileged_obs else None
+        )
         self._diag = np.zeros((n, INFO_DIM))
         self._valid = np.ones(n, dtype=np.bool_)
         self._time = np.zeros(n)
@@ -522,6 +532,8 @@ class AUVAttitudeVectorEnv(VectorEnv):
         self._pvs[i], self._thrusts[i] = episode.param_vector, episode.thrust
         self._states[i], self._betas[i] = episode.state, episode.beta
         self._commands[i], self._prev_actions[i] = episode.command, episode.prev_action
+        if self._privileged is not None:
+            self._privileged[i] = privileged_block(episode.params, template.nominal_params)
         self._episode_steps[i] = episode_steps(scenario.duration_s, template.control_dt)
         self._next_cmd_time[i] = _next_switch_time(scenario.commands.times, 0)
         self._next_buoy_time[i] = _next_switch_time(scenario.buoyancy.times, 0)
@@ -614,12 +626,22 @@ class AUVAttitudeVectorEnv(VectorEnv):
             ground.astype(np.float32), template._obs_low[6:9], template._obs_high[6:9]
         )
 
+    def _observation(self) -> np.ndarray:
+        """What ``reset`` and ``step`` return: a copy of the sensor observations, with the
+        privileged entries appended when ``privileged_obs`` (as the single env)."""
+        if self._privileged is None:
+            return self._obs.copy()
+        return np.concatenate(
+            [self._obs, self._betas[:, None], self._privileged], axis=1, dtype=np.float32
+        )
+
     def _same_step_reset(self, done: np.ndarray, step_info: dict[str, Any]) -> dict[str, Any]:
         """Reset the ended sub-envs now; their last obs and info go to final_obs / final_info."""
         rows = np.flatnonzero(done)
         final_obs = np.full(self.num_envs, None, dtype=object)
+        observation = self._observation()
         for i in rows:
-            final_obs[i] = self._obs[i].copy()
+            final_obs[i] = observation[i]
         final_info = _masked_info(step_info, done)
         self._start_episodes(rows, None)
         info = self._batch_info()

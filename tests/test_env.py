@@ -548,3 +548,36 @@ def test_one_config_for_the_single_and_the_batched_env():
                 make(**bad)
     with pytest.raises(TypeError, match=r"unknown env argument\(s\) \['sped'\]"):
         AUVAttitudeVectorEnv(2, sped=1.0)
+
+
+def test_the_privileged_observation_is_the_truth_appended_to_the_sensors():
+    """``privileged_obs=True`` (an oracle's input): the first 18 entries are the plain env's
+    bit for bit, then the true buoyancy fraction of the step (it follows a scripted switch) and
+    each hydrodynamic coefficient's relative change of the episode's draw."""
+    from auv_env.dynamics.params import hydrodynamic_coefficient_names
+    from auv_env.task.observation import PRIVILEGED_NAMES
+
+    kwargs = {"scenario": "random-2pct", "hydro_perturbation": 0.3}
+    oracle, plain = make(privileged_obs=True, **kwargs), make(**kwargs)
+    assert oracle.observation_space.shape == (18 + len(PRIVILEGED_NAMES),)
+    assert oracle.unwrapped.obs_names[18:] == PRIVILEGED_NAMES
+    options = {"buoyancy": [[0.0, 0.01], [0.75, -0.015]], "duration_s": 3.0}
+    o, info = oracle.reset(seed=3, options=options)
+    p, _ = plain.reset(seed=3, options=options)
+    params, nominal = oracle.unwrapped.params, oracle.unwrapped.nominal_params
+    names = hydrodynamic_coefficient_names()
+    expected = [
+        getattr(params, n) / getattr(nominal, n) - 1.0 if getattr(nominal, n) else 0.0
+        for n in names
+    ]
+    np.testing.assert_allclose(o[19:], expected, atol=1e-6)
+    assert np.abs(o[19:]).max() <= 0.3 + 1e-6 and np.abs(o[19:]).max() > 0.05
+    for _ in range(12):
+        np.testing.assert_array_equal(o[:18], p)
+        assert o[18] == np.float32(info["buoyancy_fraction"])
+        o, _, _, _, info = oracle.step(np.array([0.2, -0.1, 0.3], np.float32))
+        p, *_ = plain.step(np.array([0.2, -0.1, 0.3], np.float32))
+    assert o[18] == np.float32(-0.015)  # after the switch at 0.75 s
+    gym_check_env(oracle.unwrapped, skip_render_check=True)
+    with pytest.raises(ValueError, match="privileged_obs must be True or False, got 1"):
+        make(privileged_obs=1)

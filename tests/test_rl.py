@@ -618,3 +618,30 @@ def test_a_recurrent_agent_trains_ships_and_acts_as_its_safe_file(tmp_path):
         a_sb3, theirs = torch_policy.predict(obs[None], state=theirs, episode_start=start)
         np.testing.assert_allclose(a_np, a_sb3, atol=1e-5, rtol=0)
         obs, *_ = env.step(a_sb3[0])
+
+
+@pytest.mark.filterwarnings("ignore:You have specified a mini-batch size")
+def test_an_oracle_trains_on_the_truth_and_the_benchmark_gives_it_the_truth(tmp_path):
+    """ppo_oracle (privileged_obs): trained, evaluated and shipped with its 79-entry
+    observation; the benchmark's spec of the shipped agent asks its episodes for the privileged
+    entries (only the observation may change), and runs them."""
+    from auv_bench.controllers import ControllerSpec, _Agent, observation_kwargs
+    from auv_bench.runner import run_episodes
+    from auv_env.policy_file import load_policy_file
+
+    script = _script()
+    runs, folder = tmp_path / "runs", tmp_path / "agents" / "ppo_oracle"
+    argv = ["--train", "--agent", "ppo_oracle", "--seeds", "0", "--timesteps", "512"]
+    argv += ["--n-envs", "2", "--eval-freq", "256", "--checkpoint-freq", "512"]
+    argv += ["--eval-seeds", "20000", "--report-seeds", "10000", "--tuning-duration-s", "10"]
+    argv += ["--run-dir", str(runs), "--ship-to", str(folder)]
+    assert script.main(argv) == 0
+    assert load_policy_file(folder).chain.obs_dim == 79
+    agent = _Agent("ppo_oracle", folder)
+    assert agent.env_kwargs() == {"privileged_obs": True}
+    spec = ControllerSpec("oracle", agent, agent.seeds(), env_kwargs=agent.env_kwargs())
+    rows, _ = run_episodes(spec, 0, "paper-like", [30_000], {"duration_s": 5.0})
+    assert rows[0]["full_steps"] == 50 and np.isfinite(rows[0]["episode_return"])
+    with pytest.raises(ValueError, match="observation"):
+        ControllerSpec("cheat", agent, env_kwargs={"hydro_perturbation": 0.0})
+    assert observation_kwargs({"scenario": "random", "privileged_obs": False}) == {}

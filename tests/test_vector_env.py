@@ -64,6 +64,12 @@ CASES = {
         SCRIPTED,
         None,
     ),
+    # the oracle's observation: buoyancy switches and hydrodynamic draws in its extra entries
+    "privileged": (
+        {"privileged_obs": True, "scenario": "random-2pct", "hydro_perturbation": 0.3},
+        SCRIPTED,
+        None,
+    ),
 }
 
 

@@ -15,6 +15,9 @@ from auv_env.dynamics.model import (
 __all__ = [
     "OBS_NAMES",
     "OBS_DIM",
+    "PRIVILEGED_NAMES",
+    "privileged_block",
+    "privileged_bounds",
     "observation_bounds",
     "velocity_bound",
     "measure",
@@ -129,3 +132,37 @@ def measure(s, pv, beta, thrust, out):
     ds = np.empty(s.shape[0])
     state_derivative(s, pv, beta, thrust, s[13:17], 0.0, ds)
     return measure_with_rates(s, ds[10], ds[11], ds[12], out)
+
+
+# ---------------------------------------------------------------------- privileged entries
+def _hydro_names() -> tuple[str, ...]:
+    from auv_env.dynamics.params import hydrodynamic_coefficient_names
+
+    return tuple(hydrodynamic_coefficient_names())
+
+
+#: Names of the entries ``privileged_obs=True`` appends to the observation (an oracle's input,
+#: never a controller's in the benchmark's other rows): the true buoyancy fraction now, and
+#: each hydrodynamic coefficient of the episode divided by its nominal value, minus 1 (0 for a
+#: nominal coefficient and for one that is zero on the vehicle).
+PRIVILEGED_NAMES: tuple[str, ...] = ("buoyancy_fraction", *(f"hydro_{n}" for n in _hydro_names()))
+#: bound of |buoyancy fraction| and of each hydrodynamic factor's |change| in the space
+PRIVILEGED_BOUND = 1.0
+
+
+def privileged_bounds() -> tuple[np.ndarray, np.ndarray]:
+    """(low, high) of the privileged entries, float32: +-1 each (buoyancy fractions are a few
+    per cent; hydrodynamic factors change by at most ``hydro_perturbation`` < 1)."""
+    high = np.full(len(PRIVILEGED_NAMES), PRIVILEGED_BOUND, dtype=np.float32)
+    return -high, high
+
+
+def privileged_block(params, nominal) -> np.ndarray:
+    """The episode's hydrodynamic entries of the privileged observation (everything after the
+    buoyancy fraction): coefficient / nominal - 1 per coefficient, float64."""
+    out = np.zeros(len(PRIVILEGED_NAMES) - 1)
+    for k, name in enumerate(_hydro_names()):
+        base = float(getattr(nominal, name))
+        if base != 0.0:
+            out[k] = float(getattr(params, name)) / base - 1.0
+    return out
