@@ -349,8 +349,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     if ns.readme is not None:
         from auv_bench import report
 
-        report.splice_readme(ns.readme, "\n".join(report.headline(result.summary)))
-        print(f"updated the headline table of {ns.readme}")
+        head = "\n".join(report.headline(result.summary)).strip()
+        spent = "\n".join(report.budgets(result.summary)).strip()
+        report.splice_readme(ns.readme, f"{head}\n\n{spent}")
+        print(f"updated the headline and budget tables of {ns.readme}")
     from auv_bench.report import aggregate_table
 
     print()

@@ -349,11 +349,31 @@ def improvement_table(summary: dict[str, Any]) -> list[str]:
     return lines + [""]
 
 
+def _search_budget(report: dict[str, Any]) -> str:
+    """One search report's spend: trials, CPU-hours inside the trials, wall time, and why it
+    stopped (a report from before the stopping rule ran its trials or its time budget)."""
+    rule = (report.get("stopping_rule") or {}).get("stopped_by")
+    if rule is None:
+        ran = report["trials_finished"] >= report.get("trials_requested", 0)
+        how = "all its trials ran" if ran else "its time budget ended it"
+    elif rule.startswith("all "):
+        how = "all its trials ran"
+    else:
+        how = f"stopped by its {rule.split(':')[0]}"  # "plateau" or "time budget"
+    runs = len(report.get("runs") or []) or 1
+    cpus = report["cluster_cpus"]
+    return (
+        f"{report['trials_finished']} search trials on the tuning episodes, "
+        f"{report['trial_cpu_s'] / 3600:.2f} CPU-h ({report['wall_time_s'] / 60:.0f} min on "
+        f"{cpus:.0f} CPU{'' if cpus == 1 else 's'}{f', {runs} runs' if runs > 1 else ''}), {how}"
+    )
+
+
 def budget_table(summary: dict[str, Any]) -> list[str]:
-    """What was spent on each controller before the test, from the committed files: the RL
-    agents' training (``metadata.json``), the tuned MRAC's search (``data/search/mrac.json``),
-    and the compute per step of this run."""
-    from auv_bench.controllers import SEARCH_RESULT
+    """What was spent on each controller before the test, from the committed files: the
+    searches (``data/search/<target>.json``: the MRAC's and each RL agent's), the RL agents'
+    training (``metadata.json``), and the compute per step of this run."""
+    from auv_bench.controllers import SEARCH_RESULT, search_result_path
     from auv_env.rl import agents_dir
 
     per = summary["per_scenario"]
@@ -371,11 +391,7 @@ def budget_table(summary: dict[str, Any]) -> list[str]:
     for ctrl in _controllers(per):
         tuning, training = "none", "none (adapts online from the design model (27))"
         if ctrl == "rkhs-mrac (tuned)" and search:
-            tuning = (
-                f"{search['trials_finished']} search trials on the tuning episodes, "
-                f"{search['trial_cpu_s'] / 3600:.2f} CPU-h ({search['wall_time_s'] / 60:.0f} min "
-                f"on {search['cluster_cpus']:.0f} CPUs)"
-            )
+            tuning = _search_budget(search)
         if ctrl == "fixed-gain":
             training = "none (the ideal gains (14))"
         if ctrl == "rkhs-mrac (paper)":
@@ -383,16 +399,23 @@ def budget_table(summary: dict[str, Any]) -> list[str]:
         if ctrl in ("rkhs-mrac (defaults)", "classic-mrac"):
             tuning = "the package defaults, set by hand on paper-exp1 (300 s)"
         if ctrl in RL_AGENTS:
+            found = search_result_path(RL_AGENTS[ctrl])
+            tuning = (
+                _search_budget(json.loads(found.read_text()))
+                if found.is_file()
+                else "none (zoo-style settings chosen by hand on the selection episodes)"
+            )
             meta_path = agents_dir() / RL_AGENTS[ctrl] / "metadata.json"
             if meta_path.is_file():
                 meta = json.loads(meta_path.read_text())
                 seeds = meta["training_seeds"]
                 steps = np.mean([s["timesteps"] for s in seeds])
                 hours = sum(s["wall_time_s"] for s in seeds) / 3600
-                tuning = "none (zoo-style settings chosen by hand on the selection episodes)"
+                flat = sum(bool(s["plateau"].get("flat")) for s in seeds)
                 training = (
                     f"{len(seeds)} seeds × {steps / 1e6:.1f}M env steps, {hours:.1f} h of "
-                    "wall time in all (runs sharing 2 cores)"
+                    f"wall time in all (runs sharing 2 cores); {flat} of {len(seeds)} flat "
+                    "both ways"
                 )
         us = compute.get(ctrl)
         lines.append(
@@ -401,6 +424,18 @@ def budget_table(summary: dict[str, Any]) -> list[str]:
             else f"| {ctrl} | {tuning} | {training} | – |"
         )
     return lines + [""]
+
+
+def budgets(summary: dict[str, Any]) -> list[str]:
+    """The budgets table with its caption (in ``table.md``, and under the headline in the
+    README: both sides' search CPU-hours side by side)."""
+    return [
+        "**Budgets** (before the test; compute per step is this run's mean over the test "
+        "scenarios, one predict call for the batch of a scenario's episodes divided by their "
+        "number)",
+        "",
+        *budget_table(summary),
+    ]
 
 
 def headline(summary: dict[str, Any]) -> list[str]:
@@ -433,11 +468,7 @@ def write_tables(summary: dict[str, Any], path: str | Path, preamble: Sequence[s
             *imp,
         ]
     lines += [
-        "**Budgets** (before the test; compute per step is this run's mean over the test "
-        "scenarios, one predict call for the batch of a scenario's episodes divided by their "
-        "number)",
-        "",
-        *budget_table(summary),
+        *budgets(summary),
     ]
     for scen, ctrls in per.items():
         desc = SUITE[scen].description if scen in SUITE else ""

@@ -250,10 +250,11 @@ def test_committed_results_replicate_every_test_scenario():
 
 
 def test_readme_block_is_the_generated_headline(tmp_path):
-    """``auv-bench --readme`` splices only the headline (the aggregate table over the test
-    scenarios with its caption) into the README, and ``table.md`` keeps every table: the
-    committed README's block is the headline of the committed results, and the command puts the
-    headline of its own run into a README's block, leaving the text around it as it was."""
+    """``auv-bench --readme`` splices the headline (the aggregate table over the test scenarios
+    with its caption) and the budgets table into the README, and ``table.md`` keeps every
+    table: the committed README's block is the headline and budgets of the committed results,
+    and the command puts those of its own run into a README's block, leaving the text around it
+    as it was."""
     from auv_bench import report
     from auv_bench.api import main
 
@@ -263,7 +264,9 @@ def test_readme_block_is_the_generated_headline(tmp_path):
     summary = json.loads((ROOT / "results" / "summary.json").read_text(encoding="utf-8"))
     head = "\n".join(report.headline(summary)).strip()
     assert head.startswith("**All test scenarios**") and "| rkhs-mrac (paper) |" in head
-    assert block((ROOT / "README.md").read_text(encoding="utf-8")) == head
+    spent = "\n".join(report.budgets(summary)).strip()
+    assert spent.startswith("**Budgets**") and "| ppo |" in spent
+    assert block((ROOT / "README.md").read_text(encoding="utf-8")) == f"{head}\n\n{spent}"
     table = (ROOT / "results" / "table.md").read_text(encoding="utf-8")
     assert head in table and "**Probability of improvement**" in table and "**paper-exp2**" in table
 
@@ -275,9 +278,12 @@ def test_readme_block_is_the_generated_headline(tmp_path):
                  "--n-boot", "50"]) == 0  # fmt: skip
     again = json.loads((out / "summary.json").read_text(encoding="utf-8"))
     text = readme.read_text(encoding="utf-8")
-    assert block(text) == "\n".join(report.headline(again)).strip()
+    expected = "\n".join(report.headline(again)).strip() + "\n\n"
+    expected += "\n".join(report.budgets(again)).strip()
+    assert block(text) == expected
     assert text.startswith(f"intro\n\n{report.README_START}\n") and text.endswith("\n\noutro\n")
-    assert "**Budgets**" not in text and "**Budgets**" in (out / "table.md").read_text()
+    assert "**Budgets**" in text and "**Budgets**" in (out / "table.md").read_text()
+    assert "**paper-like**" not in text  # the per-scenario tables stay in table.md
 
 
 def test_mrac_batch_matmul_is_the_same_law_to_rounding():
