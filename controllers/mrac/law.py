@@ -261,36 +261,83 @@ def step_one(
     :param new_coef: (1, 3, N), output, written iff the code has COEFFICIENTS_UPDATED.
     :return: code with the bits ADAPTED, GAINS_UPDATED and COEFFICIENTS_UPDATED.
     """
-    # ---- measurement, heading frame (module docstring of controllers.mrac)
     origin = signals[0, 6]
     norm_sq = signals[0, 9]
-    yaw, cmd, ref = _heading_frame(obs, gather, signals)
     xs = np.empty(9)  # regressor [x; r]
+    e = np.empty(6)  # (9)
+    yaw, cmd, ref, r0, r1 = _measure(obs, gather, signals, xs, e)
+    # beyond the heading bound the gain laws' sampled-data loop (gain ~ M_x x_psi^2) is past
+    # its limit, and in saturation the gradient makes Kx rattle the rudder between its limits
+    beyond = abs(xs[2]) > consts[_P_HEADING_BOUND]
+    u_cmd = np.zeros(3)
+    ka = np.zeros(3)
+    _control_law(xs, gains, coef_t, kvec, consts, u_cmd, ka)
+    h0, h1, h2, saturated, rate_limited = _action_pipeline(u_cmd, obs, gather, consts, action)
+    _reference_step(signals, ref, r0, r1, cmd, h0, h1, h2, consts, new_signals)
+    # ---- dead zone and adaptation
+    adapt = outside == OUTSIDE_DEAD_ZONE and not (
+        (saturated or rate_limited) and consts[_P_FREEZE] != 0.0
+    )
+    code = 0
+    if adapt:
+        code |= ADAPTED
+        w = np.empty(3)  # B^T P e
+        for j in range(3):
+            acc = 0.0
+            for i in range(6):
+                acc += consts[_O_PBT + 6 * j + i] * e[i]
+            w[j] = acc
+        if consts[_P_ADAPT_GAINS] != 0.0:
+            code |= GAINS_UPDATED
+            _gain_laws(xs, w, gains, beyond, consts, new_gains)
+        if consts[_P_COEF_RATE] > 0.0:
+            code |= COEFFICIENTS_UPDATED
+            norm_sq = _coefficient_law(w, ka, coef_t, kvec, card, norm_sq, consts, new_coef)
+    new_signals[0, 6] = origin
+    new_signals[0, 7] = yaw
+    new_signals[0, 8] = cmd
+    new_signals[0, 9] = norm_sq
+    new_counters[0, 0] = counters[0, 0] + 1
+    new_counters[0, 1] = counters[0, 1] + (1 if adapt else 0)
+    if not _all_finite(action, new_signals[0], new_gains, new_coef, code):
+        code |= NON_FINITE
+    return code
+
+
+# The parts of step_one, one per equation; inlined into it by numba (inline="always"), so the
+# compiled step is one function, as before the split, with the same operations in the same order.
+@njit(cache=True, inline="always")
+def _measure(obs, gather, signals, xs, e):
+    """The heading frame (module docstring of controllers.mrac), the regressor ``xs`` = [x; r]
+    of (8) with the heading entry relative to the command, and the error (9) ``e`` = x - x_r.
+
+    :return: (unwrapped heading, unwrapped command, reference heading, roll and pitch commands)
+    """
+    yaw, cmd, ref = _heading_frame(obs, gather, signals)
     for i in range(9):
         xs[i] = obs[gather[i]]
     r0 = xs[6]
     r1 = xs[7]
     xs[2] = yaw - cmd
     xs[8] = 0.0
-    e = np.empty(6)  # (9)
     for i in range(6):
         e[i] = xs[i] - (ref if i == 2 else signals[0, i])
     e[2] += cmd
-    # beyond the heading bound the gain laws' sampled-data loop (gain ~ M_x x_psi^2) is past
-    # its limit, and in saturation the gradient makes Kx rattle the rudder between its limits
-    beyond = abs(xs[2]) > consts[_P_HEADING_BOUND]
-    # ---- control law (8)
-    u_cmd = np.zeros(3)
+    return yaw, cmd, ref, r0, r1
+
+
+@njit(cache=True, inline="always")
+def _control_law(xs, gains, coef_t, kvec, consts, u_cmd, ka):
+    """The control law (8): ``u_cmd`` = Kx^T x + Kr^T r - f_hat(z), with ``ka`` = A^T k(z)
+    (zero without the kernel term) and f_hat = Bk A^T k(z)."""
     for j in range(3):
         acc = 0.0
         for i in range(9):
             acc += xs[i] * gains[0, i, j]
         u_cmd[j] = acc
-    has_kernel = consts[_P_HAS_KERNEL] != 0.0
-    n = coef_t.shape[2]
-    coef = coef_t[0]
-    ka = np.zeros(3)
-    if has_kernel:
+    if consts[_P_HAS_KERNEL] != 0.0:
+        n = coef_t.shape[2]
+        coef = coef_t[0]
         ka0 = 0.0
         ka1 = 0.0
         ka2 = 0.0
@@ -307,7 +354,16 @@ def step_one(
             for i in range(3):
                 fj += consts[_O_BK + 3 * j + i] * ka[i]
             u_cmd[j] -= fj  # - f_hat(z), f_hat = Bk A^T k(z)
-    # ---- env action pipeline: clip, (rate limit,) mix, clip the fins, reconstruct (hedge)
+
+
+@njit(cache=True, inline="always")
+def _action_pipeline(u_cmd, obs, gather, consts, action):
+    """The env's action pipeline: clip, (rate limit,) mix, clip the fins, and the hedge, the
+    applied command reconstructed as the env does minus the commanded one. Writes the
+    normalised ``action``.
+
+    :return: (the hedge's three entries, saturated, rate-limited)
+    """
     lim = consts[_P_LIMIT]
     inv_lim = consts[_P_INV_LIMIT]
     roll = _clip_unit(u_cmd[0] * inv_lim)
@@ -352,7 +408,12 @@ def step_one(
     action[0] = roll
     action[1] = elev
     action[2] = rud
-    # ---- exact ZOH step of the reference model (7) with the hedge
+    return h0, h1, h2, saturated, rate_limited
+
+
+@njit(cache=True, inline="always")
+def _reference_step(signals, ref, r0, r1, cmd, h0, h1, h2, consts, new_signals):
+    """The exact ZOH step of the reference model (7), driven by the command and the hedge."""
     ref_in = np.empty(12)
     for i in range(6):
         ref_in[i] = signals[0, i]
@@ -368,104 +429,98 @@ def step_one(
         for i in range(12):
             acc += consts[_O_REF + 12 * k + i] * ref_in[i]
         new_signals[0, k] = acc
-    # ---- dead zone and adaptation
-    adapt = outside == OUTSIDE_DEAD_ZONE and not (
-        (saturated or rate_limited) and consts[_P_FREEZE] != 0.0
-    )
-    code = 0
-    if adapt:
-        code |= ADAPTED
-        w = np.empty(3)  # B^T P e
+
+
+@njit(cache=True, inline="always")
+def _gain_laws(xs, w, gains, beyond, consts, new_gains):
+    """The gain laws (10), (11): one Euler step with ``w`` = B^T P e, the optional leakage
+    towards the ideal gains (14) and the box projection; beyond the heading bound no gradient,
+    only the relaxation."""
+    box = consts[_P_GAIN_BOX] != 0.0
+    leak = consts[_P_GAIN_LEAK]
+    if beyond:  # no gradient: relax towards the ideal gains (14)
+        leak = consts[_P_HEADING_RELAX]
+    for i in range(9):
+        step = 0.0 if beyond else consts[_O_RATE + i] * xs[i]
         for j in range(3):
-            acc = 0.0
-            for i in range(6):
-                acc += consts[_O_PBT + 6 * j + i] * e[i]
-            w[j] = acc
-        if consts[_P_ADAPT_GAINS] != 0.0:  # (10), (11): one Euler step, box projection
-            code |= GAINS_UPDATED
-            box = consts[_P_GAIN_BOX] != 0.0
-            leak = consts[_P_GAIN_LEAK]
-            if beyond:  # no gradient: relax towards the ideal gains (14)
-                leak = consts[_P_HEADING_RELAX]
-            for i in range(9):
-                step = 0.0 if beyond else consts[_O_RATE + i] * xs[i]
-                for j in range(3):
-                    g = gains[0, i, j] - step * w[j]
-                    if leak != 0.0:  # sigma-modification towards the ideal gains
-                        g -= leak * (gains[0, i, j] - consts[_O_IDEAL + 3 * i + j])
-                    if box:
-                        lo = consts[_O_LO + 3 * i + j]
-                        hi = consts[_O_HI + 3 * i + j]
-                        g = lo if g < lo else g
-                        g = hi if g > hi else g
-                    new_gains[0, i, j] = g
-        c = consts[_P_COEF_RATE]
-        if c > 0.0:  # (12) in the Kronecker-reduced form of (28)
-            code |= COEFFICIENTS_UPDATED
-            w0 = w[0]
-            w1 = w[1]
-            w2 = w[2]
-            b = consts[_O_BK : _O_BK + 9]
-            bkw0 = b[0] * w0 + b[1] * w1 + b[2] * w2
-            bkw1 = b[3] * w0 + b[4] * w1 + b[5] * w2
-            bkw2 = b[6] * w0 + b[7] * w1 + b[8] * w2
-            inner = c * (bkw0 * ka[0] + bkw1 * ka[1] + bkw2 * ka[2])  # c w^T f_hat(z)
-            kc0 = 0.0
-            kc1 = 0.0
-            kc2 = 0.0
-            kc3 = 0.0
-            m = n - n % 4
-            for i in range(0, m, 4):  # k^T u
-                kc0 += kvec[i] * card[i]
-                kc1 += kvec[i + 1] * card[i + 1]
-                kc2 += kvec[i + 2] * card[i + 2]
-                kc3 += kvec[i + 3] * card[i + 3]
-            for i in range(m, n):
-                kc0 += kvec[i] * card[i]
-            kc = (kc0 + kc1) + (kc2 + kc3)
-            step_sq = c * c * kc * (w0 * bkw0 + w1 * bkw1 + w2 * bkw2)
-            keep = 1.0
-            has_bound = consts[_P_HAS_BOUND] != 0.0
-            bound = consts[_P_BOUND]
-            eps = consts[_P_PROJ_EPS]
-            if has_bound and norm_sq > 0.0 and inner > 0.0:  # Lavretsky-Gibson
-                proj = ((1.0 + eps) * norm_sq - bound * bound) / (eps * bound * bound)
-                if proj > 0.0:
-                    keep = 1.0 - min(proj, 1.0) * inner / norm_sq
-            keep *= consts[_P_COEF_KEEP]  # sigma-modification: A <- (1 - sigma dt) A
-            norm_sq = keep * keep * norm_sq + 2.0 * keep * inner + step_sq
-            rescale = has_bound and norm_sq > bound * bound  # hard backstop
-            scale = 1.0
+            g = gains[0, i, j] - step * w[j]
+            if leak != 0.0:  # sigma-modification towards the ideal gains
+                g -= leak * (gains[0, i, j] - consts[_O_IDEAL + 3 * i + j])
+            if box:
+                lo = consts[_O_LO + 3 * i + j]
+                hi = consts[_O_HI + 3 * i + j]
+                g = lo if g < lo else g
+                g = hi if g > hi else g
+            new_gains[0, i, j] = g
+
+
+@njit(cache=True, inline="always")
+def _coefficient_law(w, ka, coef_t, kvec, card, norm_sq, consts, new_coef):
+    """The coefficient law (12) in the Kronecker-reduced form of (28), one Euler step
+    ``A^T += c w u(z)^T`` (c = gamma_f dt), with the RKHS-norm projection (Lavretsky-Gibson),
+    the leakage and the hard backstop; S = ||f_hat||_H^2 propagated exactly.
+
+    :return: the new S
+    """
+    c = consts[_P_COEF_RATE]
+    n = coef_t.shape[2]
+    coef = coef_t[0]
+    w0 = w[0]
+    w1 = w[1]
+    w2 = w[2]
+    b = consts[_O_BK : _O_BK + 9]
+    bkw0 = b[0] * w0 + b[1] * w1 + b[2] * w2
+    bkw1 = b[3] * w0 + b[4] * w1 + b[5] * w2
+    bkw2 = b[6] * w0 + b[7] * w1 + b[8] * w2
+    inner = c * (bkw0 * ka[0] + bkw1 * ka[1] + bkw2 * ka[2])  # c w^T f_hat(z)
+    kc0 = 0.0
+    kc1 = 0.0
+    kc2 = 0.0
+    kc3 = 0.0
+    m = n - n % 4
+    for i in range(0, m, 4):  # k^T u
+        kc0 += kvec[i] * card[i]
+        kc1 += kvec[i + 1] * card[i + 1]
+        kc2 += kvec[i + 2] * card[i + 2]
+        kc3 += kvec[i + 3] * card[i + 3]
+    for i in range(m, n):
+        kc0 += kvec[i] * card[i]
+    kc = (kc0 + kc1) + (kc2 + kc3)
+    step_sq = c * c * kc * (w0 * bkw0 + w1 * bkw1 + w2 * bkw2)
+    keep = 1.0
+    has_bound = consts[_P_HAS_BOUND] != 0.0
+    bound = consts[_P_BOUND]
+    eps = consts[_P_PROJ_EPS]
+    if has_bound and norm_sq > 0.0 and inner > 0.0:  # Lavretsky-Gibson
+        proj = ((1.0 + eps) * norm_sq - bound * bound) / (eps * bound * bound)
+        if proj > 0.0:
+            keep = 1.0 - min(proj, 1.0) * inner / norm_sq
+    keep *= consts[_P_COEF_KEEP]  # sigma-modification: A <- (1 - sigma dt) A
+    norm_sq = keep * keep * norm_sq + 2.0 * keep * inner + step_sq
+    rescale = has_bound and norm_sq > bound * bound  # hard backstop
+    scale = 1.0
+    if rescale:
+        scale = bound / math.sqrt(norm_sq)
+        norm_sq = bound * bound
+    norm_sq = max(norm_sq, 0.0)
+    out = new_coef[0]
+    for j in range(3):  # A^T += c w u^T
+        cw = c * w[j]
+        if keep == 1.0:
             if rescale:
-                scale = bound / math.sqrt(norm_sq)
-                norm_sq = bound * bound
-            norm_sq = max(norm_sq, 0.0)
-            out = new_coef[0]
-            for j in range(3):  # A^T += c w u^T
-                cw = c * w[j]
-                if keep == 1.0:
-                    if rescale:
-                        for i in range(n):
-                            out[j, i] = (cw * card[i] + coef[j, i]) * scale
-                    else:
-                        for i in range(n):
-                            out[j, i] = cw * card[i] + coef[j, i]
-                else:
-                    if rescale:
-                        for i in range(n):
-                            out[j, i] = (cw * card[i] + keep * coef[j, i]) * scale
-                    else:
-                        for i in range(n):
-                            out[j, i] = cw * card[i] + keep * coef[j, i]
-    new_signals[0, 6] = origin
-    new_signals[0, 7] = yaw
-    new_signals[0, 8] = cmd
-    new_signals[0, 9] = norm_sq
-    new_counters[0, 0] = counters[0, 0] + 1
-    new_counters[0, 1] = counters[0, 1] + (1 if adapt else 0)
-    if not _all_finite(action, new_signals[0], new_gains, new_coef, code):
-        code |= NON_FINITE
-    return code
+                for i in range(n):
+                    out[j, i] = (cw * card[i] + coef[j, i]) * scale
+            else:
+                for i in range(n):
+                    out[j, i] = cw * card[i] + coef[j, i]
+        else:
+            if rescale:
+                for i in range(n):
+                    out[j, i] = (cw * card[i] + keep * coef[j, i]) * scale
+            else:
+                for i in range(n):
+                    out[j, i] = cw * card[i] + keep * coef[j, i]
+    return norm_sq
 
 
 @njit(cache=True)
