@@ -226,7 +226,12 @@ def test_auv_bench_command_with_a_policy_from_the_current_folder(tmp_path):
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert "| pd |" in proc.stdout
     table = (tmp_path / "out" / "table.md").read_text()
-    assert "| metric | " in table and "pd" in table and "ppo (3 seeds)" in table
+    from auv_bench.api import reference_dir
+    from auv_bench.report import read_rows
+
+    rows = read_rows(reference_dir(True) / "metrics.csv")
+    ppo_seeds = {r["training_seed"] for r in rows if r["controller"] == "ppo"}
+    assert "| metric | " in table and "pd" in table and f"ppo ({len(ppo_seeds)} seeds)" in table
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert summary["run"]["controllers_run"] == ["pd"]
 

@@ -48,7 +48,10 @@ def test_quick_benchmark_writes_every_output(tmp_path):
         assert agg["iqm"]["low"] <= agg["iqm"]["high"], name
     assert set(summary["improvement"]) == {"ppo", "sac", "ppo-adaptive"}
     table = (out / "table.md").read_text()
-    assert "| terminated |" in table and "ppo (3 seeds)" in table
+    ppo_seeds = len(
+        json.loads((ROOT / "agents" / "ppo" / "metadata.json").read_text())["training_seeds"]
+    )
+    assert "| terminated |" in table and f"ppo ({ppo_seeds} seeds)" in table
     assert "RMS roll error" in table and "yaw settling" in table  # every metric, shown
     for figure in ("fig_profile.png", "fig_scores.png", "fig_pitch_paper-exp2.png"):
         assert (out / figure).stat().st_size > 10_000, figure
