@@ -172,6 +172,7 @@ RL_TARGETS: dict[str, RLTarget] = {
     "sac": RLTarget("sac", "sac.yml", SAC_SPACE, 900_000, 150_000, 50_000),
     "ppo_adaptive": RLTarget("ppo", "ppo_adaptive.yml", PPO_SPACE, 1_200_000, 150_000, 50_000),
     "ppo_oracle": RLTarget("ppo", "ppo_oracle.yml", PPO_SPACE, 1_200_000, 150_000, 50_000),
+    "ppo_history": RLTarget("ppo", "ppo_history.yml", PPO_SPACE, 1_200_000, 150_000, 50_000),
     "recurrent_ppo": RLTarget(
         "recurrent_ppo", "recurrent_ppo.yml", RECURRENT_PPO_SPACE, 1_200_000, 150_000, 50_000
     ),
@@ -796,7 +797,7 @@ def parse_args(argv: list[str] | None = None) -> Args:
         "records it; default: the protocol's episodes as they are)",
     )
     ppo = p.add_argument_group(
-        "RL targets only (ppo, sac, ppo_adaptive, ppo_oracle, recurrent_ppo); defaults per target"
+        "RL targets only (ppo, sac, ppo_adaptive, ppo_history, ppo_oracle, recurrent_ppo)"
     )
     ppo.add_argument(
         "--timesteps",

@@ -79,7 +79,7 @@ def test_sac_defaults_are_its_own_file_and_a_later_first_rung():
     assert settings["target"] == "sac" and settings["base_entry"] == load_hyperparams(SAC_YML)
 
 
-@pytest.mark.parametrize("target", ["ppo_adaptive", "ppo_oracle", "recurrent_ppo"])
+@pytest.mark.parametrize("target", ["ppo_adaptive", "ppo_history", "ppo_oracle", "recurrent_ppo"])
 def test_adaptive_targets_search_on_their_randomised_distribution_too(target):
     """The adaptive agents train on randomised buoyancy and hydrodynamics: their trials score
     on the common tuning episodes and as many of that distribution, none a test episode; their
