@@ -13,6 +13,7 @@ Python overhead and both envs run the same code and produce the same numbers, bi
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit, prange
@@ -37,6 +38,10 @@ from auv_env.task.observation import OBS_DIM, measure, measure_with_rates
 __all__ = [
     "INFO_DIM",
     "INFO_SLICES",
+    "Vehicles",
+    "StepInputs",
+    "StepConstants",
+    "StepOutputs",
     "control_step",
     "control_step_batch",
     "control_step_one",
@@ -63,6 +68,57 @@ INFO_SLICES = {
     "rate_limited": 23,
 }
 INFO_DIM = 24
+
+
+# ---------------------------------------------------------------------- the step's bundles
+# The batched step takes its arrays in four named bundles, so that no two arrays of the same
+# shape can be swapped by position. Rows are vehicles. A caller builds each bundle by keyword
+# and passes it as a plain tuple (``tuple(Vehicles(states=..., ...))``): numba types a plain
+# tuple in C at each call, a namedtuple through Python (about 2.3 us for 20 arrays, and 9 % of
+# a 64-vehicle step when measured); the step rebuilds the named bundles inside. The single
+# env's step, control_step_one, keeps one flat argument list for the same reason and builds the
+# same bundles inside.
+class Vehicles(NamedTuple):
+    """The vehicles of a batch: what stays with a vehicle from step to step."""
+
+    states: np.ndarray  # (n, STATE_DIM), advanced in place
+    pvs: np.ndarray  # (n, PARAM_DIM) parameter vectors (pack_params)
+    thrusts: np.ndarray  # (n,) propeller thrust, N
+    limits: np.ndarray  # (n,) fin limit, rad
+    fin_taus: np.ndarray  # (n,) first-order fin lag, s (0: ideal fins)
+    fin_rates: np.ndarray  # (n,) fin rate (slew) limit, rad/s (0: none)
+    design_bs: np.ndarray  # (n, 3) diagonal of the design model's B (for f_true)
+    pblocks: np.ndarray  # (blocks, PARAM_DIM * LANES) packed parameters, or (0, ...)
+
+
+class StepInputs(NamedTuple):
+    """What drives this step."""
+
+    betas: np.ndarray  # (n,) buoyancy fraction during the step
+    actions: np.ndarray  # (n, 3) normalised virtual fin commands
+    commands: np.ndarray  # (n, 3) attitude commands (roll, pitch, yaw), rad
+    noises: np.ndarray  # (n, 9) sensor noise of the new observation
+    prev_actions: np.ndarray  # (n, 3) read for the smoothness term, then the applied fins
+
+
+class StepConstants(NamedTuple):
+    """What every vehicle of the batch shares."""
+
+    dt: float  # RK4 step, s
+    n_sub: int  # RK4 steps per control period
+    max_att: float  # roll and pitch envelope, rad
+    rw: np.ndarray  # packed reward weights (pack_reward)
+    obs_low: np.ndarray  # (OBS_DIM,) observation bounds
+    obs_high: np.ndarray  # (OBS_DIM,)
+
+
+class StepOutputs(NamedTuple):
+    """What the step writes."""
+
+    meas: np.ndarray  # (n, 12) measurement of the new state
+    obs: np.ndarray  # (n, OBS_DIM) float32 observation
+    info: np.ndarray  # (n, INFO_DIM) diagnostics (INFO_SLICES)
+    valid: np.ndarray  # (n,) bool: finite, within bounds and envelope
 
 
 def pack_reward(weights) -> np.ndarray:
@@ -201,33 +257,7 @@ def _finish_vehicle(
 
 
 @njit(cache=True)
-def _control_block(
-    start,
-    n,
-    states,
-    pvs,
-    betas,
-    thrusts,
-    actions,
-    limits,
-    fin_taus,
-    fin_rates,
-    dt,
-    n_sub,
-    max_att,
-    commands,
-    noises,
-    prev_actions,
-    rw,
-    design_bs,
-    obs_low,
-    obs_high,
-    meas,
-    obs,
-    info,
-    valid,
-    pblocks,
-):
+def _control_block(start, n, veh, inp, cst, out):
     """Vehicles ``start .. start + n - 1`` (n <= LANES) of the batch arrays as one lane block:
     fin mixing per vehicle, the RK4 substeps and the measurement's right-hand side for the
     whole block (:func:`auv_env.dynamics.model.rk4_block`), then checks, reward and observation
@@ -237,6 +267,17 @@ def _control_block(
     ``start // LANES``: the rows of ``pvs`` in lane layout), or is empty: then they are packed
     from ``pvs`` here. The stuck-fin entries are read from ``pvs`` (they may change during an
     episode without a repack); the fin effectiveness from the packed block."""
+    states, pvs, thrusts, limits = veh.states, veh.pvs, veh.thrusts, veh.limits
+    fin_taus, fin_rates, design_bs, pblocks = (
+        veh.fin_taus,
+        veh.fin_rates,
+        veh.design_bs,
+        veh.pblocks,
+    )
+    betas, actions, commands, noises = inp.betas, inp.actions, inp.commands, inp.noises
+    prev_actions = inp.prev_actions
+    meas, obs, info, valid = out.meas, out.obs, out.info, out.valid
+    obs_low, obs_high = cst.obs_low, cst.obs_high
     sb, pb, ab, dsb, work = new_block()
     packed = pblocks.shape[0] > 0
     if packed:
@@ -266,7 +307,7 @@ def _control_block(
                 ab,
                 fin_rates[i],
             )
-    rk4_block(sb, pb, ab, n, dt, n_sub, work)
+    rk4_block(sb, pb, ab, n, cst.dt, cst.n_sub, work)
     # the accelerations of the new states for the measurement: the fins held in the state
     # (with the fin lag on, only the fin rows of the derivative would differ; they are not used)
     state_derivative_block(sb, pb, ab, dsb, n)
@@ -292,11 +333,11 @@ def _control_block(
             states[i],
             ok_num,
             limits[i],
-            max_att,
+            cst.max_att,
             commands[i],
             noises[i],
             prev_actions[i],
-            rw,
+            cst.rw,
             design_bs[i],
             obs_low,
             obs_high,
@@ -401,163 +442,59 @@ def control_step_one(
     action = np.empty((1, 3))
     action[0, 0], action[0, 1], action[0, 2] = roll, elevator, rudder
     valid = np.empty(1, dtype=np.bool_)
-    _control_block(
-        0,
-        1,
+    veh = Vehicles(
         state[None, :],
         pv[None, :],
-        np.full(1, beta),
         np.full(1, thrust),
-        action,
         np.full(1, limit),
         np.full(1, fin_tau),
         np.full(1, fin_rate),
-        dt,
-        n_sub,
-        max_att,
-        command[None, :],
-        noise[None, :],
-        prev_action[None, :],
-        rw,
         design_b[None, :],
-        obs_low,
-        obs_high,
-        meas[None, :],
-        obs[None, :],
-        info[None, :],
-        valid,
         np.empty((0, PARAM_DIM * LANES)),  # no packed parameters: packed from pv
+    )
+    inp = StepInputs(
+        np.full(1, beta), action, command[None, :], noise[None, :], prev_action[None, :]
+    )
+    cst = StepConstants(dt, n_sub, max_att, rw, obs_low, obs_high)
+    _control_block(
+        0, 1, veh, inp, cst, StepOutputs(meas[None, :], obs[None, :], info[None, :], valid)
     )
     return valid[0]
 
 
 @njit(cache=True, parallel=True)
-def control_step_batch(
-    states,
-    pvs,
-    betas,
-    thrusts,
-    actions,
-    limits,
-    fin_taus,
-    fin_rates,
-    dt,
-    n_sub,
-    max_att,
-    commands,
-    noises,
-    prev_actions,
-    rw,
-    design_bs,
-    obs_low,
-    obs_high,
-    meas,
-    obs,
-    info,
-    valid,
-    pblocks,
-):
-    """:func:`control_step` for every row of the batch arrays; ``valid[i]`` receives the flag.
+def control_step_batch(vehicles, inputs, constants, outputs):
+    """:func:`control_step` for every vehicle of the batch: the :class:`Vehicles`,
+    :class:`StepInputs` and :class:`StepConstants` in, the :class:`StepOutputs` written
+    (``valid[i]`` receives the flag); each bundle as ``tuple(Bundle(field=..., ...))``.
 
-    ``pblocks``: the parameters packed per block (:func:`pack_param_blocks`), or an empty
-    (0, PARAM_DIM * LANES) array to pack them from ``pvs`` at every step.
+    ``veh.pblocks``: the parameters packed per block (:func:`pack_param_blocks`), or an empty
+    (0, PARAM_DIM * LANES) array to pack them from ``veh.pvs`` at every step.
 
     The batch is cut into blocks of :data:`~auv_env.dynamics.model.LANES` vehicles, advanced
     with SIMD across the vehicles of a block; blocks are spread over numba's threads
     (``prange``). Every vehicle's arithmetic is the same whichever block, lane or thread it
     lands in, so results do not depend on the batch size or on ``numba.set_num_threads``.
     """
-    n_total = states.shape[0]
+    veh, inp = Vehicles(*vehicles), StepInputs(*inputs)
+    cst, out = StepConstants(*constants), StepOutputs(*outputs)
+    n_total = veh.states.shape[0]
     n_blocks = (n_total + LANES - 1) // LANES
     for blk in prange(n_blocks):
         start = blk * LANES
-        _control_block(
-            start,
-            min(LANES, n_total - start),
-            states,
-            pvs,
-            betas,
-            thrusts,
-            actions,
-            limits,
-            fin_taus,
-            fin_rates,
-            dt,
-            n_sub,
-            max_att,
-            commands,
-            noises,
-            prev_actions,
-            rw,
-            design_bs,
-            obs_low,
-            obs_high,
-            meas,
-            obs,
-            info,
-            valid,
-            pblocks,
-        )
+        _control_block(start, min(LANES, n_total - start), veh, inp, cst, out)
 
 
 @njit(cache=True)
-def control_step_batch_serial(
-    states,
-    pvs,
-    betas,
-    thrusts,
-    actions,
-    limits,
-    fin_taus,
-    fin_rates,
-    dt,
-    n_sub,
-    max_att,
-    commands,
-    noises,
-    prev_actions,
-    rw,
-    design_bs,
-    obs_low,
-    obs_high,
-    meas,
-    obs,
-    info,
-    valid,
-    pblocks,
-):
+def control_step_batch_serial(vehicles, inputs, constants, outputs):
     """:func:`control_step_batch` on the calling thread alone, block after block: the same
     arithmetic for every vehicle, without a launch of numba's thread pool (the fork-safe
     workqueue layer costs about 0.2 ms per launch, more than a step of 256 vehicles gains)."""
-    n_total = states.shape[0]
+    veh, inp = Vehicles(*vehicles), StepInputs(*inputs)
+    cst, out = StepConstants(*constants), StepOutputs(*outputs)
+    n_total = veh.states.shape[0]
     for start in range(0, n_total, LANES):
-        _control_block(
-            start,
-            min(LANES, n_total - start),
-            states,
-            pvs,
-            betas,
-            thrusts,
-            actions,
-            limits,
-            fin_taus,
-            fin_rates,
-            dt,
-            n_sub,
-            max_att,
-            commands,
-            noises,
-            prev_actions,
-            rw,
-            design_bs,
-            obs_low,
-            obs_high,
-            meas,
-            obs,
-            info,
-            valid,
-            pblocks,
-        )
+        _control_block(start, min(LANES, n_total - start), veh, inp, cst, out)
 
 
 @njit(cache=True)

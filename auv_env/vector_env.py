@@ -36,6 +36,10 @@ from auv_env.fins import unmix
 from auv_env.physics_step import (
     INFO_DIM,
     INFO_SLICES,
+    StepConstants,
+    StepInputs,
+    StepOutputs,
+    Vehicles,
     control_step_batch,
     control_step_batch_serial,
     diagnostics,
@@ -326,31 +330,19 @@ class AUVAttitudeVectorEnv(VectorEnv):
         betas_during = self._advance_schedules(t_next, stepping)
         if self._template.sensor_noise > 0:
             self._draw_step_noise(np.flatnonzero(stepping))
-        template = self._template
         _step_kernel(
-            self._states,
-            self._pvs,
-            betas_during,
-            self._thrusts,
-            actions,
-            self._limits,
-            self._fin_taus,
-            self._fin_rates,
-            template.physics_dt,
-            template.n_substeps,
-            template.max_attitude_rad,
-            self._commands,
-            self._noise,
-            self._prev_actions,
-            template._reward_vec,
-            self._design_bs,
-            template._obs_low,
-            template._obs_high,
-            self._meas,
-            self._obs,
-            self._diag,
-            self._valid,
-            self._pblocks,
+            self._step_vehicles,
+            tuple(
+                StepInputs(
+                    betas=betas_during,
+                    actions=actions,
+                    commands=self._commands,
+                    noises=self._noise,
+                    prev_actions=self._prev_actions,
+                )
+            ),
+            self._step_constants,
+            self._step_outputs,
         )
         if self._template.stressors.current is not None:
             self._drift_with_current(stepping)
@@ -436,6 +428,33 @@ class AUVAttitudeVectorEnv(VectorEnv):
         )
         self._diag = np.zeros((n, INFO_DIM))
         self._valid = np.ones(n, dtype=np.bool_)
+        # the compiled step's bundles of the arrays above (allocated once, changed in place),
+        # as plain tuples (physics_step: numba types those in C); the inputs are made per step
+        self._step_vehicles = tuple(
+            Vehicles(
+                states=self._states,
+                pvs=self._pvs,
+                thrusts=self._thrusts,
+                limits=self._limits,
+                fin_taus=self._fin_taus,
+                fin_rates=self._fin_rates,
+                design_bs=self._design_bs,
+                pblocks=self._pblocks,
+            )
+        )
+        self._step_constants = tuple(
+            StepConstants(
+                dt=template.physics_dt,
+                n_sub=template.n_substeps,
+                max_att=template.max_attitude_rad,
+                rw=template._reward_vec,
+                obs_low=template._obs_low,
+                obs_high=template._obs_high,
+            )
+        )
+        self._step_outputs = tuple(
+            StepOutputs(meas=self._meas, obs=self._obs, info=self._diag, valid=self._valid)
+        )
         self._time = np.zeros(n)
         self._elapsed = np.zeros(n, dtype=np.int64)
         self._episode_steps = np.zeros(n, dtype=np.int64)
@@ -733,12 +752,13 @@ def _threading_layer() -> str:
 
 
 def _step_kernel(*args: Any) -> None:
+    # args: the Vehicles, StepInputs, StepConstants and StepOutputs bundles, as plain tuples
     """:func:`auv_env.physics_step.control_step_batch` (one launch at a time, refused in a child
     forked after GNU OpenMP) for batches of at least :data:`PARALLEL_MIN_ENVS` vehicles with
     several numba threads on a layer other than workqueue; otherwise
     :func:`auv_env.physics_step.control_step_batch_serial`, the same arithmetic on this thread."""
     if (
-        args[0].shape[0] < PARALLEL_MIN_ENVS
+        args[0][0].shape[0] < PARALLEL_MIN_ENVS  # Vehicles.states
         or numba.get_num_threads() == 1
         or _threading_layer() == "workqueue"
     ):
