@@ -76,6 +76,7 @@ ROOT = Path(__file__).resolve().parent.parent
 DEG = math.pi / 180.0
 ENV_ID = "AUVAttitude-v0"
 SHAPING = "auv_env.rl.TrackingRewardShaping"
+#: the zoo files' name of the rate-command wrapper (auv_env.sb3_wrappers is auv_env.rl's)
 INCREMENTAL = "auv_env.sb3_wrappers.VecIncrementalAction"
 #: the file an RL search writes its best setting to (an agent name for train_rl.py)
 PPO_BEST_YML = "ppo_searched.yml"

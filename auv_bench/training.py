@@ -71,7 +71,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         choices=("dummy", "batched"),
         default=None,
         help="training vector env "
-        "(default batched: one process steps all vehicles, auv_env.sb3_vec)",
+        "(default batched: one process steps all vehicles, auv_env.rl.sb3_vec)",
     )
     add(
         "--ray",
@@ -317,7 +317,7 @@ def make_train_env(config, n_envs: int, seed: int, vec: str):
     env_kwargs = {"scenario": "random", **config.env_kwargs}
     wrapper = make_env_wrapper(config.env_wrapper)
     if vec == "batched":
-        from auv_env.sb3_vec import make_sb3_vec_env
+        from auv_env.rl.sb3_vec import make_sb3_vec_env
 
         venv = make_sb3_vec_env(n_envs, seed=seed, env_kwargs=env_kwargs, wrapper_class=wrapper)
     else:
@@ -353,7 +353,7 @@ def sb3_policy(model, vec_normalize, config):
 
 def save_model(model, vec_normalize, config, directory: Path) -> None:
     """SB3's files (for resuming; they can run code when loaded) and the safe policy files."""
-    from auv_env.policy_file import export_sb3
+    from auv_env.rl.policy_file import export_sb3
 
     directory.mkdir(parents=True, exist_ok=True)
     model.save(directory / "model.zip")
@@ -496,8 +496,8 @@ def evaluate_policy_dir(
 ) -> dict[str, float]:
     """The safe policy in ``directory`` on held-out ``random`` episodes (one per seed), with
     the observation arguments ``env_kwargs`` it trained with (an oracle's)."""
-    from auv_env.policy_file import load_policy_file
     from auv_env.rl import evaluate_tracking
+    from auv_env.rl.policy_file import load_policy_file
 
     policy = load_policy_file(directory)
     return evaluate_tracking(policy, seeds, env_kwargs=env_kwargs or None).summary()
@@ -554,7 +554,7 @@ def ship(agent: str, source: Path, target: Path, add: bool = False) -> dict[str,
         "env_id": "AUVAttitude-v0",
         "shipped_seed": best["seed"],
         "selection": "replaced by choose_shipped_seed below",
-        "format": "policy.json + policy.npz (auv_env.policy_file); no pickle, no torch; "
+        "format": "policy.json + policy.npz (auv_env.rl.policy_file); no pickle, no torch; "
         "seeds/seed<k>/ holds every training seed's policy",
         "training_seeds": [_seed_summary(r) for r in records],
         "hyperparameters": best["hyperparameters"],

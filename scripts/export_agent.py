@@ -65,8 +65,8 @@ def zoo_files(log: Path, which: str) -> tuple[Path, Path | None, dict[str, Any]]
 def export(
     algo: str, model_path: Path, stats_path: Path | None, entry: dict[str, Any], out: Path
 ) -> Path:
-    from auv_env.policy_file import export_sb3
     from auv_env.rl import incremental_max_step, load_sb3_files_unsafe
+    from auv_env.rl.policy_file import export_sb3
 
     model, vec_normalize = load_sb3_files_unsafe(algo, model_path, stats_path)
     max_step = incremental_max_step(entry.get("vec_env_wrapper"))

@@ -69,7 +69,7 @@ def test_the_cycle_finder_finds_a_cycle_and_only_a_cycle():
 
 def test_auv_env_has_no_import_cycle():
     graph = import_graph()
-    assert "auv_env.rl" in graph and "auv_env.policy_file" in graph["auv_env.rl"]
+    assert "auv_env.rl" in graph and "auv_env.rl.policy_file" in graph["auv_env.rl"]
     cycle = _cycle(graph)
     assert cycle is None, " -> ".join(cycle)
 
@@ -84,3 +84,15 @@ def test_the_old_step_module_name_still_resolves_with_a_warning():
     importlib.reload(old)
     with pytest.warns(DeprecationWarning, match="auv_env.kernel is now auv_env.physics_step"):
         assert old.control_step is physics_step.control_step
+
+
+@pytest.mark.parametrize("name", ["policy_file", "sb3_vec", "sb3_wrappers", "action_transform"])
+def test_the_rl_wing_is_importable_at_its_former_paths(name):
+    """The RL adapters live in ``auv_env/rl/``; ``auv_env.<module>`` is the same module object
+    (the zoo files name ``auv_env.sb3_wrappers.VecIncrementalAction``; old imports and pickles
+    keep working)."""
+    import importlib
+
+    assert importlib.import_module(f"auv_env.{name}") is importlib.import_module(
+        f"auv_env.rl.{name}"
+    )

@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 import auv_env
-from auv_env.policy_file import PolicyFileError, load_policy_file
 from auv_env.rl import RLPolicy, incremental_action
+from auv_env.rl.policy_file import PolicyFileError, load_policy_file
 
 ROOT = Path(__file__).resolve().parents[1]
 ENV_ID = auv_env.ENV_ID
@@ -39,8 +39,8 @@ torch = pytest.importorskip("torch")
 from stable_baselines3.common.env_util import make_vec_env  # noqa: E402
 from stable_baselines3.common.vec_env import VecFrameStack, VecNormalize  # noqa: E402
 
-from auv_env.policy_file import export_sb3  # noqa: E402
 from auv_env.rl import SB3Policy  # noqa: E402
+from auv_env.rl.policy_file import export_sb3  # noqa: E402
 
 torch.set_num_threads(1)
 
@@ -146,7 +146,7 @@ def test_recurrent_forward_pass_and_state_match_sb3_contrib(layers, squash, tmp_
 def test_frame_stack_and_incremental_action_match_the_training_chain(tmp_path):
     """The stacked, incremental policy acts like SB3's predict inside the chain
     VecIncrementalAction -> VecNormalize -> VecFrameStack over an episode with a reset."""
-    from auv_env.sb3_wrappers import VecIncrementalAction
+    from auv_env.rl.sb3_wrappers import VecIncrementalAction
 
     venv = VecIncrementalAction(make_vec_env(ENV_ID, n_envs=1, seed=4), max_step=0.1)
     norm = VecNormalize(venv)

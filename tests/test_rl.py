@@ -241,7 +241,7 @@ def test_shaping_rejects_bad_arguments(kwargs):
 
 
 def test_batched_training_env_accepts_the_shaping():
-    sb3_vec = pytest.importorskip("auv_env.sb3_vec")
+    sb3_vec = pytest.importorskip("auv_env.rl.sb3_vec")
     wrapper = make_env_wrapper([{"auv_env.rl.TrackingRewardShaping": SHAPING}])
     batched = sb3_vec.make_sb3_vec_env(2, seed=3, wrapper_class=wrapper)
     dummy = make_vec_env(ENV_ID, n_envs=2, seed=3, wrapper_class=wrapper)
@@ -585,7 +585,7 @@ def test_a_recurrent_agent_trains_ships_and_acts_as_its_safe_file(tmp_path):
     from sb3_contrib import RecurrentPPO
 
     from auv_bench.protocol import ADAPTIVE_TUNING_EPISODES
-    from auv_env.policy_file import load_policy_file
+    from auv_env.rl.policy_file import load_policy_file
 
     script = _script()
     runs, folder = tmp_path / "runs", tmp_path / "agents" / "recurrent_ppo"
@@ -627,7 +627,7 @@ def test_an_oracle_trains_on_the_truth_and_the_benchmark_gives_it_the_truth(tmp_
     entries (only the observation may change), and runs them."""
     from auv_bench.controllers import ControllerSpec, _Agent, observation_kwargs
     from auv_bench.runner import run_episodes
-    from auv_env.policy_file import load_policy_file
+    from auv_env.rl.policy_file import load_policy_file
 
     script = _script()
     runs, folder = tmp_path / "runs", tmp_path / "agents" / "ppo_oracle"

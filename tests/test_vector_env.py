@@ -449,7 +449,7 @@ def dummy_reference(n: int, max_steps: int):
 def test_sb3_adapter_matches_dummy_vec_env(options):
     """reset returns obs only, step a 4-tuple; dones, rewards, terminal_observation,
     TimeLimit.truncated and reset_infos equal those of SB3's DummyVecEnv over gym.make envs."""
-    from auv_env.sb3_vec import SB3VecEnv
+    from auv_env.rl.sb3_vec import SB3VecEnv
 
     n, max_steps = 2, 25
     venv = AUVAttitudeVectorEnv(n, max_episode_steps=max_steps, autoreset_mode="SameStep")
@@ -486,7 +486,7 @@ def test_sb3_adapter_matches_dummy_vec_env(options):
 
 
 def test_sb3_adapter_rejects_next_step_autoreset_and_partial_set_attr():
-    from auv_env.sb3_vec import SB3VecEnv, make_sb3_vec_env
+    from auv_env.rl.sb3_vec import SB3VecEnv, make_sb3_vec_env
 
     with pytest.raises(ValueError, match="autoreset_mode"):
         SB3VecEnv(AUVAttitudeVectorEnv(2))
@@ -513,7 +513,7 @@ def test_sb3_reward_shaping_matches_make_vec_env_wrapper_class():
     unshaped episode return in both."""
     from stable_baselines3.common.env_util import make_vec_env
 
-    from auv_env.sb3_vec import make_sb3_vec_env
+    from auv_env.rl.sb3_vec import make_sb3_vec_env
 
     kwargs = {"max_episode_steps": 12}
     ours = make_sb3_vec_env(2, seed=SEED, env_kwargs=kwargs, wrapper_class=ErrorPenalty)
@@ -541,7 +541,7 @@ def test_sb3_chains_with_and_without_shaping_have_the_same_shape():
     unshaped chain returns the env's own reward."""
     from stable_baselines3.common.vec_env import VecNormalize, sync_envs_normalization
 
-    from auv_env.sb3_vec import make_sb3_vec_env
+    from auv_env.rl.sb3_vec import make_sb3_vec_env
 
     train = VecNormalize(make_sb3_vec_env(2, seed=0, wrapper_class=ErrorPenalty))
     evaluation = VecNormalize(make_sb3_vec_env(1, seed=5), training=False, norm_reward=False)
@@ -562,7 +562,7 @@ def test_sb3_chains_with_and_without_shaping_have_the_same_shape():
 def test_ppo_learns_on_the_adapter(torch_single_thread):
     from stable_baselines3 import PPO
 
-    from auv_env.sb3_vec import make_sb3_vec_env
+    from auv_env.rl.sb3_vec import make_sb3_vec_env
 
     vec = make_sb3_vec_env(2, seed=0, env_kwargs={"max_episode_steps": 50})
     model = PPO("MlpPolicy", vec, n_steps=64, batch_size=64, n_epochs=1, device="cpu", seed=0)

@@ -6,7 +6,7 @@
 3. env-steps per second of the batched env (``gym.make_vec("AUVAttitude-v0", n)``) next to
    Gymnasium's ``SyncVectorEnv`` over the same env and CartPole's own vector env;
 4. stable-baselines3 PPO training throughput with ``DummyVecEnv`` of single envs and with the
-   batched adapter (``auv_env.sb3_vec``), one torch thread, CPU.
+   batched adapter (``auv_env.rl.sb3_vec``), one torch thread, CPU.
 
 Random actions (drawn before timing), JIT warm-up excluded, each figure the best of
 ``--repeats`` timed windows (the machine may be shared: compare the ratios, which are measured
@@ -334,7 +334,7 @@ def sb3_table(settings: Settings) -> list[str]:
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    from auv_env.sb3_vec import make_sb3_vec_env
+    from auv_env.rl.sb3_vec import make_sb3_vec_env
 
     torch.set_num_threads(1)
     lines = [

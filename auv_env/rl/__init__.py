@@ -10,12 +10,12 @@ Everything that needs stable-baselines3 or torch imports them inside the functio
 * :class:`TrackingRewardShaping` is the training-only reward shaping the yml files name in the
   zoo's ``env_wrapper`` (:func:`make_env_wrapper` accepts only this module's wrappers).
 * :class:`RLPolicy` loads a shipped agent from its safe files (``policy.json`` and
-  ``policy.npz``, :mod:`auv_env.policy_file`: no torch, no pickle) into an object with the SB3
+  ``policy.npz``, :mod:`auv_env.rl.policy_file`: no torch, no pickle) into an object with the SB3
   ``predict`` interface that takes RAW observations, so a comparison loop feeds RL agents and
   adaptive controllers the same observation. :func:`load_sb3_files_unsafe` reads SB3's own
   ``model.zip`` / ``vecnormalize.pkl`` (which can run code) for :class:`SB3Policy`.
 * :func:`incremental_action` is the rate-command action transform of
-  :class:`auv_env.sb3_wrappers.VecIncrementalAction`.
+  :class:`auv_env.rl.sb3_wrappers.VecIncrementalAction`.
 * :func:`evaluate_tracking` rolls out any such policy on seeded episodes and reports the return
   and the mean absolute pitch and yaw errors.
 """
@@ -33,12 +33,12 @@ import numpy as np
 
 # the action transform lives in its own module (policy_file and sb3_wrappers import it too);
 # its names stay importable from here
-from auv_env.action_transform import (  # noqa: F401  (kept importable from auv_env.rl)
+from auv_env.rl.action_transform import (  # noqa: F401  (kept importable from auv_env.rl)
     DEFAULT_MAX_STEP,
     PREV_ACTION_SLICE,
     incremental_action,
 )
-from auv_env.policy_file import ChainTransforms, NumpyPolicy, load_policy_file
+from auv_env.rl.policy_file import ChainTransforms, NumpyPolicy, load_policy_file
 
 __all__ = [
     "ALGOS",
@@ -83,7 +83,12 @@ _ZOO_EXPERIMENT_KEYS = (
     "vec_env_wrapper",
 )
 #: VecEnv wrappers a zoo entry may name in ``vec_env_wrapper``, by import path.
-_ALLOWED_VEC_WRAPPERS = ("auv_env.sb3_wrappers.VecIncrementalAction",)
+#: the zoo files' name of the rate-command wrapper (``auv_env.sb3_wrappers`` is the module's
+#: public path; it is ``auv_env.rl.sb3_wrappers``), and its full name
+_ALLOWED_VEC_WRAPPERS = (
+    "auv_env.sb3_wrappers.VecIncrementalAction",
+    "auv_env.rl.sb3_wrappers.VecIncrementalAction",
+)
 #: Constructor arguments that the zoo may write as a ``lin_<x>`` schedule.
 _SCHEDULE_KEYS = ("learning_rate", "clip_range")
 #: Names the restricted evaluator resolves (torch activations, by their usual zoo spellings).
@@ -355,7 +360,7 @@ class TrackingRewardShaping(gym.Wrapper):
         return obs, float(reward) + extra, terminated, truncated, info
 
     def batch_reward(self, rewards: np.ndarray, info: dict[str, np.ndarray]) -> np.ndarray:
-        """The same shaping for a batch (``auv_env.sb3_vec``): rewards (n,), batched info."""
+        """The same shaping for a batch (``auv_env.rl.sb3_vec``): rewards (n,), batched info."""
         return np.asarray(rewards, dtype=np.float64) + self.shaping(
             info["tracking_error"], info["reward_smoothness"], info["reward_effort"]
         )
@@ -421,7 +426,7 @@ def make_vec_env_wrapper(spec: Any):
     items = _vec_wrapper_items(spec)
     if not items:
         return None
-    from auv_env import sb3_wrappers
+    from auv_env.rl import sb3_wrappers
 
     chain = [(getattr(sb3_wrappers, name.rpartition(".")[2]), kwargs) for name, kwargs in items]
 
@@ -485,7 +490,7 @@ def load_sb3_files_unsafe(
     ``vecnormalize.pkl`` is a pickle; loading either executes whatever the file's author put in
     it. Use this only on files you made yourself (a training run directory, a zoo log folder),
     never on downloaded agents; shipped agents are read by :meth:`RLPolicy.load`, which reads
-    plain arrays and JSON (:mod:`auv_env.policy_file`).
+    plain arrays and JSON (:mod:`auv_env.rl.policy_file`).
 
     ``vec_normalize`` wraps a one-env DummyVecEnv of ``env_id`` and is switched to evaluation
     (``training=False``, ``norm_reward=False``); it is None without ``stats_path``.
@@ -528,7 +533,7 @@ def load_metadata(directory: str | Path) -> dict[str, Any]:
 class RLPolicy:
     """A shipped agent: its deterministic actor in numpy, fed RAW observations.
 
-    Read from ``policy.json`` and ``policy.npz`` (:mod:`auv_env.policy_file`): plain arrays
+    Read from ``policy.json`` and ``policy.npz`` (:mod:`auv_env.rl.policy_file`): plain arrays
     and JSON, checksummed; loading imports neither torch nor stable-baselines3 and unpickles
     nothing. ``predict`` normalises the observation with the frozen VecNormalize statistics,
     stacks frames (the frame stack is the returned ``state``), runs the network and applies
