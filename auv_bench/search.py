@@ -986,11 +986,15 @@ def run_search(args: Args) -> dict:
             (t for t in previous["trials"] if t.get("finish_order") is not None),
             key=lambda t: t["finish_order"],
         )
-        searcher = OptunaSearch(  # Optuna is told the earlier trials and their scores
+        # Optuna is told the earlier trials and their scores. Its random start-up samples come
+        # from its seed alone, whatever it is told: the seed moves on by the number of earlier
+        # trials, so that a resumed search does not draw the earlier run's samples again.
+        sampler_seed = args.seed + len(previous["trials"])
+        searcher = OptunaSearch(
             space=optuna_space(space),
             metric="score",
             mode="max",
-            seed=args.seed,
+            seed=sampler_seed,
             points_to_evaluate=[t["config"] for t in done],
             evaluated_rewards=[t["score"] for t in done],
         )
@@ -1039,6 +1043,8 @@ def run_search(args: Args) -> dict:
             f"no trial of the {args.target} search finished ({errors}); see {storage}"
         )
     report = _report(args, points, settings, asha, records, errors, wall, ray.cluster_resources())
+    if previous is not None:
+        report["sampler"] = report["sampler"].replace(f"seed {args.seed}", f"seed {sampler_seed}")
     return _with_earlier_runs(report, previous)
 
 

@@ -442,6 +442,7 @@ def test_a_resumed_search_continues_the_same_trials_rule_and_curve(local_ray, tm
     new = by_order[2]
     assert "earlier_run" not in new and new["trial_id"] not in old
     assert new["config"] not in [t["config"] for t in earlier["trials"]]  # sampled, not re-run
+    assert report["sampler"].endswith(f"seed {0 + len(earlier['trials'])}")  # a new sequence
     assert [r["trial_id"] for r in report["curve"]][:2] == [r["trial_id"] for r in earlier["curve"]]
     assert report["curve"][-1]["best_score"] == max(t["score"] for t in report["trials"])
     assert [r["trials_started"] for r in report["runs"]] == [2, 1]
