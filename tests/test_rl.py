@@ -575,6 +575,17 @@ def test_the_agents_table_is_the_metadata_of_every_shipped_seed(tmp_path):
         assert cells[7] == f"{flat} of {len(seeds)}"
 
 
+def _train_tiny(script, tmp_path, agent):
+    """One seed of ``agent`` for 512 env steps on 2 envs, shipped: (run dir, agent folder)."""
+    runs, folder = tmp_path / "runs", tmp_path / "agents" / agent
+    argv = ["--train", "--agent", agent, "--seeds", "0", "--timesteps", "512"]
+    argv += ["--n-envs", "2", "--eval-freq", "256", "--checkpoint-freq", "512"]
+    argv += ["--eval-seeds", "20000", "--report-seeds", "10000", "--tuning-duration-s", "10"]
+    argv += ["--run-dir", str(runs), "--ship-to", str(folder)]
+    assert script.main(argv) == 0
+    return runs, folder
+
+
 @pytest.mark.filterwarnings("ignore:You have specified a mini-batch size")
 def test_a_recurrent_agent_trains_ships_and_acts_as_its_safe_file(tmp_path):
     """RecurrentPPO through train_rl: a tiny run on its randomised distribution, selected on
@@ -588,12 +599,7 @@ def test_a_recurrent_agent_trains_ships_and_acts_as_its_safe_file(tmp_path):
     from auv_env.rl.policy_file import load_policy_file
 
     script = _script()
-    runs, folder = tmp_path / "runs", tmp_path / "agents" / "recurrent_ppo"
-    argv = ["--train", "--agent", "recurrent_ppo", "--seeds", "0", "--timesteps", "512"]
-    argv += ["--n-envs", "2", "--eval-freq", "256", "--checkpoint-freq", "512"]
-    argv += ["--eval-seeds", "20000", "--report-seeds", "10000", "--tuning-duration-s", "10"]
-    argv += ["--run-dir", str(runs), "--ship-to", str(folder)]
-    assert script.main(argv) == 0
+    runs, folder = _train_tiny(script, tmp_path, "recurrent_ppo")
     meta = json.loads((folder / "metadata.json").read_text())
     assert meta["algo"] == "recurrent_ppo" and meta["shipped_seed"] == 0
     assert meta["selection_episodes"] == ADAPTIVE_TUNING_EPISODES.as_dict()
@@ -630,12 +636,7 @@ def test_an_oracle_trains_on_the_truth_and_the_benchmark_gives_it_the_truth(tmp_
     from auv_env.rl.policy_file import load_policy_file
 
     script = _script()
-    runs, folder = tmp_path / "runs", tmp_path / "agents" / "ppo_oracle"
-    argv = ["--train", "--agent", "ppo_oracle", "--seeds", "0", "--timesteps", "512"]
-    argv += ["--n-envs", "2", "--eval-freq", "256", "--checkpoint-freq", "512"]
-    argv += ["--eval-seeds", "20000", "--report-seeds", "10000", "--tuning-duration-s", "10"]
-    argv += ["--run-dir", str(runs), "--ship-to", str(folder)]
-    assert script.main(argv) == 0
+    runs, folder = _train_tiny(script, tmp_path, "ppo_oracle")
     assert load_policy_file(folder).chain.obs_dim == 79
     agent = _Agent("ppo_oracle", folder)
     assert agent.env_kwargs() == {"privileged_obs": True}
