@@ -17,9 +17,10 @@ benchmark's fin servo. The test episodes are refused by ``auv_bench.protocol.req
   32 envs, gSDE, normalisation, wrappers, schedule). The file's own setting is the first
   trial. A trial trains as ``scripts/train_rl.py`` does (its ``make_train_env`` and
   ``sb3_policy``; CPU, one torch thread) for up to ``--timesteps`` env steps and reports the
-  tuning score of its current policy every ``--report-every`` steps; Tune's ``ASHAScheduler``
-  (time attribute: env steps) stops the trials that are behind at the rungs
-  ``--grace-steps`` x ``--reduction-factor``^k.
+  tuning score of its current policy every ``--report-every`` steps; asynchronous successive
+  halving (ASHA, Li et al. 2020; :func:`asha_scheduler`, Tune's ``ASHAScheduler`` rule with rungs that a
+  resumed search fills from its earlier run; time attribute: env steps) stops the trials that are
+  behind at the rungs ``--grace-steps`` x ``--reduction-factor``^k.
 
   Defaults: rungs at 100k and 300k steps, full budget 900k. The shipped PPO's held-out return
   (``agents/ppo/metadata.json``, 3M steps) is at about 55 % of its final value after 100k steps
@@ -37,7 +38,9 @@ Resuming: ``--resume <out>/<target>.json`` continues a search that stopped (on i
 say, at the end of a session): the earlier finished trials are not run again, Optuna is told
 their configurations and scores, they count for the stopping rule and stay first in the curve,
 and the new report lists every run (``runs``) and their total wall time. ASHA's rungs start
-afresh: the new trials are compared at a rung with each other, not with the earlier ones.
+with the earlier trials' scores there (every trial that reached a rung, cut ones included, as
+the earlier run's scheduler had recorded them): a new trial is compared at a rung with the
+earlier ones too, instead of passing every rung while the rungs are empty.
 
 Results: ``<out>/<target>.json`` (objective, search space, tuning episodes, scheduler, stopping
 rule and why the search stopped, every trial with its status and, for ppo, its curve of scores,
@@ -71,6 +74,8 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 DEG = math.pi / 180.0
@@ -665,6 +670,86 @@ class TrialRecords:
         return rows
 
 
+def _asha_class():
+    """:class:`ASHA`, defined on first use: it subclasses Ray Tune's ``FIFOScheduler``, and Ray
+    is an optional dependency imported only by a search."""
+    from ray.tune.schedulers import FIFOScheduler, TrialScheduler
+
+    class _ASHA(FIFOScheduler):
+        """Asynchronous successive halving (Li et al., MLSys 2020) on one bracket: the rule of
+        Ray Tune's ``ASHAScheduler`` (a trial's first report at or past a rung is recorded
+        there; the trial stops if that score is below the ``1 - 1/reduction_factor`` quantile
+        of the scores recorded at that rung before it; it stops at ``max_t``), with rungs that
+        can start filled: :meth:`record_earlier` enters an earlier run's trials, so that a
+        resumed search compares its new trials with them.
+
+        :param rungs: the rungs' time values (env steps), ``grace_period * rf**k < max_t``
+        """
+
+        def __init__(
+            self, *, time_attr: str, metric: str, mode: str, max_t: int, rungs, reduction_factor
+        ) -> None:
+            super().__init__()
+            if mode not in ("max", "min"):
+                raise ValueError(f"mode must be 'max' or 'min', got {mode!r}")
+            if reduction_factor <= 1:
+                raise ValueError(f"reduction_factor must be > 1, got {reduction_factor!r}")
+            self._metric, self.mode, self.time_attr = metric, mode, time_attr
+            self.max_t, self.reduction_factor = max_t, reduction_factor
+            # highest rung first, as a report is recorded at the highest rung it has reached
+            self.rungs: dict[float, dict[str, float]] = {
+                float(r): {} for r in sorted(rungs, reverse=True)
+            }
+
+        def _signed(self, score: float) -> float:
+            return score if self.mode == "max" else -score
+
+        def _record(self, trial_id: str, t: float, score: float) -> bool:
+            """Record a report at the highest rung it reaches, if the trial has not been
+            recorded there; True if it is behind that rung's cutoff (a stop)."""
+            for milestone, recorded in self.rungs.items():
+                if t < milestone or trial_id in recorded:
+                    continue
+                quantile = (1 - 1 / self.reduction_factor) * 100
+                behind = bool(recorded) and self._signed(score) < float(
+                    np.nanpercentile(list(recorded.values()), quantile)
+                )
+                recorded[trial_id] = self._signed(score)
+                return behind
+            return False
+
+        def record_earlier(self, trials) -> int:
+            """Enter an earlier run's trials (``{"trial_id", "curve": [{time_attr, "score"}]}``)
+            at the rungs their reports reached, as that run's scheduler recorded them, without
+            deciding anything; returns how many rung entries were made."""
+            before = sum(map(len, self.rungs.values()))
+            for trial in trials:
+                for r in trial.get("curve") or []:
+                    if self.time_attr in r and math.isfinite(r["score"]):
+                        self._record(f"earlier-{trial['trial_id']}", r[self.time_attr], r["score"])
+            return sum(map(len, self.rungs.values())) - before
+
+        def on_trial_result(self, tune_controller, trial, result: dict) -> str:
+            if self.time_attr not in result or self._metric not in result:
+                return TrialScheduler.CONTINUE
+            if result[self.time_attr] >= self.max_t:
+                return TrialScheduler.STOP
+            behind = self._record(trial.trial_id, result[self.time_attr], result[self._metric])
+            return TrialScheduler.STOP if behind else TrialScheduler.CONTINUE
+
+        def debug_string(self) -> str:
+            return "ASHA: " + ", ".join(f"{m:g}: {len(r)}" for m, r in self.rungs.items())
+
+    _ASHA.__name__ = _ASHA.__qualname__ = "ASHA"
+    return _ASHA
+
+
+def asha_scheduler(**kwargs):
+    """The search's ASHA scheduler (the class of :func:`_asha_class`); keyword arguments
+    ``time_attr, metric, mode, max_t, rungs, reduction_factor``."""
+    return _asha_class()(**kwargs)
+
+
 def _tune_hooks(records: TrialRecords):
     """Tune's experiment stopper (the records' :class:`StoppingRule`) and the callback that
     fills ``records``."""
@@ -950,7 +1035,7 @@ def scheduler_settings(args: Args) -> dict | None:
         rungs.append(rung)
         rung *= args.reduction_factor
     return {
-        "name": "ASHAScheduler (ray.tune.schedulers.AsyncHyperBandScheduler), one bracket",
+        "name": "ASHA (auv_bench.search.asha_scheduler: the rule of Ray Tune's ASHAScheduler), one bracket",
         "time_attr": "timesteps",
         "grace_period": args.grace_steps,
         "reduction_factor": args.reduction_factor,
@@ -963,7 +1048,6 @@ def scheduler_settings(args: Args) -> dict | None:
 def run_search(args: Args) -> dict:
     """Run the search on Ray Tune and return the report written to ``<out>/<target>.json``."""
     from ray import tune
-    from ray.tune.schedulers import ASHAScheduler
     from ray.tune.search.optuna import OptunaSearch
 
     from auv_env.parallel import connect, ship_scripts_by_value
@@ -1002,14 +1086,16 @@ def run_search(args: Args) -> dict:
     asha = scheduler_settings(args)
     scheduler = None
     if asha is not None:
-        scheduler = ASHAScheduler(
+        scheduler = asha_scheduler(
             time_attr=asha["time_attr"],
             metric="score",
             mode="max",
             max_t=asha["max_t"],
-            grace_period=asha["grace_period"],
+            rungs=asha["rungs"],
             reduction_factor=asha["reduction_factor"],
         )
+        if previous is not None:
+            asha["earlier_rung_entries"] = scheduler.record_earlier(previous["trials"])
     rule = StoppingRule(args.plateau_trials, args.plateau_delta, args.time_budget_s)
     records = TrialRecords(rule, None if asha is None else asha["max_t"])
     if previous is not None:
@@ -1274,7 +1360,13 @@ def write_markdown(report: dict, path: Path) -> None:
             f"{asha['report_every']} steps; at the rungs {', '.join(map(str, asha['rungs']))} "
             f"it continues only in the best 1/{asha['reduction_factor']} of the trials that "
             "reached that rung so far; "
-            f"full budget {asha['max_t']} steps. A trial's score is its last report.",
+            f"full budget {asha['max_t']} steps. A trial's score is its last report."
+            + (
+                f" This run's rungs started with the {asha['earlier_rung_entries']} scores that "
+                "the earlier runs' trials had there."
+                if asha.get("earlier_rung_entries")
+                else ""
+            ),
             "",
         ]
     if report.get("curve"):

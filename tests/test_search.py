@@ -383,6 +383,14 @@ def test_ppo_search_reports_during_training_under_asha_and_stops_on_the_rule(loc
     assert trained == zoo_to_sb3(best_entry) == zoo_to_sb3(report["best"]["hyperparams"])
     assert str(ROOT) not in (tmp_path / "ppo.json").read_text()  # no local paths
 
+    # resumed: the rungs start with the earlier trials' scores at the 512-step rung
+    resume = [a for a in argv if a not in ("--trials", "4")] + ["--trials", "1"]
+    resume[resume.index("--out") + 1] = str(tmp_path / "resumed")
+    assert search.main([*resume, "--resume", str(tmp_path / "ppo.json")]) == 0
+    resumed = json.loads((tmp_path / "resumed" / "ppo.json").read_text())
+    reached = [t for t in report["trials"] if any(r["timesteps"] >= 512 for r in t["curve"])]
+    assert resumed["scheduler"]["earlier_rung_entries"] == len(reached) >= 2
+
 
 def test_sac_search_trains_sac_and_writes_its_own_yml(local_ray, tmp_path):
     """Two tiny SAC trials under ASHA (2 envs, 600 steps, a report every 200): they train SAC
@@ -417,6 +425,66 @@ def test_sac_search_trains_sac_and_writes_its_own_yml(local_ray, tmp_path):
         load_hyperparams(train_rl.settings_of(args, "sac_searched", 0)["hyperparams"])
     )
     assert trained == zoo_to_sb3(report["best"]["hyperparams"])
+
+
+def _asha_pair():
+    from ray.tune.schedulers import ASHAScheduler
+
+    kwargs = {"time_attr": "timesteps", "metric": "score", "mode": "max", "max_t": 900}
+    ray_asha = ASHAScheduler(**kwargs, grace_period=100, reduction_factor=3)
+    return ray_asha, search.asha_scheduler(**kwargs, rungs=[100, 300], reduction_factor=3)
+
+
+def test_asha_decides_as_ray_tunes_and_a_resume_compares_with_the_earlier_trials():
+    """The search's ASHA makes Ray Tune's ASHAScheduler decisions on 14 interleaved trials of
+    random curves (reports every 50 steps, rungs 100 and 300, max 900); entered into a fresh
+    scheduler, the earlier trials' curves fill its rungs as the first run had them, so that a
+    new trial behind them at a rung is stopped, where an empty scheduler lets it go on."""
+    pytest.importorskip("ray.tune")
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    ray_asha, mine = _asha_pair()
+    rng = np.random.default_rng(7)
+    trials = [SimpleNamespace(trial_id=f"t{i}") for i in range(14)]
+    curves = {t.trial_id: np.cumsum(rng.normal(0.1, 1.0, 18)) for t in trials}
+    for trial in trials:
+        ray_asha.on_trial_add(None, trial)
+    running, decisions, reports = list(trials), [], {t.trial_id: [] for t in trials}
+    for step in range(18):
+        for trial in list(running):
+            if rng.random() < 0.3:  # the trials run at different speeds
+                continue
+            k = len(reports[trial.trial_id])
+            result = {"timesteps": 50 * (k + 1), "score": float(curves[trial.trial_id][k])}
+            reports[trial.trial_id].append(result)
+            theirs = ray_asha.on_trial_result(None, trial, dict(result))
+            ours = mine.on_trial_result(None, trial, dict(result))
+            decisions.append((theirs, ours))
+            if ours == "STOP":
+                running.remove(trial)
+    assert all(theirs == ours for theirs, ours in decisions)
+    stops = [ours for _, ours in decisions].count("STOP")
+    assert 0 < stops < len(decisions) and any(len(r) > 6 for r in reports.values())
+
+    _, resumed = _asha_pair()
+    earlier = [{"trial_id": tid, "curve": r} for tid, r in reports.items()]
+    entries = resumed.record_earlier(earlier)
+    assert entries == sum(map(len, mine.rungs.values())) > 0
+    for milestone, recorded in mine.rungs.items():
+        assert resumed.rungs[milestone] == {f"earlier-{k}": v for k, v in recorded.items()}
+    _, empty = _asha_pair()
+    lowest = min(resumed.rungs[100.0].values())
+    new = SimpleNamespace(trial_id="new")
+    for scheduler, decision in ((resumed, "STOP"), (empty, "CONTINUE")):
+        for t in (50, 100):
+            action = scheduler.on_trial_result(None, new, {"timesteps": t, "score": lowest - 1})
+        assert action == decision
+    with pytest.raises(ValueError, match="mode must be 'max' or 'min', got 'best'"):
+        search.asha_scheduler(
+            time_attr="t", metric="s", mode="best", max_t=9, rungs=[3], reduction_factor=3
+        )
 
 
 def test_a_resumed_search_continues_the_same_trials_rule_and_curve(local_ray, tmp_path):
