@@ -380,7 +380,9 @@ def state_derivative_block(sb, pb, ab, dsb, n):
 
 @njit(cache=True, error_model="numpy", inline=_INLINE)
 def _state_derivative_lanes(sb, pb, ab, dsb, n):
-    """The body of :func:`state_derivative_block` (inlined there, once for n = 1)."""
+    """The body of :func:`state_derivative_block` (inlined there, once for n = 1): per lane,
+    the loads, then one helper per term of the equations of motion (each inlined into the lane
+    loop, so that the loop has no call and vectorises), then the solve for nu_dot."""
     L = LANES
     # the only library call, kept out of the vectorised loop (the lanes are independent)
     for b in range(n):
@@ -394,211 +396,230 @@ def _state_derivative_lanes(sb, pb, ab, dsb, n):
         ixx, iyy, izz = pb[I_IXX * L + b], pb[I_IYY * L + b], pb[I_IZZ * L + b]
         beta, thrust, tau = ab[A_BETA * L + b], ab[A_THRUST * L + b], ab[A_TAU * L + b]
 
-        # position: R(q) [u, v, w]
-        dsb[0 * L + b] = (
-            (1 - 2 * (q2 * q2 + q3 * q3)) * u
-            + 2 * (q1 * q2 - q3 * q0) * v
-            + 2 * (q1 * q3 + q2 * q0) * w
+        _kinematics(dsb, b, q0, q1, q2, q3, u, v, w, p, q, r)
+        crb0, crb1, crb2, crb3, crb4, crb5 = _rigid_body_coriolis(
+            m, zg, ixx, iyy, izz, u, v, w, p, q, r
         )
-        dsb[1 * L + b] = (
-            2 * (q1 * q2 + q3 * q0) * u
-            + (1 - 2 * (q1 * q1 + q3 * q3)) * v
-            + 2 * (q2 * q3 - q1 * q0) * w
-        )
-        dsb[2 * L + b] = (
-            2 * (q1 * q3 - q2 * q0) * u
-            + 2 * (q2 * q3 + q1 * q0) * v
-            + (1 - 2 * (q1 * q1 + q2 * q2)) * w
-        )
-        # attitude: q_dot = 1/2 q (x) [0, omega]
-        dsb[3 * L + b] = 0.5 * (-q1 * p - q2 * q - q3 * r)
-        dsb[4 * L + b] = 0.5 * (q0 * p - q3 * q + q2 * r)
-        dsb[5 * L + b] = 0.5 * (q3 * p + q0 * q - q1 * r)
-        dsb[6 * L + b] = 0.5 * (-q2 * p + q1 * q + q0 * r)
+        ca0, ca1, ca2, ca3, ca4, ca5 = _added_mass_coriolis(pb, b, u, v, w, p, q, r)
+        g0, g1, g2, g3, g4 = _restoring(pb, b, m, zg, beta, q0, q1, q2, q3)
+        dx, dy, dz, dk, dm, dn = _damping(pb, b, u, v, w, p, q, r)
+        tx, ty, tz, tk, tm, tn = _fin_and_thrust(pb, ab, b, u, thrust, top, bottom, port, stbd)
 
-        # rigid-body Coriolis and centripetal terms, C_RB(nu) nu, origin at the CB, r_G = (0, 0, z_g)
-        c1, c2, c3 = q * w - r * v, r * u - p * w, p * v - q * u  # nu2 x nu1
-        crb0 = m * (c1 + zg * p * r)
-        crb1 = m * (c2 + zg * q * r)
-        crb2 = m * (c3 - zg * (p * p + q * q))
-        crb3 = (izz - iyy) * q * r - m * zg * c2
-        crb4 = (ixx - izz) * r * p + m * zg * c1
-        crb5 = (iyy - ixx) * p * q
-
-        # reduced added-mass Coriolis C_A(nu) nu: Fossen's form with every u-product removed,
-        # since the VPMM 'star' coefficients already contain them (T&R sec 5.3); computed for
-        # every lane and selected, so that the loop has no branch
-        a1x = -(
-            pb[I_XVD * L + b] * v
-            + pb[I_XWD * L + b] * w
-            + pb[I_XQD * L + b] * q
-            + pb[I_XRD * L + b] * r
-        )
-        a1y = -(pb[I_YVD * L + b] * v + pb[I_YRD * L + b] * r)
-        a1z = -(pb[I_ZWD * L + b] * w + pb[I_ZQD * L + b] * q)
-        a2x = -pb[I_KPD * L + b] * p
-        a2y = -(pb[I_MWD * L + b] * w + pb[I_MQD * L + b] * q)
-        a2z = -(pb[I_NVD * L + b] * v + pb[I_NRD * L + b] * r)
-        reduced = pb[I_CORIOLIS * L + b] > 0.5
-        ca0 = q * a1z - r * a1y if reduced else 0.0
-        ca1 = r * a1x - p * a1z if reduced else 0.0
-        ca2 = p * a1y - q * a1x if reduced else 0.0
-        ca3 = v * a1z - w * a1y + q * a2z - r * a2y if reduced else 0.0
-        ca4 = w * a1x + r * a2x - p * a2z if reduced else 0.0
-        ca5 = -v * a1x + p * a2y - q * a2x if reduced else 0.0
-
-        # restoring: gravity direction in the body frame is the third row of R(q)
-        gx = 2.0 * (q1 * q3 - q2 * q0)
-        gy = 2.0 * (q2 * q3 + q1 * q0)
-        gz = 1.0 - 2.0 * (q1 * q1 + q2 * q2)
-        weight = m * pb[I_G * L + b]
-        net_up = beta * weight  # B - W, B = (1 + beta) W
-        g0, g1, g2 = net_up * gx, net_up * gy, net_up * gz  # g(eta) force part (LHS)
-        g3, g4 = zg * weight * gy, -zg * weight * gx  # g(eta) moment part (LHS)
-
-        # damping and lift (T&R eq. 5.7 form), generalised forces
-        au, av, aw, ap, aq, ar = abs(u), abs(v), abs(w), abs(p), abs(q), abs(r)
-        dx = (
-            pb[I_XUU * L + b] * u * au
-            + pb[I_XVV * L + b] * v * av
-            + pb[I_XUV * L + b] * u * v
-            + pb[I_XWW * L + b] * w * aw
-            + pb[I_XUW * L + b] * u * w
-            + pb[I_XQQ * L + b] * q * aq
-            + pb[I_XUQ * L + b] * u * q
-            + pb[I_XRR * L + b] * r * ar
-            + pb[I_XUR * L + b] * u * r
-            + pb[I_XWQ * L + b] * w * q
-            + pb[I_XQQ2 * L + b] * q * q
-            + pb[I_XVR * L + b] * v * r
-            + pb[I_XRR2 * L + b] * r * r
-        )
-        dy = (
-            pb[I_YVV * L + b] * v * av
-            + pb[I_YUV * L + b] * u * v
-            + pb[I_YRR * L + b] * r * ar
-            + pb[I_YUR * L + b] * u * r
-            + pb[I_YWP * L + b] * w * p
-            + pb[I_YPQ * L + b] * p * q
-        )
-        dz = (
-            pb[I_ZWW * L + b] * w * aw
-            + pb[I_ZUW * L + b] * u * w
-            + pb[I_ZQQ * L + b] * q * aq
-            + pb[I_ZUQ * L + b] * u * q
-            + pb[I_ZVP * L + b] * v * p
-            + pb[I_ZRP * L + b] * r * p
-        )
-        dk = pb[I_KPP * L + b] * p * ap + pb[I_KUP * L + b] * u * p
-        dm = (
-            pb[I_MWW * L + b] * w * aw
-            + pb[I_MUW * L + b] * u * w
-            + pb[I_MQQ * L + b] * q * aq
-            + pb[I_MUQ * L + b] * u * q
-            + pb[I_MVP * L + b] * v * p
-            + pb[I_MRP * L + b] * r * p
-        )
-        dn = (
-            pb[I_NVV * L + b] * v * av
-            + pb[I_NUV * L + b] * u * v
-            + pb[I_NRR * L + b] * r * ar
-            + pb[I_NUR * L + b] * u * r
-            + pb[I_NWP * L + b] * w * p
-            + pb[I_NPQ * L + b] * p * q
-        )
-
-        # fins: force = coeff * u|u| * delta, virtual commands reconstructed from the four fins
-        # (virtual_from_physical, written out), [690-M] L384 side-slip correction of the rudder;
-        # each fin's force and moment (lift and drag) scaled by its effectiveness (1.0: intact,
-        # an exact multiplication, so intact fins give the numbers of the model without it)
-        eff_top, eff_bottom = pb[I_FIN_EFF * L + b], pb[(I_FIN_EFF + 1) * L + b]
-        e_top = eff_top * top
-        e_bottom = eff_bottom * bottom
-        e_port = pb[(I_FIN_EFF + 2) * L + b] * port
-        e_stbd = pb[(I_FIN_EFF + 3) * L + b] * stbd
-        d_rud = 0.5 * (e_bottom - e_top)
-        d_elev = 0.5 * (e_port - e_stbd)
-        d_roll = 0.25 * (e_top + e_bottom + e_port + e_stbd)
-        # the side-slip part of the rudder fins' angle of attack, scaled by their effectiveness
-        slip = pb[I_SIDESLIP * L + b] * ab[A_SLIP * L + b] * (0.5 * (eff_top + eff_bottom))
-        d_rud_eff = d_rud - slip
-        uu = u * au
-        fin_sq = top * e_top + bottom * e_bottom + port * e_port + stbd * e_stbd
-        tx = thrust + 0.5 * pb[I_XUUDD * L + b] * uu * fin_sq
-        ty = pb[I_YUUDR * L + b] * uu * d_rud_eff
-        tz = pb[I_ZUUDE * L + b] * uu * d_elev
-        tk = pb[I_KUUDROLL * L + b] * uu * d_roll + pb[I_PROPTQ * L + b] * thrust
-        tm = pb[I_MUUDE * L + b] * uu * d_elev
-        tn = pb[I_NUUDR * L + b] * uu * d_rud_eff
-
-        # kinetics: nu_dot = M^-1 (tau - C nu - g), the six rows written out (no inner loop, so
-        # that the lane loop stays innermost and vectorises)
+        # kinetics: nu_dot = M^-1 (tau - C nu - g)
         f0 = tx + dx - crb0 - ca0 - g0
         f1 = ty + dy - crb1 - ca1 - g1
         f2 = tz + dz - crb2 - ca2 - g2
         f3 = tk + dk - crb3 - ca3 - g3
         f4 = tm + dm - crb4 - ca4 - g4
         f5 = tn + dn - crb5 - ca5
-        dsb[7 * L + b] = (
-            pb[I_MINV * L + b] * f0
-            + pb[(I_MINV + 1) * L + b] * f1
-            + pb[(I_MINV + 2) * L + b] * f2
-            + pb[(I_MINV + 3) * L + b] * f3
-            + pb[(I_MINV + 4) * L + b] * f4
-            + pb[(I_MINV + 5) * L + b] * f5
-        )
-        dsb[8 * L + b] = (
-            pb[(I_MINV + 6) * L + b] * f0
-            + pb[(I_MINV + 7) * L + b] * f1
-            + pb[(I_MINV + 8) * L + b] * f2
-            + pb[(I_MINV + 9) * L + b] * f3
-            + pb[(I_MINV + 10) * L + b] * f4
-            + pb[(I_MINV + 11) * L + b] * f5
-        )
-        dsb[9 * L + b] = (
-            pb[(I_MINV + 12) * L + b] * f0
-            + pb[(I_MINV + 13) * L + b] * f1
-            + pb[(I_MINV + 14) * L + b] * f2
-            + pb[(I_MINV + 15) * L + b] * f3
-            + pb[(I_MINV + 16) * L + b] * f4
-            + pb[(I_MINV + 17) * L + b] * f5
-        )
-        dsb[10 * L + b] = (
-            pb[(I_MINV + 18) * L + b] * f0
-            + pb[(I_MINV + 19) * L + b] * f1
-            + pb[(I_MINV + 20) * L + b] * f2
-            + pb[(I_MINV + 21) * L + b] * f3
-            + pb[(I_MINV + 22) * L + b] * f4
-            + pb[(I_MINV + 23) * L + b] * f5
-        )
-        dsb[11 * L + b] = (
-            pb[(I_MINV + 24) * L + b] * f0
-            + pb[(I_MINV + 25) * L + b] * f1
-            + pb[(I_MINV + 26) * L + b] * f2
-            + pb[(I_MINV + 27) * L + b] * f3
-            + pb[(I_MINV + 28) * L + b] * f4
-            + pb[(I_MINV + 29) * L + b] * f5
-        )
-        dsb[12 * L + b] = (
-            pb[(I_MINV + 30) * L + b] * f0
-            + pb[(I_MINV + 31) * L + b] * f1
-            + pb[(I_MINV + 32) * L + b] * f2
-            + pb[(I_MINV + 33) * L + b] * f3
-            + pb[(I_MINV + 34) * L + b] * f4
-            + pb[(I_MINV + 35) * L + b] * f5
-        )
+        # six calls, not a loop over the rows: the lane loop must stay innermost to vectorise
+        _solve_row(pb, dsb, b, 0, f0, f1, f2, f3, f4, f5)
+        _solve_row(pb, dsb, b, 1, f0, f1, f2, f3, f4, f5)
+        _solve_row(pb, dsb, b, 2, f0, f1, f2, f3, f4, f5)
+        _solve_row(pb, dsb, b, 3, f0, f1, f2, f3, f4, f5)
+        _solve_row(pb, dsb, b, 4, f0, f1, f2, f3, f4, f5)
+        _solve_row(pb, dsb, b, 5, f0, f1, f2, f3, f4, f5)
+        _fin_lag(ab, dsb, b, tau, top, bottom, port, stbd)
 
-        # first-order fin lag towards the command (tau = 0: the fins are held)
-        lagging = tau > 0.0
-        tau = tau if lagging else 1.0  # no division by zero in the unused branch
-        lag0 = (ab[A_FIN * L + b] - top) / tau
-        lag1 = (ab[(A_FIN + 1) * L + b] - bottom) / tau
-        lag2 = (ab[(A_FIN + 2) * L + b] - port) / tau
-        lag3 = (ab[(A_FIN + 3) * L + b] - stbd) / tau
-        dsb[13 * L + b] = lag0 if lagging else 0.0
-        dsb[14 * L + b] = lag1 if lagging else 0.0
-        dsb[15 * L + b] = lag2 if lagging else 0.0
-        dsb[16 * L + b] = lag3 if lagging else 0.0
+
+@njit(cache=True, error_model="numpy", inline=_INLINE)
+def _kinematics(dsb, b, q0, q1, q2, q3, u, v, w, p, q, r):
+    """Rows 0-6 of the derivative: position rate R(q) [u, v, w] (NED) and the quaternion rate
+    q_dot = 1/2 q (x) [0, omega] (T&R eqs. 5.1-5.2)."""
+    L = LANES
+    dsb[0 * L + b] = (
+        (1 - 2 * (q2 * q2 + q3 * q3)) * u
+        + 2 * (q1 * q2 - q3 * q0) * v
+        + 2 * (q1 * q3 + q2 * q0) * w
+    )
+    dsb[1 * L + b] = (
+        2 * (q1 * q2 + q3 * q0) * u
+        + (1 - 2 * (q1 * q1 + q3 * q3)) * v
+        + 2 * (q2 * q3 - q1 * q0) * w
+    )
+    dsb[2 * L + b] = (
+        2 * (q1 * q3 - q2 * q0) * u
+        + 2 * (q2 * q3 + q1 * q0) * v
+        + (1 - 2 * (q1 * q1 + q2 * q2)) * w
+    )
+    dsb[3 * L + b] = 0.5 * (-q1 * p - q2 * q - q3 * r)
+    dsb[4 * L + b] = 0.5 * (q0 * p - q3 * q + q2 * r)
+    dsb[5 * L + b] = 0.5 * (q3 * p + q0 * q - q1 * r)
+    dsb[6 * L + b] = 0.5 * (-q2 * p + q1 * q + q0 * r)
+
+
+@njit(cache=True, error_model="numpy", inline=_INLINE)
+def _rigid_body_coriolis(m, zg, ixx, iyy, izz, u, v, w, p, q, r):
+    """C_RB(nu) nu, origin at the centre of buoyancy, r_G = (0, 0, z_g) (T&R eq. 5.4)."""
+    c1, c2, c3 = q * w - r * v, r * u - p * w, p * v - q * u  # nu2 x nu1
+    return (
+        m * (c1 + zg * p * r),
+        m * (c2 + zg * q * r),
+        m * (c3 - zg * (p * p + q * q)),
+        (izz - iyy) * q * r - m * zg * c2,
+        (ixx - izz) * r * p + m * zg * c1,
+        (iyy - ixx) * p * q,
+    )
+
+
+@njit(cache=True, error_model="numpy", inline=_INLINE)
+def _added_mass_coriolis(pb, b, u, v, w, p, q, r):
+    """The reduced added-mass Coriolis C_A(nu) nu: Fossen's form with every u-product removed,
+    since the VPMM 'star' coefficients already contain them (T&R sec 5.3); computed for every
+    lane and selected (``I_CORIOLIS``), so that the lane loop has no branch."""
+    L = LANES
+    a1x = -(
+        pb[I_XVD * L + b] * v
+        + pb[I_XWD * L + b] * w
+        + pb[I_XQD * L + b] * q
+        + pb[I_XRD * L + b] * r
+    )
+    a1y = -(pb[I_YVD * L + b] * v + pb[I_YRD * L + b] * r)
+    a1z = -(pb[I_ZWD * L + b] * w + pb[I_ZQD * L + b] * q)
+    a2x = -pb[I_KPD * L + b] * p
+    a2y = -(pb[I_MWD * L + b] * w + pb[I_MQD * L + b] * q)
+    a2z = -(pb[I_NVD * L + b] * v + pb[I_NRD * L + b] * r)
+    reduced = pb[I_CORIOLIS * L + b] > 0.5
+    return (
+        q * a1z - r * a1y if reduced else 0.0,
+        r * a1x - p * a1z if reduced else 0.0,
+        p * a1y - q * a1x if reduced else 0.0,
+        v * a1z - w * a1y + q * a2z - r * a2y if reduced else 0.0,
+        w * a1x + r * a2x - p * a2z if reduced else 0.0,
+        -v * a1x + p * a2y - q * a2x if reduced else 0.0,
+    )
+
+
+@njit(cache=True, error_model="numpy", inline=_INLINE)
+def _restoring(pb, b, m, zg, beta, q0, q1, q2, q3):
+    """g(eta), the restoring forces and moments on the left-hand side (T&R eq. 5.5): the
+    gravity direction in the body frame is the third row of R(q); B - W = beta W, the weight
+    acts at r_G = (0, 0, z_g) and the buoyancy at the origin (no yaw moment)."""
+    gx = 2.0 * (q1 * q3 - q2 * q0)
+    gy = 2.0 * (q2 * q3 + q1 * q0)
+    gz = 1.0 - 2.0 * (q1 * q1 + q2 * q2)
+    weight = m * pb[I_G * LANES + b]
+    net_up = beta * weight  # B - W, B = (1 + beta) W
+    return net_up * gx, net_up * gy, net_up * gz, zg * weight * gy, -zg * weight * gx
+
+
+@njit(cache=True, error_model="numpy", inline=_INLINE)
+def _damping(pb, b, u, v, w, p, q, r):
+    """Hydrodynamic damping and lift as generalised forces (T&R eq. 5.7 form)."""
+    L = LANES
+    au, av, aw, ap, aq, ar = abs(u), abs(v), abs(w), abs(p), abs(q), abs(r)
+    dx = (
+        pb[I_XUU * L + b] * u * au
+        + pb[I_XVV * L + b] * v * av
+        + pb[I_XUV * L + b] * u * v
+        + pb[I_XWW * L + b] * w * aw
+        + pb[I_XUW * L + b] * u * w
+        + pb[I_XQQ * L + b] * q * aq
+        + pb[I_XUQ * L + b] * u * q
+        + pb[I_XRR * L + b] * r * ar
+        + pb[I_XUR * L + b] * u * r
+        + pb[I_XWQ * L + b] * w * q
+        + pb[I_XQQ2 * L + b] * q * q
+        + pb[I_XVR * L + b] * v * r
+        + pb[I_XRR2 * L + b] * r * r
+    )
+    dy = (
+        pb[I_YVV * L + b] * v * av
+        + pb[I_YUV * L + b] * u * v
+        + pb[I_YRR * L + b] * r * ar
+        + pb[I_YUR * L + b] * u * r
+        + pb[I_YWP * L + b] * w * p
+        + pb[I_YPQ * L + b] * p * q
+    )
+    dz = (
+        pb[I_ZWW * L + b] * w * aw
+        + pb[I_ZUW * L + b] * u * w
+        + pb[I_ZQQ * L + b] * q * aq
+        + pb[I_ZUQ * L + b] * u * q
+        + pb[I_ZVP * L + b] * v * p
+        + pb[I_ZRP * L + b] * r * p
+    )
+    dk = pb[I_KPP * L + b] * p * ap + pb[I_KUP * L + b] * u * p
+    dm = (
+        pb[I_MWW * L + b] * w * aw
+        + pb[I_MUW * L + b] * u * w
+        + pb[I_MQQ * L + b] * q * aq
+        + pb[I_MUQ * L + b] * u * q
+        + pb[I_MVP * L + b] * v * p
+        + pb[I_MRP * L + b] * r * p
+    )
+    dn = (
+        pb[I_NVV * L + b] * v * av
+        + pb[I_NUV * L + b] * u * v
+        + pb[I_NRR * L + b] * r * ar
+        + pb[I_NUR * L + b] * u * r
+        + pb[I_NWP * L + b] * w * p
+        + pb[I_NPQ * L + b] * p * q
+    )
+    return dx, dy, dz, dk, dm, dn
+
+
+@njit(cache=True, error_model="numpy", inline=_INLINE)
+def _fin_and_thrust(pb, ab, b, u, thrust, top, bottom, port, stbd):
+    """Fin forces and moments (force = coeff * u|u| * delta, the virtual commands reconstructed
+    from the four fins: :func:`virtual_from_physical` written out), with the [690-M] L384
+    side-slip correction of the rudder, plus the propeller's thrust and torque. Each fin's lift
+    and drag are scaled by its effectiveness (1.0: intact, an exact multiplication, so intact
+    fins give the numbers of the model without it)."""
+    L = LANES
+    eff_top, eff_bottom = pb[I_FIN_EFF * L + b], pb[(I_FIN_EFF + 1) * L + b]
+    e_top = eff_top * top
+    e_bottom = eff_bottom * bottom
+    e_port = pb[(I_FIN_EFF + 2) * L + b] * port
+    e_stbd = pb[(I_FIN_EFF + 3) * L + b] * stbd
+    d_rud = 0.5 * (e_bottom - e_top)
+    d_elev = 0.5 * (e_port - e_stbd)
+    d_roll = 0.25 * (e_top + e_bottom + e_port + e_stbd)
+    # the side-slip part of the rudder fins' angle of attack, scaled by their effectiveness
+    slip = pb[I_SIDESLIP * L + b] * ab[A_SLIP * L + b] * (0.5 * (eff_top + eff_bottom))
+    d_rud_eff = d_rud - slip
+    uu = u * abs(u)
+    fin_sq = top * e_top + bottom * e_bottom + port * e_port + stbd * e_stbd
+    return (
+        thrust + 0.5 * pb[I_XUUDD * L + b] * uu * fin_sq,
+        pb[I_YUUDR * L + b] * uu * d_rud_eff,
+        pb[I_ZUUDE * L + b] * uu * d_elev,
+        pb[I_KUUDROLL * L + b] * uu * d_roll + pb[I_PROPTQ * L + b] * thrust,
+        pb[I_MUUDE * L + b] * uu * d_elev,
+        pb[I_NUUDR * L + b] * uu * d_rud_eff,
+    )
+
+
+@njit(cache=True, error_model="numpy", inline=_INLINE)
+def _solve_row(pb, dsb, b, row, f0, f1, f2, f3, f4, f5):
+    """Row ``row`` (0-5) of nu_dot = M^-1 f into derivative row 7 + row: the inverse mass
+    matrix of the parameter vector (row-major from ``I_MINV``) times the net force f."""
+    L = LANES
+    k = I_MINV + 6 * row
+    dsb[(7 + row) * L + b] = (
+        pb[k * L + b] * f0
+        + pb[(k + 1) * L + b] * f1
+        + pb[(k + 2) * L + b] * f2
+        + pb[(k + 3) * L + b] * f3
+        + pb[(k + 4) * L + b] * f4
+        + pb[(k + 5) * L + b] * f5
+    )
+
+
+@njit(cache=True, error_model="numpy", inline=_INLINE)
+def _fin_lag(ab, dsb, b, tau, top, bottom, port, stbd):
+    """Rows 13-16: the first-order fin lag towards the command (tau = 0: the fins are held)."""
+    L = LANES
+    lagging = tau > 0.0
+    tau = tau if lagging else 1.0  # no division by zero in the unused branch
+    lag0 = (ab[A_FIN * L + b] - top) / tau
+    lag1 = (ab[(A_FIN + 1) * L + b] - bottom) / tau
+    lag2 = (ab[(A_FIN + 2) * L + b] - port) / tau
+    lag3 = (ab[(A_FIN + 3) * L + b] - stbd) / tau
+    dsb[13 * L + b] = lag0 if lagging else 0.0
+    dsb[14 * L + b] = lag1 if lagging else 0.0
+    dsb[15 * L + b] = lag2 if lagging else 0.0
+    dsb[16 * L + b] = lag3 if lagging else 0.0
 
 
 @njit(cache=True)
