@@ -10,7 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from auv_env.evaluation import reference_response  # noqa: E402
+from auv_bench.evaluation import reference_response  # noqa: E402
 
 DEG = np.pi / 180.0
 

@@ -303,8 +303,8 @@ def run_sweep(
     progress: bool = True,
 ) -> list[dict]:
     """Every controller (every run) on every cell: one row per episode, scored."""
+    from auv_bench.parallel import run_in_order
     from auv_bench.runner import _progress, _warm_up
-    from auv_env.parallel import run_in_order
 
     seeds = episode_seeds(quick)
     grid = cells(stressors, quick)

@@ -5,8 +5,8 @@ One job is one (scenario, controller, run): the scenario's test episodes (their 
 (:class:`auv_env.AUVAttitudeVectorEnv`, bit for bit the single env's episodes), and the policy
 steps them together through its batched ``predict`` (one numpy forward pass for the RL agents,
 the compiled MRAC law env after env). Each sub-env's time series is recorded until its episode
-ends and scored with :func:`auv_env.evaluation.episode_metrics`, the metrics every controller
-shares. Jobs run in this process or as Ray tasks (``auv_env.parallel.run_in_order``); a job
+ends and scored with :func:`auv_bench.evaluation.episode_metrics`, the metrics every controller
+shares. Jobs run in this process or as Ray tasks (``auv_bench.parallel.run_in_order``); a job
 carries names and settings and builds its env and controller itself, so both ways give the same
 rows (apart from the timing columns).
 """
@@ -130,7 +130,7 @@ def run_episodes(
     given as a :class:`~auv_bench.protocol.BenchScenario`; reset ``options`` applied to each),
     stepped as one batch: one metrics row per seed and the kept traces. The seeds' purpose is
     the caller's to check (:func:`auv_bench.protocol.require_purpose`)."""
-    from auv_env.evaluation import Trace, episode_metrics
+    from auv_bench.evaluation import Trace, episode_metrics
     from auv_env.vector_env import AUVAttitudeVectorEnv
 
     scenario = scenario_named(scenario_name) if isinstance(scenario_name, str) else scenario_name
@@ -248,9 +248,9 @@ def run_jobs(
     jobs: Sequence[Job], ray_address: str | None = None, progress: bool = True
 ) -> tuple[list[dict], dict[tuple[str, str, Any, int], Any]]:
     """Every job, in order (in-process, or on Ray with ``ray_address``; see
-    :func:`auv_env.parallel.run_in_order`): all rows, and the kept traces keyed by
+    :func:`auv_bench.parallel.run_in_order`): all rows, and the kept traces keyed by
     (scenario, controller, run, seed). A progress bar on stderr counts episodes."""
-    from auv_env.parallel import run_in_order
+    from auv_bench.parallel import run_in_order
 
     calls = [(_guarded, (job,)) for job in jobs]
     results = run_in_order(calls, ray_address=ray_address, warm_up=_warm_up)

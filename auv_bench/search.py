@@ -1050,7 +1050,7 @@ def run_search(args: Args) -> dict:
     from ray import tune
     from ray.tune.search.optuna import OptunaSearch
 
-    from auv_env.parallel import connect, ship_scripts_by_value
+    from auv_bench.parallel import connect, ship_scripts_by_value
 
     ray = connect(args.ray, num_cpus=args.concurrent)  # a new local Ray: --concurrent CPUs
     ship_scripts_by_value(_trial)

@@ -8,7 +8,7 @@ sensor_noise=2)``, and prints, for each, the parameter drift and the tracking:
 * ``gain_drift``: final ||Kx - Kx*||_F / ||Kx*||_F (Kx* the ideal gains (14));
 * ``saturated_last_1000``: fraction of the last 1000 steps with a fin at its limit;
 * ``f_hat_norm``: final ||f_hat||_H, against half the projection bound;
-* ``mean_error_norm_ref``: :func:`auv_env.evaluation.episode_metrics`' mean ||x - x_r|| against
+* ``mean_error_norm_ref``: :func:`auv_bench.evaluation.episode_metrics`' mean ||x - x_r|| against
   the common reference model (the comparison's metric).
 
 Targets for the noise-aware controller: gain_drift <= 0.2, saturated_last_1000 <= 0.05,
@@ -30,8 +30,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import auv_env  # noqa: E402,F401
+from auv_bench.evaluation import episode_metrics, run_episode  # noqa: E402
 from auv_env.env import AUVAttitudeEnv  # noqa: E402
-from auv_env.evaluation import episode_metrics, run_episode  # noqa: E402
 from controllers import RKHSMRAC, FixedGain  # noqa: E402
 
 GAIN_DRIFT_MAX = 0.2

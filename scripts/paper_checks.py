@@ -23,9 +23,9 @@ import gymnasium as gym  # noqa: E402
 import numpy as np  # noqa: E402
 
 import auv_env  # noqa: E402, F401
+from auv_bench.evaluation import episode_metrics, run_episode  # noqa: E402
 from auv_bench.figures import _centers_figure  # noqa: E402
 from auv_bench.runner import reference_matrices  # noqa: E402
-from auv_env.evaluation import episode_metrics, run_episode  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 

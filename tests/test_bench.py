@@ -116,9 +116,9 @@ def test_add_scores_needs_a_fixed_gain_row_of_the_same_episode():
 # ------------------------------------------------------------------ runner
 def test_batched_runner_gives_the_single_env_episodes():
     """The runner steps a scenario's episodes as one batch; each row equals the single env's
-    run of that episode through auv_env.evaluation.run_episode (the same metrics)."""
+    run of that episode through auv_bench.evaluation.run_episode (the same metrics)."""
+    from auv_bench.evaluation import episode_metrics, run_episode
     from auv_bench.runner import reference_matrices, run_episodes
-    from auv_env.evaluation import episode_metrics, run_episode
 
     spec = reference_specs(["classic-mrac"])[0]
     seeds = [SEED_RANGES["test"][0], SEED_RANGES["test"][0] + 1]

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import auv_env  # noqa: F401  (registers the env)
-from auv_env.evaluation import METRIC_DOC, Trace, episode_metrics, reference_response, run_episode
+from auv_bench.evaluation import METRIC_DOC, Trace, episode_metrics, reference_response, run_episode
 
 DEG = np.pi / 180
 

@@ -86,6 +86,28 @@ def test_the_old_step_module_name_still_resolves_with_a_warning():
         assert old.control_step is physics_step.control_step
 
 
+@pytest.mark.parametrize(
+    ("name", "attr"), [("evaluation", "run_episode"), ("parallel", "run_in_order")]
+)
+def test_the_benchmark_wings_former_env_paths_forward_with_a_warning(name, attr):
+    """``auv_env.evaluation`` and ``auv_env.parallel`` moved to ``auv_bench``; the old modules
+    forward every name with a DeprecationWarning, an unknown name is an AttributeError, and
+    importing them imports nothing from ``auv_bench`` (only asking for a name does)."""
+    import importlib
+    import subprocess
+    import sys
+
+    old = importlib.import_module(f"auv_env.{name}")
+    new = importlib.import_module(f"auv_bench.{name}")
+    with pytest.warns(DeprecationWarning, match=f"auv_env.{name} is now auv_bench.{name}"):
+        assert getattr(old, attr) is getattr(new, attr)
+    with pytest.raises(AttributeError, match="no_such_name"):
+        old.no_such_name  # noqa: B018
+    code = f"import sys, auv_env.{name}; print(any(m.startswith('auv_bench') for m in sys.modules))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
+
+
 @pytest.mark.parametrize("name", ["policy_file", "sb3_vec", "sb3_wrappers", "action_transform"])
 def test_the_rl_wing_is_importable_at_its_former_paths(name):
     """The RL adapters live in ``auv_env/rl/``; ``auv_env.<module>`` is the same module object

@@ -1,4 +1,4 @@
-"""The comparison on Ray gives the serial results; auv_env.parallel keeps order and warms up once
+"""The comparison on Ray gives the serial results; auv_bench.parallel keeps order and warms up once
 per worker. Uses a local Ray of 2 CPUs."""
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ import pytest
 
 ray = pytest.importorskip("ray")
 
-from auv_env.parallel import run_in_order  # noqa: E402
+from auv_bench.parallel import run_in_order  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 TIMING_COLUMNS = {"wall_s", "compute_us_per_step"}

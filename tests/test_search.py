@@ -452,7 +452,7 @@ def test_asha_decides_as_ray_tunes_and_a_resume_compares_with_the_earlier_trials
     for trial in trials:
         ray_asha.on_trial_add(None, trial)
     running, decisions, reports = list(trials), [], {t.trial_id: [] for t in trials}
-    for step in range(18):
+    for _ in range(18):
         for trial in list(running):
             if rng.random() < 0.3:  # the trials run at different speeds
                 continue

@@ -73,7 +73,7 @@ import numpy as np
 from scipy.linalg import solve_triangular
 
 import auv_env  # noqa: F401
-from auv_env.evaluation import episode_metrics, run_episode
+from auv_bench.evaluation import episode_metrics, run_episode
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIO = "paper-exp1"
