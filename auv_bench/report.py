@@ -19,7 +19,7 @@ import csv
 import json
 import math
 from collections import defaultdict
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -107,21 +107,38 @@ def add_scores(rows: list[dict[str, Any]], references: Iterable[dict[str, Any]] 
 
     :raises ValueError: a row whose episode has no fixed-gain return anywhere
     """
-    ref: dict[tuple[str, int], float] = {}
-    for row in (*references, *rows):
-        if row["controller"] == SCORE_REFERENCE:
-            ref[(row["scenario"], int(row["seed"]))] = float(row["episode_return"])
+    score_against_reference(
+        rows,
+        [r for r in (*references, *rows) if r["controller"] == SCORE_REFERENCE],
+        key=lambda r: (r["scenario"], int(r["seed"])),
+        missing=lambda k: (
+            f"no {SCORE_REFERENCE} return for scenario {k[0]!r}, seed {k[1]}: run "
+            f"{SCORE_REFERENCE!r} too, or add rows to the reference results it can read"
+        ),
+    )
+
+
+def score_against_reference(
+    rows: list[dict[str, Any]],
+    reference_rows: Iterable[dict[str, Any]],
+    key: Callable[[dict[str, Any]], Any],
+    missing: Callable[[Any], str],
+) -> None:
+    """Set ``reference_return`` and ``score`` (:func:`~auv_bench.protocol.normalised_score`)
+    of every row in place, the reference being the return of the reference row with the same
+    ``key(row)`` (a later reference row of a key wins).
+
+    :raises ValueError: ``missing(key)``, for a row whose key no reference row has
+    """
+    ref = {key(r): float(r["episode_return"]) for r in reference_rows}
     upper = reward_upper_bound_per_step()
     for row in rows:
-        key = (row["scenario"], int(row["seed"]))
-        if key not in ref:
-            raise ValueError(
-                f"no {SCORE_REFERENCE} return for scenario {key[0]!r}, seed {key[1]}: run "
-                f"{SCORE_REFERENCE!r} too, or add rows to the reference results it can read"
-            )
-        row["reference_return"] = ref[key]
+        k = key(row)
+        if k not in ref:
+            raise ValueError(missing(k))
+        row["reference_return"] = ref[k]
         row["score"] = normalised_score(
-            float(row["episode_return"]), ref[key], int(row["full_steps"]), upper
+            float(row["episode_return"]), ref[k], int(row["full_steps"]), upper
         )
 
 

@@ -51,10 +51,9 @@ from auv_bench.protocol import (
     SEED_RANGES,
     SUITE,
     BenchScenario,
-    normalised_score,
     require_purpose,
-    reward_upper_bound_per_step,
 )
+from auv_bench.report import score_against_reference
 
 __all__ = [
     "MARGIN_TOLERANCE",
@@ -335,23 +334,19 @@ def score_rows(rows: list[dict], references: Sequence[dict] = ()) -> None:
 
     :raises ValueError: an episode seed with no such reference return
     """
-    ref = {
-        int(r["seed"]): float(r["episode_return"])
-        for r in (*references, *rows)
-        if r["controller"] == SCORE_REFERENCE and r["stressor"] == "nominal"
-    }
-    upper = reward_upper_bound_per_step()
-    for row in rows:
-        seed = int(row["seed"])
-        if seed not in ref:
-            raise ValueError(
-                f"no nominal {SCORE_REFERENCE} return for episode seed {seed}: run "
-                f"{SCORE_REFERENCE!r} on the nominal cell too"
-            )
-        row["reference_return"] = ref[seed]
-        row["score"] = normalised_score(
-            float(row["episode_return"]), ref[seed], int(row["full_steps"]), upper
-        )
+    score_against_reference(
+        rows,
+        [
+            r
+            for r in (*references, *rows)
+            if r["controller"] == SCORE_REFERENCE and r["stressor"] == "nominal"
+        ],
+        key=lambda r: int(r["seed"]),
+        missing=lambda seed: (
+            f"no nominal {SCORE_REFERENCE} return for episode seed {seed}: run "
+            f"{SCORE_REFERENCE!r} on the nominal cell too"
+        ),
+    )
 
 
 # ---------------------------------------------------------------------------- margins
