@@ -68,6 +68,30 @@ def test_trim_rejects_bad_arguments():
         trim("vt690_rev12", buoyancy_fraction=0.9)
 
 
+def test_trim_is_solved_once_per_vehicle_speed_and_buoyancy():
+    """trim caches its solves: a repeated call returns the same (frozen) Trim, equal to a
+    fresh solve of equal parameters; another buoyancy, -0.0 against 0.0, a perturbed vehicle
+    and another speed are solved apart; a failed solve raises every time."""
+    from auv_env.dynamics import analysis
+
+    nominal = vehicle_params("vt690_rev12")
+    first = trim(nominal, 1.5, 0.01)
+    assert trim("vt690_rev12", 1.5, 0.01) is first  # equal parameters: one entry
+    fresh = analysis._solved_trim.__wrapped__(nominal, 1.5, 0.01, 1.0)
+    assert fresh == first and fresh is not first
+    assert trim(nominal, 1.5, -0.01) != first and trim(nominal, 1.2, 0.01) != first
+    assert trim(nominal, 1.5, -0.0) is not trim(nominal, 1.5, 0.0)
+    assert trim(nominal, 1.5, -0.0) == analysis._solved_trim.__wrapped__(nominal, 1.5, -0.0, -1.0)
+    perturbed = nominal.perturbed(np.random.default_rng(0), 0.3)
+    assert trim(perturbed, 1.5, 0.01) != first
+    assert trim(perturbed, 1.5, 0.01) == analysis._solved_trim.__wrapped__(
+        perturbed, 1.5, 0.01, 1.0
+    )
+    for _ in range(2):
+        with pytest.raises(RuntimeError, match="no steady state"):
+            trim(nominal, 1.5, 0.45)
+
+
 # ----------------------------------------------------------------------- eigenvalues
 def _block_eigs(a: np.ndarray, names: list[str]) -> np.ndarray:
     order = ["x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r"]

@@ -3,6 +3,8 @@ in :mod:`auv_env.dynamics.model`."""
 
 from __future__ import annotations
 
+import functools
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -132,7 +134,21 @@ def trim(
         raise ValueError(
             f"trim: buoyancy_fraction must be in (-0.5, 0.5), got {buoyancy_fraction!r}"
         )
+    beta = float(buoyancy_fraction)
+    return _solved_trim(params, float(speed), beta, math.copysign(1.0, beta))
 
+
+#: trims solved so far, by (vehicle parameters, speed, buoyancy fraction): every episode of a
+#: nominal vehicle starts from the same few (the solve costs about 0.3 ms; a perturbed vehicle
+#: of domain randomisation is new each episode and is solved anew)
+TRIM_CACHE_SIZE = 256
+
+
+@functools.lru_cache(maxsize=TRIM_CACHE_SIZE)
+def _solved_trim(params: VehicleParams, speed: float, beta: float, _sign: float) -> Trim:
+    """:func:`trim` after its checks (``_sign``: the sign of ``beta``, so that -0.0 and 0.0
+    are solved apart, as the uncached solve would treat them); Trim is frozen, so one object
+    can be returned to every caller."""
     packed = pack_params(params)
     thrust = params.thrust(speed)
 
@@ -140,7 +156,7 @@ def trim(
         # euler_state_derivative at the level state of z, its rows 6-11 and 2, compiled
         fins = mix(np.array([0.0, z[5], z[6]]))
         out = np.empty(7)
-        _trim_residual(z, fins, packed, buoyancy_fraction, thrust, out)
+        _trim_residual(z, fins, packed, beta, thrust, out)
         return out
 
     sol = root(
@@ -152,12 +168,10 @@ def trim(
     if not sol.success or np.max(np.abs(residual(sol.x))) > 1e-8:
         raise RuntimeError(
             f"trim: no steady state found for {params.name} at {speed} m/s, "
-            f"buoyancy {buoyancy_fraction}: {sol.message}"
+            f"buoyancy {beta}: {sol.message}"
         )
     u, v, w, phi, theta, elevator, rudder = (float(val) for val in sol.x)
-    return Trim(
-        speed, buoyancy_fraction, u, v, w, phi, theta, elevator, rudder, params.thrust(speed)
-    )
+    return Trim(speed, beta, u, v, w, phi, theta, elevator, rudder, params.thrust(speed))
 
 
 def linearize(
