@@ -570,3 +570,23 @@ def test_ppo_learns_on_the_adapter(torch_single_thread):
     assert model.num_timesteps >= 128
     # VecMonitor saw finished (time-limited) episodes of the right length
     assert len(model.ep_info_buffer) >= 2 and model.ep_info_buffer[0]["l"] == 50
+
+
+def test_the_step_breakdown_of_bench_env_runs_and_its_rows_add_up():
+    """bench_env's breakdown (a smoke run, 32 envs, short windows; no speed is asserted): the
+    Python row is the step minus the compiled call, and the last row the call minus the RK4
+    of its blocks, in the printed microseconds."""
+    from auv_bench.analysis import env_speed
+
+    settings = env_speed.Settings(
+        window_s=0.02, repeats=1, sizes=(32,), sb3_sizes=(), sb3_timesteps=0
+    )
+    results: dict[str, float] = {}
+    lines = env_speed.breakdown_table(settings, results)
+    assert lines[0].startswith("| batched step, 32 envs, 1 thread |") and len(lines) == 7
+    us = [float(line.split("|")[2]) for line in lines[2:]]
+    step, python, call, rk4, rest = us
+    assert all(x > 0 for x in (step, call, rk4))
+    assert python == pytest.approx(step - call, abs=2e-3)
+    assert rest == pytest.approx(call - rk4, abs=2e-3)
+    assert set(results) == {"step_us", "call_us", "rk4_us"}

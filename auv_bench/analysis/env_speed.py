@@ -5,6 +5,10 @@
    blocks of one (the scalar code path), one thread;
 3. env-steps per second of the batched env (``gym.make_vec("AUVAttitude-v0", n)``) next to
    Gymnasium's ``SyncVectorEnv`` over the same env and CartPole's own vector env;
+3b. where a batched step's time goes at the largest size, one thread: the whole ``step``, its
+   compiled call alone (so the rest is the step's Python), and the RK4 substeps of the same
+   blocks alone (so the rest of the compiled call is the measurement, checks, reward,
+   observation and diagnostics);
 4. stable-baselines3 PPO training throughput with ``DummyVecEnv`` of single envs and with the
    batched adapter (``auv_env.rl.sb3_vec``), one torch thread, CPU.
 
@@ -21,9 +25,11 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -63,7 +69,19 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         help="numbers of envs of the vector-env table (default 1 64 256 1024)",
     )
     parser.add_argument("--no-sb3", action="store_true", help="skip the SB3 training table")
-    return parser.parse_args(argv)
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="also write the printed tables to this Markdown file (docs/performance.md "
+        "includes results/bench_env.md)",
+    )
+    args = parser.parse_args(argv)
+    if args.sizes is not None and not all(n >= 1 for n in args.sizes):
+        parser.error(f"--sizes must be positive numbers of envs, got {args.sizes}")
+    if args.out is not None and not args.out.parent.is_dir():
+        parser.error(f"--out {args.out}: the folder {args.out.parent} does not exist")
+    return args
 
 
 # ---------------------------------------------------------------------- timing
@@ -264,6 +282,101 @@ def vector_env_table(settings: Settings, results: dict[str, float]) -> list[str]
     return lines
 
 
+def _blocks_rk4_driver():
+    """A compiled loop of one control period's RK4 over every block of a batch (each restored
+    first), so that the timing is the RK4 of those blocks alone."""
+    from numba import njit
+
+    from auv_env.dynamics.model import rk4_block
+
+    @njit
+    def periods(starts, sbs, pbs, abs_, work, counts, dt, n_sub):
+        for blk in range(starts.shape[0]):
+            sbs[blk, :] = starts[blk]
+            rk4_block(sbs[blk], pbs[blk], abs_[blk], counts[blk], dt, n_sub, work)
+
+    return periods
+
+
+def breakdown_table(settings: Settings, results: dict[str, float]) -> list[str]:
+    """Microseconds per vehicle of one batched step at the largest size, one thread, three
+    ways in alternating windows: ``step``; the compiled call it makes, on the same arrays; the
+    RK4 substeps of the same blocks alone (from the vehicles' states and fins at the start)."""
+    import numba
+
+    from auv_env.dynamics.model import LANES, new_block, pack_lane
+    from auv_env.physics_step import StepInputs, control_step_batch_serial
+
+    n = max(settings.sizes)
+    previous = numba.get_num_threads()
+    numba.set_num_threads(1)
+    envs = gym.make_vec(ENV_ID, num_envs=n)
+    try:
+        envs.reset(seed=0)
+        envs.action_space.seed(0)
+        actions = [envs.action_space.sample() for _ in range(16)]
+        for k in range(3):
+            envs.step(actions[k])
+        env = envs.unwrapped
+        inputs = tuple(
+            StepInputs(
+                betas=env._betas,
+                actions=np.asarray(actions[0], dtype=np.float64),
+                commands=env._commands,
+                noises=env._noise,
+                prev_actions=env._prev_actions,
+            )
+        )
+        blocks = (n + LANES - 1) // LANES
+        sbs, pbs, abs_ = (np.empty((blocks, a.size)) for a in new_block()[:3])
+        work = new_block()[4]
+        counts = np.array([min(LANES, n - b * LANES) for b in range(blocks)], dtype=np.int64)
+        for i in range(n):
+            b, lane = divmod(i, LANES)
+            pack_lane(lane, env._states[i], env._pvs[i], env._betas[i], env._thrusts[i],
+                      env._states[i, 13:17], env._fin_taus[i], sbs[b], pbs[b], abs_[b],
+                      env._fin_rates[i])  # fmt: skip
+        starts = sbs.copy()
+        periods = _blocks_rk4_driver()
+        dt, n_sub = env._template.physics_dt, env._template.n_substeps
+        periods(starts, sbs, pbs, abs_, work, counts, dt, n_sub)  # compile
+        # the compiled call on copies of the env's arrays, so that the env's own vehicles
+        # (stepped in the other windows) do not move between its steps
+        args = (
+            tuple(np.array(a) for a in env._step_vehicles),
+            tuple(np.array(a) for a in inputs),
+            env._step_constants,
+            tuple(np.array(a) for a in env._step_outputs),
+        )
+        rates = interleaved_rates(
+            [
+                lambda k: envs.step(actions[k % 16]),
+                lambda k: control_step_batch_serial(*args),
+                lambda k: periods(starts, sbs, pbs, abs_, work, counts, dt, n_sub),
+            ],
+            settings,
+        )
+    finally:
+        envs.close()
+        numba.set_num_threads(previous)
+    step_us, call_us, rk4_us = (1e6 / (rate * n) for rate in rates)
+    results.update(step_us=step_us, call_us=call_us, rk4_us=rk4_us)
+    limit = results.get("block_us")
+    share = f" ({rk4_us / limit:.2f}x the full-block limit)" if limit else ""
+    return [
+        f"| batched step, {n} envs, 1 thread | us per vehicle | share of the step |",
+        "|---|---:|---:|",
+        f"| `step` | {step_us:.3f} | 100% |",
+        f"| its Python (`step` minus the compiled call) | {step_us - call_us:.3f} | "
+        f"{1 - call_us / step_us:.0%} |",
+        f"| the compiled call | {call_us:.3f} | {call_us / step_us:.0%} |",
+        f"| of which the RK4 substeps of its blocks alone{share} | {rk4_us:.3f} | "
+        f"{rk4_us / step_us:.0%} |",
+        f"| of which the rest (measurement, checks, reward, observation, diagnostics) | "
+        f"{call_us - rk4_us:.3f} | {(call_us - rk4_us) / step_us:.0%} |",
+    ]
+
+
 def target_lines(results: dict[str, float]) -> list[str]:
     """The three same-run ratios the env is held to (docs/performance.md)."""
     import numba
@@ -381,12 +494,22 @@ def main(argv: list[str] | None = None) -> None:
             settings.sb3_timesteps,
         )
     results: dict[str, float] = {}
+    blocks = [header()]
+
+    def show(lines: list[str]) -> None:
+        blocks.append(lines)
+        print("\n".join(lines) + "\n", flush=True)
+
     print("\n".join(header()) + "\n", flush=True)
-    for table in (single_env_table, simd_table, vector_env_table):
-        print("\n".join(table(settings, results)) + "\n", flush=True)
-    print("\n".join(target_lines(results)) + "\n", flush=True)
+    for table in (single_env_table, simd_table, vector_env_table, breakdown_table):
+        show(table(settings, results))
+    show([f"- {line}" for line in target_lines(results)])
     if not args.no_sb3:
-        print("\n".join(sb3_table(settings)), flush=True)
+        show(sb3_table(settings))
+    if args.out is not None:
+        command = "python scripts/bench_env.py " + " ".join(sys.argv[1:] if argv is None else argv)
+        text = "\n\n".join("\n".join(b) for b in blocks)
+        args.out.write_text(f"Command: `{command.strip()}`\n\n{text}\n", encoding="utf-8")
 
 
 if __name__ == "__main__":
