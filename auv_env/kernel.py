@@ -2,15 +2,6 @@
 nothing next to the controllers' RKHS kernels. Every name still resolves here, with a
 DeprecationWarning."""
 
-import warnings
+from auv_env._moved import forwarder
 
-
-def __getattr__(name: str):
-    from auv_env import physics_step
-
-    warnings.warn(
-        f"auv_env.kernel is now auv_env.physics_step (auv_env.kernel.{name})",
-        DeprecationWarning,
-        stacklevel=2,
-    )
-    return getattr(physics_step, name)
+__getattr__ = forwarder("auv_env.kernel", "auv_env.physics_step")

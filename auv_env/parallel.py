@@ -1,19 +1,8 @@
 """Deprecated path of :mod:`auv_bench.parallel`, which moved to the benchmark wing with the other
 code that runs and scores episodes. Every name still resolves here, with a DeprecationWarning;
-the module is imported only when a name is asked for, so that the env package imports nothing
-from the benchmark."""
+``auv_bench`` is imported only when a name is asked for, so that the env package imports
+nothing from the benchmark."""
 
-import warnings
+from auv_env._moved import forwarder
 
-
-def __getattr__(name: str):
-    import importlib
-
-    module = importlib.import_module("auv_bench.parallel")
-    value = getattr(module, name)  # AttributeError as usual for a name the module lacks
-    warnings.warn(
-        f"auv_env.parallel is now auv_bench.parallel (auv_env.parallel.{name})",
-        DeprecationWarning,
-        stacklevel=2,
-    )
-    return value
+__getattr__ = forwarder("auv_env.parallel", "auv_bench.parallel")
