@@ -590,3 +590,19 @@ def test_the_step_breakdown_of_bench_env_runs_and_its_rows_add_up():
     assert python == pytest.approx(step - call, abs=2e-3)
     assert rest == pytest.approx(call - rk4, abs=2e-3)
     assert set(results) == {"step_us", "call_us", "rk4_us"}
+
+
+def test_bench_env_runs_table_gives_every_runs_ratios_and_their_median():
+    """bench_env --runs: one column per run of the three target ratios, computed from each
+    run's own figures, and the median (synthetic figures, no timing)."""
+    from auv_bench.analysis import env_speed
+
+    runs = [
+        {"single_ratio": r, "block_us": 1.5, "batched_1_1024": one, "batched_many_1024": many}
+        for r, one, many in ((1.5, 400_000, 700_000), (1.7, 460_000, 800_000), (1.6, 300_000, 600_000))
+    ]  # fmt: skip
+    lines = env_speed.runs_table(runs)
+    assert lines[0] == "| same-run ratio (target) | run 1 | run 2 | run 3 | median |"
+    assert lines[2].endswith("| 1.50x | 1.70x | 1.60x | 1.60x |")
+    assert lines[3].endswith("| 60% | 69% | 45% | 60% |")  # 400k * 1.5 us = 60 %
+    assert lines[4].endswith("| 1.75x | 1.74x | 2.00x | 1.75x |")

@@ -76,7 +76,16 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         help="also write the printed tables to this Markdown file (docs/performance.md "
         "includes results/bench_env.md)",
     )
+    parser.add_argument(
+        "--runs",
+        type=int,
+        default=1,
+        help="measure this many times (the tables are the last "
+        "run's; a table gives every run's three target ratios and their medians)",
+    )
     args = parser.parse_args(argv)
+    if args.runs < 1:
+        parser.error(f"--runs must be >= 1, got {args.runs}")
     if args.sizes is not None and not all(n >= 1 for n in args.sizes):
         parser.error(f"--sizes must be positive numbers of envs, got {args.sizes}")
     if args.out is not None and not args.out.parent.is_dir():
@@ -493,7 +502,6 @@ def main(argv: list[str] | None = None) -> None:
             settings.sb3_sizes,
             settings.sb3_timesteps,
         )
-    results: dict[str, float] = {}
     blocks = [header()]
 
     def show(lines: list[str]) -> None:
@@ -501,15 +509,49 @@ def main(argv: list[str] | None = None) -> None:
         print("\n".join(lines) + "\n", flush=True)
 
     print("\n".join(header()) + "\n", flush=True)
-    for table in (single_env_table, simd_table, vector_env_table, breakdown_table):
-        show(table(settings, results))
-    show([f"- {line}" for line in target_lines(results)])
+    runs: list[dict[str, float]] = []
+    for k in range(args.runs):
+        results: dict[str, float] = {}
+        tables = [t(settings, results) for t in (single_env_table, simd_table, vector_env_table)]
+        tables.append(breakdown_table(settings, results))
+        runs.append(results)
+        if k == args.runs - 1:  # the tables of the last run
+            for lines in tables:
+                show(lines)
+    show([f"- {line}" for line in target_lines(runs[-1])])
+    if args.runs > 1:
+        show(runs_table(runs))
     if not args.no_sb3:
         show(sb3_table(settings))
     if args.out is not None:
         command = "python scripts/bench_env.py " + " ".join(sys.argv[1:] if argv is None else argv)
         text = "\n\n".join("\n".join(b) for b in blocks)
         args.out.write_text(f"Command: `{command.strip()}`\n\n{text}\n", encoding="utf-8")
+
+
+def runs_table(runs: list[dict[str, float]]) -> list[str]:
+    """The three same-run ratios of every run (``--runs``) and their medians."""
+    import numba
+
+    n = max(int(key.rsplit("_", 1)[1]) for key in runs[0] if key.startswith("batched_1_"))
+    cores = numba.config.NUMBA_NUM_THREADS
+    rows = [
+        ("single env / CartPole-v1 time per step (<= 2x)", "{:.2f}x",
+         [r["single_ratio"] for r in runs]),
+        (f"batched, {n} envs, 1 thread, share of the full-block limit (>= 80 %)", "{:.0%}",
+         [r[f"batched_1_{n}"] * r["block_us"] / 1e6 for r in runs]),
+        (f"batched, {n} envs, {cores} threads / 1 thread (>= 1.7x)", "{:.2f}x",
+         [r[f"batched_many_{n}"] / r[f"batched_1_{n}"] for r in runs]),
+    ]  # fmt: skip
+    head = " | ".join(f"run {k + 1}" for k in range(len(runs)))
+    lines = [
+        f"| same-run ratio (target) | {head} | median |",
+        "|---|" + "---:|" * (len(runs) + 1),
+    ]
+    for label, fmt, values in rows:
+        cells = " | ".join(fmt.format(v) for v in values)
+        lines.append(f"| {label} | {cells} | {fmt.format(float(np.median(values)))} |")
+    return lines
 
 
 if __name__ == "__main__":
