@@ -19,6 +19,7 @@ import numpy as np
 from numba import njit, prange
 
 from auv_env.dynamics.model import (
+    _INLINE,
     A_SLOWED,
     I_STUCK,
     I_STUCK_ANGLE,
@@ -135,7 +136,7 @@ def pack_reward(weights) -> np.ndarray:
     )
 
 
-@njit(cache=True)
+@njit(cache=True, inline=_INLINE)
 def _wrap(angle):
     """``angle`` wrapped to [-pi, pi), in float64 (compiled code promotes a float32 argument;
     the explicit conversion makes plain Python, where NumPy would keep float32, agree)."""
@@ -146,7 +147,7 @@ def _wrap(angle):
     return shifted % (2.0 * math.pi) - math.pi
 
 
-@njit(cache=True)
+@njit(cache=True, inline=_INLINE)
 def _mix_clip(action, limit, fins):
     """Fins (top, bottom, port, starboard) of the normalised action (first clipped to [-1, 1]),
     each clipped to +-limit."""
@@ -159,7 +160,7 @@ def _mix_clip(action, limit, fins):
         fins[k] = min(limit, max(-limit, fins[k]))
 
 
-@njit(cache=True)
+@njit(cache=True, inline=_INLINE)
 def write_observation(meas, command, noise, prev_action, obs_low, obs_high, obs):
     """Observation vector (float32) from the measurement, the command and the noise draw."""
     for i in range(9):
@@ -175,7 +176,7 @@ def write_observation(meas, command, noise, prev_action, obs_low, obs_high, obs)
         obs[i] = min(obs_high[i], max(obs_low[i], obs[i]))
 
 
-@njit(cache=True)
+@njit(cache=True, inline=_INLINE)
 def diagnostics(state, meas, command, applied, limit, design_b, info):
     """Fill the tracking error, fin and f_true entries of ``info`` (see :data:`INFO_SLICES`)."""
     e0, e1, e2 = meas[0] - command[0], meas[1] - command[1], _wrap(meas[2] - command[2])
@@ -194,7 +195,7 @@ def diagnostics(state, meas, command, applied, limit, design_b, info):
         info[14 + i] = meas[9 + i] / design_b[i] - applied[i]
 
 
-@njit(cache=True)
+@njit(cache=True, inline=_INLINE)
 def _measurement_ok(meas, obs_high):
     """Rates and velocities within the observation bounds, accelerations finite."""
     for i in range(3, 9):
@@ -206,7 +207,7 @@ def _measurement_ok(meas, obs_high):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, inline=_INLINE)
 def _finish_vehicle(
     state,
     ok_num,

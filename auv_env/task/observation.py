@@ -8,6 +8,7 @@ import numpy as np
 from numba import njit
 
 from auv_env.dynamics.model import (
+    _INLINE,
     euler_from_quaternion,
     state_derivative,
 )
@@ -92,7 +93,7 @@ def observation_bounds(speed: float = 1.5) -> tuple[np.ndarray, np.ndarray]:
     return -high, high
 
 
-@njit(cache=True)
+@njit(cache=True, inline=_INLINE)
 def measure_with_rates(s, pdot, qdot, rdot, out):
     """:func:`measure` given the body angular accelerations (pdot, qdot, rdot) of ``s``, for
     callers that already evaluated the right-hand side (the batched step)."""
