@@ -205,6 +205,14 @@ def _write(result: BenchResult, quick: bool, wall: float, ran: list[str]) -> Non
     report.write_tables(result.summary, out / "table.md", preamble)
     figures.profile_figure(result.summary, out / "fig_profile.png")
     figures.scores_figure(result.summary, out / "fig_scores.png")
+    if not quick:  # the shipped agents' training curves (from their metadata), beside their rows
+        from auv_bench.controllers import RL_AGENTS
+        from auv_env.rl import agents_dir
+
+        shipped = {r["controller"] for r in result.rows} & set(RL_AGENTS)
+        names = {name: RL_AGENTS[name] for name in RL_AGENTS if name in shipped}
+        if names:
+            figures.learning_curves(agents_dir(), out / "learning_curves.png", names)
     if result.traces:  # the reproduction rows' traces (an RL agent's shipped seed)
         traces = {(scen, ctrl): tr for (scen, ctrl, _, _), tr in result.traces.items()}
         a_d, b_d = reference_matrices()

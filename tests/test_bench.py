@@ -351,3 +351,24 @@ def test_shipped_agents_load_by_name_from_the_package_and_from_the_checkout_path
         )
     with pytest.raises(ValueError, match="algo"):
         RLPolicy.load("dqn")
+
+
+def test_learning_curves_draw_every_shipped_seed(tmp_path, monkeypatch):
+    """The figure the full benchmark writes: one curve per agent, labelled with the number of
+    training seeds whose evaluation history its metadata holds (all of them)."""
+    import matplotlib.pyplot as plt
+
+    from auv_bench import figures
+    from auv_bench.controllers import RL_AGENTS
+    from auv_env.rl import agents_dir, load_metadata
+
+    saved = {}
+    monkeypatch.setattr(figures, "_save", lambda fig, path: saved.update(fig=fig, path=path))
+    out = tmp_path / "learning_curves.png"
+    assert figures.learning_curves(agents_dir(), out, RL_AGENTS)
+    labels = [t.get_text() for t in saved["fig"].axes[0].get_legend().get_texts()]
+    for name, folder in RL_AGENTS.items():
+        n = len(load_metadata(agents_dir() / folder)["training_seeds"])
+        assert f"{name} ({n} seeds)" in labels
+    plt.close(saved["fig"])
+    assert not figures.learning_curves(tmp_path, out, RL_AGENTS)  # no agents there: nothing drawn
