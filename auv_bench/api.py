@@ -209,8 +209,7 @@ def _write(result: BenchResult, quick: bool, wall: float, ran: list[str]) -> Non
         from auv_bench.controllers import RL_AGENTS
         from auv_env.rl import agents_dir
 
-        shipped = {r["controller"] for r in result.rows} & set(RL_AGENTS)
-        names = {name: RL_AGENTS[name] for name in RL_AGENTS if name in shipped}
+        names = {name: folder for name, folder in RL_AGENTS.items() if name in ran}
         if names:
             figures.learning_curves(agents_dir(), out / "learning_curves.png", names)
     if result.traces:  # the reproduction rows' traces (an RL agent's shipped seed)
