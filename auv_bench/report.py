@@ -221,8 +221,11 @@ def _ordered(groups: dict[str, Any]) -> list[str]:
 
 def _score_sets(groups: dict[str, Any]) -> dict[str, dict[str, np.ndarray]]:
     """controller -> {test scenario: (runs, episodes) scores}, for the controllers that ran
-    every test scenario present."""
+    every test scenario present (none when no test scenario ran: a reproduction alone has no
+    aggregate)."""
     scenarios = [s for s in TEST_SCENARIOS if s in groups]
+    if not scenarios:
+        return {}
     controllers = [c for c in _controllers(groups) if all(c in groups[s] for s in scenarios)]
     return {c: {s: _matrix(groups[s][c], "score") for s in scenarios} for c in controllers}
 
@@ -238,8 +241,6 @@ def _controllers(groups: dict[str, Any]) -> list[str]:
 def _aggregate(groups: dict[str, Any], n_boot: int) -> dict[str, Any]:
     out = {}
     for ctrl, scores in _score_sets(groups).items():
-        if not scores:
-            continue
         out[ctrl] = {
             st: stats.aggregate_interval(scores, statistic=st, n_boot=n_boot, seed=0)
             for st in ("iqm", "mean")

@@ -372,3 +372,21 @@ def test_learning_curves_draw_every_shipped_seed(tmp_path, monkeypatch):
         assert f"{name} ({n} seeds)" in labels
     plt.close(saved["fig"])
     assert not figures.learning_curves(tmp_path, out, RL_AGENTS)  # no agents there: nothing drawn
+
+
+def test_a_reproduction_scenario_alone_is_summarised_without_an_aggregate():
+    """The aggregate, P(X > Y) and profiles are over the test scenarios: with only a
+    reproduction scenario there are none, and its own table is still made."""
+    from auv_bench import report
+    from auv_bench.api import reference_dir
+
+    path = reference_dir() / "metrics.csv"
+    if not path.is_file():
+        pytest.skip("no committed reference results")
+    rows = [r for r in report.read_rows(path) if r["scenario"] == "paper-exp1"]
+    assert {r["controller"] for r in rows} >= {"fixed-gain", "ppo"}
+    summary = report.summarise(rows, n_boot=20)
+    assert summary["aggregate"] == {}
+    assert summary["improvement"] == {}
+    assert summary["profile"] == {}
+    assert set(summary["per_scenario"]) == {"paper-exp1"}
