@@ -587,6 +587,14 @@ def _parse(argv: Sequence[str] | None) -> argparse.Namespace:
     p.add_argument("--policy", action="append", default=[], metavar="[NAME=]MODULE:FACTORY")
     p.add_argument("--save-reference", action="store_true", help="write the package's rows")
     p.add_argument("--from-rows", type=Path, default=None, metavar="CSV")
+    p.add_argument(
+        "--keep-rows",
+        type=Path,
+        default=None,
+        metavar="CSV",
+        help="run only --controllers and keep every other controller's rows from this "
+        "robustness.csv (a new agent beside a full run); the wall time adds that run's",
+    )
     p.add_argument("--readme", type=Path, default=None, metavar="PATH")
     p.add_argument("--n-boot", type=int, default=2000)
     p.add_argument("--no-progress", action="store_true")
@@ -599,6 +607,11 @@ def _parse(argv: Sequence[str] | None) -> argparse.Namespace:
             p.error(f"--controllers: unknown {name!r}; choose from {list(REFERENCE_CONTROLLERS)}")
     if ns.n_boot < 1:
         p.error(f"--n-boot must be >= 1, got {ns.n_boot}")
+    if ns.keep_rows is not None:
+        if ns.from_rows is not None or not ns.controllers:
+            p.error("--keep-rows needs --controllers (the ones to run) and no --from-rows")
+        if not ns.keep_rows.is_file():
+            p.error(f"--keep-rows: no file {ns.keep_rows}")
     return ns
 
 
@@ -610,6 +623,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     out = ns.out or Path("results") / ("quick" if ns.quick else "")
     out.mkdir(parents=True, exist_ok=True)
     sys.path.append(os.getcwd())
+    if ns.keep_rows is not None:  # checked before the run, not after it
+        try:
+            kept = kept_rows(ns.keep_rows, ns.controllers, ns.stressors, ns.quick)
+        except ValueError as err:
+            print(f"auv-bench robustness: error: {err}", file=sys.stderr)
+            return 2
     start = time.perf_counter()
     if ns.from_rows is not None:
         rows = read_rows(ns.from_rows)
@@ -638,6 +657,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     previous = out / "robustness.json"
     if ns.from_rows is not None and previous.is_file():  # the run that made the rows
         wall = json.loads(previous.read_text(encoding="utf-8"))["run"]["wall_time_s"]
+    if ns.keep_rows is not None:  # a run's extra reference rows give way to the kept ones
+        rows = kept + [r for r in rows if r["controller"] in ns.controllers]
+        score_rows(rows)
+        beside = ns.keep_rows.with_suffix(".json")
+        if beside.is_file():  # the full run's wall time plus this one's
+            wall += json.loads(beside.read_text(encoding="utf-8"))["run"]["wall_time_s"]
     if ns.from_rows is None or ns.from_rows.resolve() != (out / "robustness.csv").resolve():
         report.write_csv(rows, out / "robustness.csv")
     result = margins(rows, n_boot=ns.n_boot)
@@ -665,6 +690,32 @@ def main(argv: Sequence[str] | None = None) -> int:
     print("\n".join(margin_table(result)))
     print(f"wrote {out}/robustness.csv, robustness.json, robustness.md and the figures")
     return 0
+
+
+def kept_rows(path: Path, names: Sequence[str], stressors, quick: bool) -> list[dict]:
+    """The rows of every controller but ``names`` in the robustness.csv at ``path``
+    (``--keep-rows``), checked to cover exactly the cells and episodes that this run's
+    ``stressors`` and ``quick`` give, so that the merged table compares like with like.
+
+    :raises ValueError: no such rows, or other cells or episodes than this run's
+    """
+    kept = [r for r in read_rows(path) if r["controller"] not in set(names)]
+    if not kept:
+        raise ValueError(f"--keep-rows {path}: it holds no rows of a controller outside {names}")
+    want = {
+        (c.stressor, float(c.level), s)
+        for c in cells(stressors, quick)
+        for s in episode_seeds(quick)
+    }
+    have = {(r["stressor"], float(r["level"]), int(r["seed"])) for r in kept}
+    if have != want:
+        odd = sorted(have ^ want)[:3]
+        raise ValueError(
+            f"--keep-rows {path}: its (stressor, level, episode seed) cells are not this run's "
+            f"({len(have)} against {len(want)}; e.g. {odd}); give the --stressors and --quick "
+            "of the run that wrote it"
+        )
+    return kept
 
 
 def _duration_s(row: dict) -> float:

@@ -181,3 +181,35 @@ def test_a_users_controller_joins_the_committed_rows(tmp_path):
     assert len(others) == len([r for r in committed if r["controller"] != "fixed-gain"])
     result = json.loads((tmp_path / "robustness.json").read_text())["margins"]
     assert {"pd", "rkhs-mrac (paper)", "ppo", "fixed-gain"} <= set(result["delay"])
+
+
+@pytest.mark.slow
+def test_keep_rows_runs_one_controller_and_keeps_the_others_rows(tmp_path):
+    """``--keep-rows``: a new agent's rows join a full run's without re-running the others; the
+    merged rows are the full run's, and the wall time adds that run's."""
+    base = ["robustness", "--quick", "--stressors", "stuck-fin", "--no-progress", "--n-boot", "50"]
+    full = tmp_path / "full"
+    assert main([*base, "--controllers", "fixed-gain", "classic-mrac", "--out", str(full)]) == 0
+    argv = [*base, "--controllers", "classic-mrac", "--keep-rows", str(full / "robustness.csv")]
+    assert main([*argv, "--out", str(tmp_path / "merged")]) == 0
+
+    def key(r):
+        return (r["controller"], r["stressor"], r["level"], r["seed"])
+
+    before = sorted(rb.read_rows(full / "robustness.csv"), key=key)
+    after = sorted(rb.read_rows(tmp_path / "merged" / "robustness.csv"), key=key)
+    assert len(after) == len(before)
+    for a, b in zip(after, before, strict=True):
+        assert a.keys() == b.keys()
+        for name in a:
+            same = a[name] == b[name] or (
+                isinstance(a[name], float) and math.isnan(a[name]) and math.isnan(b[name])
+            )
+            assert same, (key(a), name, a[name], b[name])
+    wall = [json.loads((d / "robustness.json").read_text())["run"]["wall_time_s"]
+            for d in (full, tmp_path / "merged")]  # fmt: skip
+    assert wall[1] > wall[0]
+    # rows of other cells are refused before anything runs
+    wrong = [*argv[:3], "delay", *argv[4:], "--out", str(tmp_path / "wrong")]
+    assert main(wrong) == 2
+    assert not (tmp_path / "wrong" / "robustness.csv").exists()
