@@ -360,9 +360,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         spent = "\n".join(report.budgets(result.summary)).strip()
         report.splice_readme(ns.readme, f"{head}\n\n{spent}")
         print(f"updated the headline and budget tables of {ns.readme}")
+    from auv_bench.protocol import TEST_SCENARIOS
     from auv_bench.report import aggregate_table
 
     print()
-    print("\n".join(aggregate_table(result.summary)))
+    if result.summary["aggregate"]:
+        print("\n".join(aggregate_table(result.summary)))
+    else:  # a reproduction scenario alone: its tables, but no aggregate score
+        print(
+            "no aggregate score: it is taken over the test scenarios, and this run had none "
+            f"(they are {', '.join(TEST_SCENARIOS)}); the per-scenario tables are in table.md"
+        )
     print(f"wrote {out}/metrics.csv, summary.json, table.md and the figures")
     return 0

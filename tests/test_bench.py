@@ -390,3 +390,23 @@ def test_a_reproduction_scenario_alone_is_summarised_without_an_aggregate():
     assert summary["improvement"] == {}
     assert summary["profile"] == {}
     assert set(summary["per_scenario"]) == {"paper-exp1"}
+
+
+def test_the_command_says_why_a_reproduction_run_has_no_aggregate(tmp_path, capsys):
+    """``auv-bench`` on a reproduction scenario alone prints why there is no aggregate score
+    instead of an empty table, and still writes that scenario's tables."""
+    from auv_bench import report
+    from auv_bench.api import main, reference_dir
+
+    path = reference_dir() / "metrics.csv"
+    if not path.is_file():
+        pytest.skip("no committed reference results")
+    rows = [r for r in report.read_rows(path) if r["scenario"] == "paper-exp1"]
+    report.write_csv(rows, tmp_path / "rows.csv")
+    out = tmp_path / "out"
+    assert (
+        main(["--from-rows", str(tmp_path / "rows.csv"), "--out", str(out), "--n-boot", "20"]) == 0
+    )
+    printed = capsys.readouterr().out
+    assert "no aggregate score" in printed and "| controller | IQM" not in printed
+    assert "**paper-exp1**" in (out / "table.md").read_text()
