@@ -31,8 +31,9 @@ benchmark's fin servo. The test episodes are refused by ``auv_bench.protocol.req
 
 Stopping rule (both targets): the search ends when the best score of the finished trials has
 improved by no more than ``--plateau-delta`` over the last ``--plateau-trials`` finished trials,
-or when ``--time-budget-s`` of wall time has passed, or after ``--trials`` trials, whichever
-comes first (the running trial is cut; it is recorded as such and not counted as finished).
+or when ``--time-budget-s`` of wall time has passed since this run started (a resumed search
+gets its budget afresh), or after ``--trials`` trials, whichever comes first (the running trial
+is cut; it is recorded as such and not counted as finished).
 
 Resuming: ``--resume <out>/<target>.json`` continues a search that stopped (on its time budget,
 say, at the end of a session): the earlier finished trials are not run again, Optuna is told
@@ -843,7 +844,8 @@ def parse_args(argv: list[str] | None = None) -> Args:
         "--time-budget-s",
         type=float,
         default=defaults.time_budget_s,
-        help="wall-time budget of the whole search in seconds (0: none)",
+        help="wall-time budget of this run in seconds, from its start (a --resume run gets it "
+        "afresh; 0: none)",
     )
     p.add_argument(
         "--plateau-trials",

@@ -247,6 +247,16 @@ def test_stopping_rule_time_budget_whichever_first():
     assert "whichever comes first" in rule.describe(200) and "100 s of wall time" in rule.describe(
         200
     )
+    # a resumed run gets the budget afresh: the earlier run's wall time moves the records'
+    # clock (the report's total), not the rule's
+    clock.now = 0.0
+    rule = search.StoppingRule(window=10, min_delta=0.005, time_budget_s=100.0, clock=clock)
+    records = search.TrialRecords(rule, max_t=None)
+    records.preload({"trials": [], "curve": [], "wall_time_s": 5000.0})
+    clock.now = 99.0
+    assert not rule.should_stop()
+    clock.now = 100.5
+    assert rule.should_stop()
 
 
 def test_trial_records_status_and_the_best_so_far_curve():
