@@ -633,7 +633,12 @@ def _seed_summary(record: dict[str, Any]) -> dict[str, Any]:
 
 # ---------------------------------------------------------------------- checking
 #: the agents' names in the table, in its order
-AGENT_LABELS = {"ppo": "PPO", "sac": "SAC", "ppo_adaptive": "adaptive PPO"}
+AGENT_LABELS = {
+    "ppo": "PPO",
+    "sac": "SAC",
+    "ppo_history": "PPO with 5 s of history",
+    "ppo_adaptive": "adaptive PPO",
+}
 
 
 def agents_table(folder: Path, names: list[str] | None = None) -> str:
