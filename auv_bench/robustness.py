@@ -699,7 +699,8 @@ def kept_rows(path: Path, names: Sequence[str], stressors, quick: bool) -> list[
 
     :raises ValueError: no such rows, or other cells or episodes than this run's
     """
-    kept = [r for r in read_rows(path) if r["controller"] not in set(names)]
+    run = set(names)
+    kept = [r for r in read_rows(path) if r["controller"] not in run]
     if not kept:
         raise ValueError(f"--keep-rows {path}: it holds no rows of a controller outside {names}")
     want = {
