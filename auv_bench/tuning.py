@@ -27,8 +27,10 @@ __all__ = ["OBJECTIVE", "tuning_score"]
 
 OBJECTIVE = (
     "mean benchmark score (auv_bench.protocol.normalised_score: 0 = fixed gain on the same "
-    "episode, 1 = the reward's upper bound) over the tuning episodes "
-    "(auv_bench.protocol.TUNING_EPISODES); higher is better"
+    "episode, 1 = the reward's upper bound) over the tuning episodes of trial_settings.episodes "
+    "(auv_bench.protocol.TUNING_EPISODES, which every controller is tuned on; an agent trained "
+    "on a randomised distribution adds episodes of that distribution, "
+    "auv_bench.protocol.ADAPTIVE_TUNING_EPISODES); higher is better"
 )
 
 _FIXED: dict[tuple[str, int, tuple], float] = {}

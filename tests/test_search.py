@@ -326,6 +326,30 @@ def test_mrac_search_reports_its_best_trial_and_the_benchmark_reads_it(local_ray
         _Searched(tmp_path / "missing.json")(gym.make("AUVAttitude-v0"), None)
 
 
+def test_committed_searches_share_the_objective_and_the_common_tuning_episodes():
+    """Every committed search (the MRAC's and each RL agent's) states the same objective and
+    ran on the tuning episodes every controller is tuned on (an adaptive agent adds its own
+    randomised ones); no episode of any of them is a test episode."""
+    from auv_bench.controllers import search_result_path
+    from auv_bench.protocol import TUNING_EPISODES, purpose_of
+    from auv_bench.tuning import OBJECTIVE
+
+    folder = search_result_path("mrac").parent
+    reports = {f.stem: json.loads(f.read_text()) for f in sorted(folder.glob("*.json"))}
+    assert {"mrac", "ppo", "sac"} <= set(reports)
+    common = TUNING_EPISODES.as_dict()
+    for target, report in reports.items():
+        assert report["target"] == target and report["objective"] == OBJECTIVE, target
+        episodes = report["trial_settings"]["episodes"]
+        assert episodes[: len(common)] == common, target
+        seeds = [s for entry in episodes for s in entry["seeds"]]
+        assert seeds and {purpose_of(s) for s in seeds} == {"tuning"}, target
+        # a trial cut by a run's stop (resumed afresh) is listed but not counted as finished
+        finished = [t for t in report["trials"] if t.get("status") != "cut by the stop"]
+        assert report["trials_finished"] == len(finished) > 0, target
+        assert report["best"]["score"] == max(t["score"] for t in finished), target
+
+
 def test_redraw_of_the_committed_mrac_search_says_its_order_was_not_recorded(tmp_path, capsys):
     """The committed MRAC report lists its trials by score only: --redraw rewrites its .md
     (unchanged but for that sentence) and draws no curve."""
