@@ -32,6 +32,7 @@ from auv_bench.protocol import (
     REPRODUCTION_SCENARIOS,
     SUITE,
     TEST_SCENARIOS,
+    TUNING_EPISODES,
     normalised_score,
     reward_upper_bound_per_step,
 )
@@ -380,8 +381,18 @@ def _search_budget(report: dict[str, Any]) -> str:
         how = f"stopped by its {rule.split(':')[0]}"  # "plateau" or "time budget"
     runs = len(report.get("runs") or []) or 1
     cpus = report["cluster_cpus"]
+    common = {s for _, seeds, _ in TUNING_EPISODES.entries for s in seeds}
+    own = [
+        s
+        for entry in (report.get("trial_settings") or {}).get("episodes") or []
+        for s in entry["seeds"]
+        if s not in common
+    ]
+    where = "the tuning episodes" + (
+        f" and {len(own)} of its randomised distribution" if own else ""
+    )
     return (
-        f"{report['trials_finished']} search trials on the tuning episodes, "
+        f"{report['trials_finished']} search trials on {where}, "
         f"{report['trial_cpu_s'] / 3600:.2f} CPU-h ({report['wall_time_s'] / 60:.0f} min on "
         f"{cpus:.0f} CPU{'' if cpus == 1 else 's'}{f', {runs} runs' if runs > 1 else ''}), {how}"
     )

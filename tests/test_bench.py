@@ -254,6 +254,30 @@ def test_committed_results_replicate_every_test_scenario():
             assert len(set(returns)) == len(returns), (scen, ctrl)  # episodes differ
 
 
+def test_search_budget_names_the_episodes_each_search_ran_on():
+    """The budgets table says what each search was scored on: the common tuning episodes, and
+    for an agent searched on its randomised distribution too, how many of those it added."""
+    from auv_bench import report
+    from auv_bench.protocol import ADAPTIVE_TUNING_EPISODES, TUNING_EPISODES
+
+    base = {"trials_finished": 3, "trials_requested": 3, "trial_cpu_s": 7200.0,
+            "wall_time_s": 3600.0, "cluster_cpus": 2, "stopping_rule": {"stopped_by": "plateau: x"}}  # fmt: skip
+    common = {**base, "trial_settings": {"episodes": TUNING_EPISODES.as_dict()}}
+    text = report._search_budget(common)
+    assert text == (
+        "3 search trials on the tuning episodes, 2.00 CPU-h (60 min on 2 CPUs), "
+        "stopped by its plateau"
+    )
+    adaptive = {**base, "trial_settings": {"episodes": ADAPTIVE_TUNING_EPISODES.as_dict()}}
+    extra = sum(len(s) for _, s, _ in ADAPTIVE_TUNING_EPISODES.entries) - sum(
+        len(s) for _, s, _ in TUNING_EPISODES.entries
+    )
+    assert extra > 0
+    assert report._search_budget(adaptive).startswith(
+        f"3 search trials on the tuning episodes and {extra} of its randomised distribution, "
+    )
+
+
 def test_readme_block_is_the_generated_headline(tmp_path):
     """``auv-bench --readme`` splices the headline (the aggregate table over the test scenarios
     with its caption) and the budgets table into the README, and ``table.md`` keeps every
