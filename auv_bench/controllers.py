@@ -41,7 +41,7 @@ __all__ = [
 ]
 
 #: The benchmark's RL rows -> their folder of shipped agents (``auv_env/agents/<folder>``).
-RL_AGENTS = {"ppo": "ppo", "sac": "sac", "ppo-adaptive": "ppo_adaptive"}
+RL_AGENTS = {"ppo": "ppo", "sac": "sac", "ppo-history": "ppo_history"}
 
 
 def search_result_path(target: str = "mrac") -> Path:

@@ -1,11 +1,13 @@
-# PPO with memory and domain randomisation for AUVAttitude-v0: the adaptive RL competitor
+# PPO with 0.4 s of memory and domain randomisation for AUVAttitude-v0: the first adaptive RL
+# row of the benchmark, no longer shipped; ppo_history.yml (5 s of history, searched) took its
+# place. Kept as the short-memory ablation of ppo_history.yml
 # (rl-baselines3-zoo format: python -m rl_zoo3.train --algo ppo --conf-file this file).
 # The same policy class and shaping as ppo.yml, plus
 # * memory: the last 4 normalised observations stacked (VecFrameStack, outside VecNormalize),
 #   so the policy sees how the vehicle answered its recent fin moves;
 # * domain randomisation: buoyancy within +-2 % with mid-episode changes (scenario random-2pct)
 #   and every hydrodynamic coefficient x U(0.7, 1.3) per episode.
-# Budget and wall time of the shipped agent: agents/ppo_adaptive/metadata.json.
+# Its shipped form had 3 seeds of 4M steps with these zoo-style settings, chosen by hand.
 AUVAttitude-v0:
   n_envs: 32
   n_timesteps: !!float 4e6

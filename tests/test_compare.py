@@ -33,11 +33,11 @@ def test_quick_benchmark_writes_every_output(tmp_path):
         for name, entry in controllers.items():
             assert entry["episodes"] == len(episode_seeds(scen, quick=True)), (scen, name)
             assert entry["score"]["mean"] is not None
-        for name in ("ppo", "sac", "ppo-adaptive"):
+        for name in ("ppo", "sac", "ppo-history"):
             meta = json.loads(
                 (ROOT / "auv_env" / "agents" / name.replace("-", "_") / "metadata.json").read_text()
             )
-            assert len(controllers[name]["runs"]) == len(meta["training_seeds"]) >= 3
+            assert len(controllers[name]["runs"]) == len(meta["training_seeds"]) >= 5
         assert controllers["fixed-gain"]["score"]["mean"] == 0.0
     # the function error exists exactly for the controllers that estimate f
     exp1 = per["paper-exp1"]
@@ -46,7 +46,7 @@ def test_quick_benchmark_writes_every_output(tmp_path):
     for name, agg in summary["aggregate"].items():
         assert agg["iqm"]["n_tasks"] == len([s for s in SUITE.values() if not s.reproduction])
         assert agg["iqm"]["low"] <= agg["iqm"]["high"], name
-    assert set(summary["improvement"]) == {"ppo", "sac", "ppo-adaptive"}
+    assert set(summary["improvement"]) == {"ppo", "sac", "ppo-history"}
     table = (out / "table.md").read_text()
     ppo_seeds = len(
         json.loads((ROOT / "agents" / "ppo" / "metadata.json").read_text())["training_seeds"]

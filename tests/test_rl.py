@@ -39,7 +39,7 @@ HYPERPARAMS = ROOT / "hyperparams"
 AGENTS = ROOT / "agents"
 ALGOS = ("ppo", "sac")
 #: shipped agents: name -> algorithm (hyperparams/<name>.yml)
-AGENT_NAMES = {"ppo": "ppo", "sac": "sac", "ppo_adaptive": "ppo"}
+AGENT_NAMES = {"ppo": "ppo", "sac": "sac", "ppo_history": "ppo"}
 ENV_ID = auv_env.ENV_ID
 
 
@@ -170,7 +170,10 @@ def test_yml_parses_and_builds_the_training_chain(name):
     first = next(m for m in model.policy.modules() if isinstance(m, torch.nn.Linear))
     assert (first.in_features, first.out_features) == (18 * max(config.frame_stack, 1), hidden[0])
     assert vec_normalize is not None and vec_normalize.norm_obs
-    assert script.max_step_of(config) == pytest.approx(0.1)
+    wrappers = [w for w in entry["vec_env_wrapper"] if "VecIncrementalAction" in next(iter(w))]
+    assert len(wrappers) == 1  # rate commands, with the file's own step
+    assert script.max_step_of(config) == pytest.approx(next(iter(wrappers[0].values()))["max_step"])
+    assert 0.0 < script.max_step_of(config) <= 0.2
     venv.close()
 
 
