@@ -535,8 +535,8 @@ def announce_compile_once() -> None:
     here = Path(__file__).resolve().parent
     # numba caches next to the module, or only under NUMBA_CACHE_DIR when that is set
     places = [Path(numba.config.CACHE_DIR)] if numba.config.CACHE_DIR else [here / "__pycache__"]
-    if any(any(p.rglob("kernel.*.nbi")) for p in places if p.is_dir()):
-        return
+    if any(any(p.rglob(f"{__name__.rpartition('.')[2]}.*.nbi")) for p in places if p.is_dir()):
+        return  # this module's kernels are cached (index files physics_step.<function>-....nbi)
     if os.environ.get("NUMBA_DISABLE_JIT") == "1":
         return
     print(

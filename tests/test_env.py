@@ -581,3 +581,25 @@ def test_the_privileged_observation_is_the_truth_appended_to_the_sensors():
     gym_check_env(oracle.unwrapped, skip_render_check=True)
     with pytest.raises(ValueError, match="privileged_obs must be True or False, got 1"):
         make(privileged_obs=1)
+
+
+def test_compile_notice_only_when_the_numba_cache_is_cold(monkeypatch, tmp_path, capsys):
+    """The 'compiling the vehicle model' notice shows once per process, and only when no kernel
+    of the physics module is cached yet (it showed on every start, its cache check looked for
+    files of a renamed kernel)."""
+    import numba
+
+    from auv_env import physics_step
+
+    monkeypatch.setattr(numba.config, "CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(physics_step, "_ANNOUNCED", [])
+    monkeypatch.delenv("NUMBA_DISABLE_JIT", raising=False)
+    physics_step.announce_compile_once()
+    physics_step.announce_compile_once()  # once per process
+    assert capsys.readouterr().err.count("compiling the vehicle model") == 1
+
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "sub" / "physics_step.control_step_one-415.py311.nbi").write_bytes(b"")
+    monkeypatch.setattr(physics_step, "_ANNOUNCED", [])
+    physics_step.announce_compile_once()
+    assert "compiling" not in capsys.readouterr().err
