@@ -129,7 +129,12 @@ PPO_SPACE: dict[str, tuple[str, tuple, str]] = {
     "coarse_weight": ("uniform", (0.0, 2.0), "shaping: weight of the wide tracking kernel"),
     "extra_effort": ("uniform", (0.0, 8.0), "shaping: extra weight of the effort term"),
     "rate_weight": ("uniform", (0.0, 1.0), "shaping: weight of the unsquared fin-rate term"),
-    "max_step": ("uniform", (0.05, 0.2), "rate commands: largest command change per step"),
+    # at most 0.1 of the fin limit per 0.1 s step (20 deg/s per channel, 40 deg/s for a fin
+    # driven by two): the benchmark's servo passes that unclipped and clips anything faster,
+    # which the agents' training envs (no servo) would not see. Searches before this bound
+    # ranged to 0.2 (ppo_history's best, 0.132, is one such).
+    "max_step": ("uniform", (0.05, 0.1),
+                 "rate commands: largest command change per step (at most the servo's rate)"),
 }  # fmt: skip
 #: SAC's searched keys, on top of ``hyperparams/sac.yml`` (its 16 envs, gSDE, automatic
 #: entropy coefficient, buffer, normalisation and wrappers as the file says). ``gradient_steps``
@@ -1185,13 +1190,19 @@ def resumable(args: Args, settings: dict) -> dict:
     mine = {
         "target": args.target,
         "objective": _objective(),
-        "space": list(SPACES[args.target]),
+        "space": {
+            k: [kind, [list(x) if isinstance(x, tuple) else x for x in a]]
+            for k, (kind, a, _) in SPACES[args.target].items()
+        },
         "episodes": settings["episodes"],
     }
     theirs = {
         "target": previous.get("target"),
         "objective": previous.get("objective"),
-        "space": list(previous.get("space", {})),
+        "space": {
+            k: [v.get("distribution"), v.get("arguments")]
+            for k, v in (previous.get("space") or {}).items()
+        },
         "episodes": previous.get("trial_settings", {}).get("episodes"),
     }
     for key, value in mine.items():

@@ -569,5 +569,30 @@ def test_a_resumed_search_continues_the_same_trials_rule_and_curve(local_ray, tm
     args = search.parse_args(["--resume", str(tmp_path / "other.json")])
     with pytest.raises(ValueError, match="its objective is 'something else'"):
         search.resumable(args, search.trial_settings(args))
+    # the same keys over other ranges are another search too
+    other = json.loads((first / "mrac.json").read_text())
+    name = next(iter(other["space"]))
+    other["space"][name]["arguments"] = [0.0, 1e9]
+    (tmp_path / "other.json").write_text(json.dumps(other))
+    with pytest.raises(ValueError, match="its space is"):
+        search.resumable(args, search.trial_settings(args))
     with pytest.raises(SystemExit):
         search.parse_args(["--resume", str(tmp_path / "missing.json")])
+
+
+def test_searched_rate_step_never_outruns_the_benchmark_servo():
+    """Every RL search space keeps the rate-command step within what the benchmark's servo
+    passes unclipped: a fin is driven by two virtual channels, each moving by at most
+    max_step x the fin limit per control period, so 2 x max_step x 20 deg / 0.1 s <= 40 deg/s.
+    The agents train without the servo, so a faster step would be clipped only in the test."""
+    from auv_bench.protocol import FIN_RATE_LIMIT_DPS
+    from auv_env.config import EnvConfig
+    from auv_env.dynamics.params import vehicle_params
+
+    fin_limit_deg, dt = vehicle_params().fin_limit_deg, EnvConfig().control_dt
+    for target, space in search.SPACES.items():
+        if "max_step" not in space:
+            continue
+        kind, (low, high), _ = space["max_step"]
+        assert kind == "uniform" and 0 < low < high, target
+        assert 2 * high * fin_limit_deg / dt <= FIN_RATE_LIMIT_DPS + 1e-9, target
