@@ -1180,6 +1180,21 @@ def optuna_space(space: dict[str, tuple[str, tuple, str]]) -> dict:
     return out
 
 
+def space_record(space: dict[str, tuple[str, tuple, str]]) -> dict[str, dict]:
+    """A search space as its report records it: per key, distribution, arguments, meaning."""
+    return {
+        k: {"distribution": kind, "arguments": list(a), "meaning": doc}
+        for k, (kind, a, doc) in space.items()
+    }
+
+
+def _space_ranges(record: dict[str, dict]) -> dict[str, list]:
+    """What makes two recorded spaces the same search: each key's distribution and arguments
+    (as JSON gives them back), not the wording of its meaning."""
+    return {k: json.loads(json.dumps([v.get("distribution"), v.get("arguments")]))
+            for k, v in record.items()}  # fmt: skip
+
+
 def resumable(args: Args, settings: dict) -> dict:
     """The report of ``--resume``, checked to be the same search: target, objective, space
     and tuning episodes.
@@ -1190,19 +1205,13 @@ def resumable(args: Args, settings: dict) -> dict:
     mine = {
         "target": args.target,
         "objective": _objective(),
-        "space": {
-            k: [kind, [list(x) if isinstance(x, tuple) else x for x in a]]
-            for k, (kind, a, _) in SPACES[args.target].items()
-        },
+        "space": _space_ranges(space_record(SPACES[args.target])),
         "episodes": settings["episodes"],
     }
     theirs = {
         "target": previous.get("target"),
         "objective": previous.get("objective"),
-        "space": {
-            k: [v.get("distribution"), v.get("arguments")]
-            for k, v in (previous.get("space") or {}).items()
-        },
+        "space": _space_ranges(previous.get("space") or {}),
         "episodes": previous.get("trial_settings", {}).get("episodes"),
     }
     for key, value in mine.items():
@@ -1253,8 +1262,7 @@ def _report(args, points, settings, asha, records, errors, wall, resources) -> d
     report = {
         "target": args.target,
         "objective": _objective(),
-        "space": {k: {"distribution": kind, "arguments": list(a), "meaning": doc}
-                  for k, (kind, a, doc) in space.items()},
+        "space": space_record(space),
         "sampler": f"Optuna TPE via ray.tune.search.optuna.OptunaSearch, seed {args.seed}",
         "scheduler": asha,
         "stopping_rule": {"rule": records.rule.describe(args.trials),

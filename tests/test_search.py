@@ -94,8 +94,8 @@ def test_adaptive_targets_search_on_their_randomised_distribution_too(target):
     assert all(purpose_of(s) == "tuning" for e in settings["episodes"] for s in e["seeds"])
     base = settings["base_entry"]
     if target == "ppo_history":  # its searched step predates the servo bound of the space
-        step = base["vec_env_wrapper"][0]["auv_env.sb3_wrappers.VecIncrementalAction"]
-        assert step["max_step"] > search.PPO_SPACE["max_step"][1][1]
+        step = incremental_max_step(zoo_to_sb3(base).vec_env_wrapper)
+        assert step > search.PPO_SPACE["max_step"][1][1]
         with pytest.raises(ValueError, match=r"max_step=0\.13.* outside the ppo_history search"):
             search.rl_point(target, base)
         return
