@@ -258,7 +258,8 @@ class AUVAttitudeEnv(gym.Env):
     ``time_s``, ``command`` (rad), ``tracking_error`` (attitude - command, rad), ``error_norm``,
     ``fins_rad`` (top, bottom, port, starboard, at the end of the step), ``applied_virtual_rad``
     (reconstructed from them), ``saturated`` (a fin at its position limit), ``rate_limited`` (the
-    rate limit slowed some fin during the step; always False without ``fin_rate_limit_dps``),
+    rate limit slowed some fin during the step, at any integration sub-step, even when the fin
+    still reaches its command by the step's end; always False without ``fin_rate_limit_dps``),
     ``buoyancy_fraction``, ``buoyancy_event`` (a change at this step), ``command_changed``,
     ``depth_m``, ``f_true`` (the true matched uncertainty f of the paper's eq. (26)/(27) at the
     current state, in rad of fin; diagnostics only), the true ``attitude_rad`` and
