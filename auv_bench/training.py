@@ -637,6 +637,7 @@ AGENT_LABELS = {
     "ppo": "PPO",
     "sac": "SAC",
     "ppo_history": "PPO with 5 s of history",
+    "ppo_oracle": "PPO oracle (true parameters observed)",
     "ppo_adaptive": "adaptive PPO",
 }
 
