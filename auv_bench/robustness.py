@@ -663,6 +663,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         beside = ns.keep_rows.with_suffix(".json")
         if beside.is_file():  # the full run's wall time plus this one's
             wall += json.loads(beside.read_text(encoding="utf-8"))["run"]["wall_time_s"]
+        else:
+            print(
+                f"auv-bench robustness: no {beside.name} beside --keep-rows {ns.keep_rows}: "
+                "the recorded wall time counts this run only, not the run that made the kept "
+                "rows (copy its robustness.json beside the CSV to add it)",
+                file=sys.stderr,
+            )
     if ns.from_rows is None or ns.from_rows.resolve() != (out / "robustness.csv").resolve():
         report.write_csv(rows, out / "robustness.csv")
     result = margins(rows, n_boot=ns.n_boot)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import shutil
 
 import gymnasium as gym
 import numpy as np
@@ -184,7 +185,7 @@ def test_a_users_controller_joins_the_committed_rows(tmp_path):
 
 
 @pytest.mark.slow
-def test_keep_rows_runs_one_controller_and_keeps_the_others_rows(tmp_path):
+def test_keep_rows_runs_one_controller_and_keeps_the_others_rows(tmp_path, capsys):
     """``--keep-rows``: a new agent's rows join a full run's without re-running the others; the
     merged rows are the full run's, and the wall time adds that run's."""
     base = ["robustness", "--quick", "--stressors", "stuck-fin", "--no-progress", "--n-boot", "50"]
@@ -209,6 +210,16 @@ def test_keep_rows_runs_one_controller_and_keeps_the_others_rows(tmp_path):
     wall = [json.loads((d / "robustness.json").read_text())["run"]["wall_time_s"]
             for d in (full, tmp_path / "merged")]  # fmt: skip
     assert wall[1] > wall[0]
+    # a CSV without its robustness.json: the wall time is this run's alone, and it says so
+    alone = tmp_path / "alone"
+    alone.mkdir()
+    shutil.copy(full / "robustness.csv", alone / "robustness.csv")
+    capsys.readouterr()
+    argv_alone = [*argv[:-1], str(alone / "robustness.csv"), "--out", str(tmp_path / "m2")]
+    assert main(argv_alone) == 0
+    assert "the recorded wall time counts this run only" in capsys.readouterr().err
+    again = json.loads((tmp_path / "m2" / "robustness.json").read_text())["run"]["wall_time_s"]
+    assert again < wall[1]
     # rows of other cells are refused before anything runs
     wrong = [*argv[:3], "delay", *argv[4:], "--out", str(tmp_path / "wrong")]
     assert main(wrong) == 2
