@@ -380,7 +380,10 @@ def _search_budget(report: dict[str, Any]) -> str:
     else:
         how = f"stopped by its {rule.split(':')[0]}"  # "plateau" or "time budget"
     runs = len(report.get("runs") or []) or 1
-    cpus = report["cluster_cpus"]
+    # the CPUs of each run (a resumed search may run on more or fewer than the first run)
+    each = {r["concurrent"] for r in report.get("runs") or [] if r.get("concurrent")}
+    low, high = min(each, default=report["cluster_cpus"]), max(each, default=report["cluster_cpus"])
+    cpus = f"{low:.0f}" if low == high else f"{low:.0f}-{high:.0f}"
     common = {s for _, seeds, _ in TUNING_EPISODES.entries for s in seeds}
     own = [
         s
@@ -394,7 +397,7 @@ def _search_budget(report: dict[str, Any]) -> str:
     return (
         f"{report['trials_finished']} search trials on {where}, "
         f"{report['trial_cpu_s'] / 3600:.2f} CPU-h ({report['wall_time_s'] / 60:.0f} min on "
-        f"{cpus:.0f} CPU{'' if cpus == 1 else 's'}{f', {runs} runs' if runs > 1 else ''}), {how}"
+        f"{cpus} CPU{'' if cpus == '1' else 's'}{f', {runs} runs' if runs > 1 else ''}), {how}"
     )
 
 

@@ -276,6 +276,13 @@ def test_search_budget_names_the_episodes_each_search_ran_on():
     assert report._search_budget(adaptive).startswith(
         f"3 search trials on the tuning episodes and {extra} of its randomised distribution, "
     )
+    # runs on different numbers of CPUs (a search resumed on more of them) say so
+    runs = [{"concurrent": 1, "wall_time_s": 2700.0}, {"concurrent": 2, "wall_time_s": 900.0}]
+    assert "(60 min on 1-2 CPUs, 2 runs)" in report._search_budget({**common, "runs": runs})
+    same = [{**r, "concurrent": 2} for r in runs]
+    assert "(60 min on 2 CPUs, 2 runs)" in report._search_budget({**common, "runs": same})
+    alone = {**common, "cluster_cpus": 1, "runs": [{"concurrent": 1, "wall_time_s": 3600.0}]}
+    assert "(60 min on 1 CPU)" in report._search_budget(alone)
 
 
 def test_readme_block_is_the_generated_headline(tmp_path):
