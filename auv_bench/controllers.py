@@ -41,7 +41,12 @@ __all__ = [
 ]
 
 #: The benchmark's RL rows -> their folder of shipped agents (``auv_env/agents/<folder>``).
-RL_AGENTS = {"ppo": "ppo", "sac": "sac", "ppo-history": "ppo_history"}
+RL_AGENTS = {
+    "ppo": "ppo",
+    "sac": "sac",
+    "ppo-history": "ppo_history",
+    "ppo-oracle": "ppo_oracle",
+}
 
 
 def search_result_path(target: str = "mrac") -> Path:

@@ -26,6 +26,7 @@ from auv_env.rl import (
     parse_zoo_expression,
     zoo_to_sb3,
 )
+from auv_env.task.observation import PRIVILEGED_NAMES
 
 torch = pytest.importorskip("torch")
 sb3 = pytest.importorskip("stable_baselines3")
@@ -39,8 +40,15 @@ HYPERPARAMS = ROOT / "hyperparams"
 AGENTS = ROOT / "agents"
 ALGOS = ("ppo", "sac")
 #: shipped agents: name -> algorithm (hyperparams/<name>.yml)
-AGENT_NAMES = {"ppo": "ppo", "sac": "sac", "ppo_history": "ppo"}
+AGENT_NAMES = {"ppo": "ppo", "sac": "sac", "ppo_history": "ppo", "ppo_oracle": "ppo"}
 ENV_ID = auv_env.ENV_ID
+
+
+def _seen(meta: dict) -> dict | None:
+    """The observation arguments a shipped agent trained with (the oracle's privileged_obs)."""
+    from auv_bench.controllers import observation_kwargs
+
+    return observation_kwargs(meta.get("hyperparameters", {}).get("env_kwargs")) or None
 
 
 def _shipped(name: str) -> Path:
@@ -168,7 +176,11 @@ def test_yml_parses_and_builds_the_training_chain(name):
     net_arch = config.algo_kwargs["policy_kwargs"]["net_arch"]
     hidden = net_arch["pi"] if isinstance(net_arch, dict) else net_arch
     first = next(m for m in model.policy.modules() if isinstance(m, torch.nn.Linear))
-    assert (first.in_features, first.out_features) == (18 * max(config.frame_stack, 1), hidden[0])
+    width = 18 + (len(PRIVILEGED_NAMES) if config.env_kwargs.get("privileged_obs") else 0)
+    assert (first.in_features, first.out_features) == (
+        width * max(config.frame_stack, 1),
+        hidden[0],
+    )
     assert vec_normalize is not None and vec_normalize.norm_obs
     wrappers = [w for w in entry["vec_env_wrapper"] if "VecIncrementalAction" in next(iter(w))]
     assert len(wrappers) == 1  # rate commands, with the file's own step
@@ -316,25 +328,27 @@ def test_shipped_agent_reproduces_its_recorded_evaluation(name):
     final = final["final_eval"]
     assert len(final["seeds"]) == final["episodes"] >= 3
     policy = RLPolicy.load(meta["algo"], directory)
-    returns = evaluate_returns_batched(policy, final["seeds"])
+    returns = evaluate_returns_batched(policy, final["seeds"], env_kwargs=_seen(meta))
     # batch vs one-row network evaluation rounds differently (test_batched_returns_...)
     assert float(np.mean(returns)) == pytest.approx(final["mean_reward"], rel=1e-6)
     assert float(np.std(returns)) == pytest.approx(final["std_reward"], rel=1e-4)
-    single = evaluate_tracking(policy, final["seeds"][:3]).returns
+    single = evaluate_tracking(policy, final["seeds"][:3], env_kwargs=_seen(meta)).returns
     assert np.asarray(single) == pytest.approx(returns[:3], rel=1e-6)
 
 
 @pytest.mark.parametrize("name", list(AGENT_NAMES))
 def test_rl_policy_plugs_into_evaluate_policy_on_raw_obs(name):
     directory = _shipped(name)
-    policy = RLPolicy.load(load_metadata(directory)["algo"], directory)
+    meta = load_metadata(directory)
+    policy = RLPolicy.load(meta["algo"], directory)
     from stable_baselines3.common.monitor import Monitor
 
-    env = Monitor(gym.make(ENV_ID, max_episode_steps=50))  # a shortened episode (5 s)
+    seen = _seen(meta) or {}  # the oracle observes its privileged entries
+    env = Monitor(gym.make(ENV_ID, max_episode_steps=50, **seen))  # a shortened episode (5 s)
     returns, lengths = evaluate_policy(policy, env, n_eval_episodes=1, return_episode_rewards=True)
     assert lengths == [50]
     assert np.isfinite(returns[0]) and -0.15 * 50 <= returns[0] <= 50
-    metrics = evaluate_tracking(policy, [7, 8], duration_s=5.0)
+    metrics = evaluate_tracking(policy, [7, 8], duration_s=5.0, env_kwargs=seen or None)
     assert len(metrics.returns) == 2 and np.all(np.isfinite(metrics.returns))
 
 
