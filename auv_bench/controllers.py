@@ -105,6 +105,11 @@ def observation_kwargs(train_env_kwargs: Mapping[str, Any] | None) -> dict[str, 
     return {k: kwargs[k] for k in sorted(OBSERVATION_KWARGS) if kwargs.get(k)}
 
 
+def agent_observation_kwargs(meta: Mapping[str, Any]) -> dict[str, Any]:
+    """:func:`observation_kwargs` of a shipped agent, from its ``metadata.json``."""
+    return observation_kwargs(meta.get("hyperparameters", {}).get("env_kwargs"))
+
+
 # ------------------------------------------------------------------ the reference controllers
 class _MRAC:
     """A model-based reference controller, picklable by value (Ray ships it)."""
@@ -167,8 +172,7 @@ class _Agent:
         """The observation arguments the agent trained with (an oracle's ``privileged_obs``)."""
         from auv_env.rl import load_metadata
 
-        meta = load_metadata(self.root())
-        return observation_kwargs(meta.get("hyperparameters", {}).get("env_kwargs"))
+        return agent_observation_kwargs(load_metadata(self.root()))
 
     def seeds(self) -> tuple[Any, ...]:
         found = sorted(

@@ -381,9 +381,9 @@ def _search_budget(report: dict[str, Any]) -> str:
         how = f"stopped by its {rule.split(':')[0]}"  # "plateau" or "time budget"
     runs = len(report.get("runs") or []) or 1
     # the CPUs of each run (a resumed search may run on more or fewer than the first run)
-    each = {r["concurrent"] for r in report.get("runs") or [] if r.get("concurrent")}
-    low, high = min(each, default=report["cluster_cpus"]), max(each, default=report["cluster_cpus"])
-    cpus = f"{low:.0f}" if low == high else f"{low:.0f}-{high:.0f}"
+    each = sorted({r["concurrent"] for r in report.get("runs") or [] if r.get("concurrent")})
+    each = each or [report["cluster_cpus"]]
+    cpus = f"{each[0]:.0f}" + (f"-{each[-1]:.0f}" if len(each) > 1 else "")
     common = {s for _, seeds, _ in TUNING_EPISODES.entries for s in seeds}
     own = [
         s

@@ -691,7 +691,7 @@ def agents_table(folder: Path, names: list[str] | None = None) -> str:
 
 def check(args: argparse.Namespace) -> int:
     """Evaluate every shipped agent (or --agent) on the report seeds, next to zero action."""
-    from auv_bench.controllers import observation_kwargs
+    from auv_bench.controllers import agent_observation_kwargs
     from auv_env.rl import RLPolicy, ZeroPolicy, evaluate_tracking, load_metadata
 
     names = args.agent or sorted(p.parent.name for p in args.agents.glob("*/policy.json"))
@@ -707,7 +707,7 @@ def check(args: argparse.Namespace) -> int:
         directory = args.agents / name
         meta = load_metadata(directory)
         policy = RLPolicy.load(meta["algo"], directory)
-        seen = observation_kwargs(meta.get("hyperparameters", {}).get("env_kwargs"))
+        seen = agent_observation_kwargs(meta)
         rows[name] = evaluate_tracking(policy, args.report_seeds, env_kwargs=seen or None).summary()
         recorded = next(s for s in meta["training_seeds"] if s["seed"] == meta["shipped_seed"])
         same = recorded["final_eval"]["seeds"] == list(args.report_seeds)

@@ -46,9 +46,9 @@ ENV_ID = auv_env.ENV_ID
 
 def _seen(meta: dict) -> dict | None:
     """The observation arguments a shipped agent trained with (the oracle's privileged_obs)."""
-    from auv_bench.controllers import observation_kwargs
+    from auv_bench.controllers import agent_observation_kwargs
 
-    return observation_kwargs(meta.get("hyperparameters", {}).get("env_kwargs")) or None
+    return agent_observation_kwargs(meta) or None
 
 
 def _shipped(name: str) -> Path:
