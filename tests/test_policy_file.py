@@ -188,6 +188,99 @@ def test_frame_stack_and_incremental_action_match_the_training_chain(tmp_path):
         raw, start = venv._obs, np.array([False])
 
 
+def _privileged_observations(n: int = 64) -> np.ndarray:
+    """Raw observations with the privileged entries, from several randomised episodes (so
+    that the episode-constant entries vary between rows)."""
+    env = gym.make(ENV_ID, privileged_obs=True, hydro_perturbation=0.3, scenario="random-2pct")
+    rng = np.random.default_rng(5)
+    rows = []
+    for seed in range(4):
+        obs, _ = env.reset(seed=seed)
+        for _ in range(n // 4):
+            rows.append(obs)
+            obs, *_ = env.step(rng.uniform(-1, 1, 3).astype(np.float32))
+    return np.array(rows)
+
+
+@pytest.mark.parametrize("hidden, latent_activation", [((32,), "tanh"), ((24, 16), "identity")])
+def test_privileged_encoder_teacher_matches_sb3_predict(hidden, latent_activation, tmp_path):
+    """A PPO teacher whose privileged entries pass through PrivilegedEncoder: the safe file
+    stores the encoder, and its actions are SB3's deterministic predict within 1e-5."""
+    from auv_env.rl import PrivilegedEncoder
+    from auv_env.task.observation import PRIVILEGED_NAMES
+
+    kwargs = dict(privileged_obs=True, hydro_perturbation=0.3, scenario="random-2pct")
+    venv = VecNormalize(make_vec_env(ENV_ID, n_envs=1, seed=2, env_kwargs=kwargs))
+    encoder_kwargs = dict(latent_dim=6, hidden=list(hidden), latent_activation=latent_activation)
+    model = sb3.PPO(
+        "MlpPolicy",
+        venv,
+        device="cpu",
+        seed=2,
+        use_sde=True,
+        policy_kwargs=dict(
+            squash_output=True,
+            features_extractor_class=PrivilegedEncoder,
+            features_extractor_kwargs=encoder_kwargs,
+            net_arch=dict(pi=[32, 32], vf=[32]),
+        ),
+    )
+    _randomise(model, 2)
+    dim = 18 + len(PRIVILEGED_NAMES)
+    rng = np.random.default_rng(2)
+    venv.obs_rms.mean, venv.obs_rms.var = rng.normal(size=dim) * 0.1, rng.uniform(0.01, 2, dim)
+    venv.training = False
+    export_sb3(model, venv).save(tmp_path)
+    policy = load_policy_file(tmp_path)
+    assert policy.obs_dim == dim and policy.encoder_inputs == len(PRIVILEGED_NAMES)
+    assert [layer.weight.shape[0] for layer in policy.encoder] == [*hidden, 6]
+    assert policy.layers[0].weight.shape[1] == 18 + 6  # the sensor entries and the latent
+    raw = _privileged_observations()
+    expected, _ = model.predict(venv.normalize_obs(raw.astype(np.float32)), deterministic=True)
+    actions, state = policy.predict(raw)
+    assert state is None
+    np.testing.assert_allclose(actions, expected, atol=1e-5, rtol=0)
+    assert np.std(actions) > 0.05
+    # the privileged entries reach the action through the encoder
+    changed = raw.copy()
+    changed[:, 18:] = 0.0
+    assert np.abs(policy.predict(changed)[0] - actions).max() > 1e-3
+    with pytest.raises(ValueError, match=rf"observation must have shape \({dim},\)"):
+        policy.predict(raw[:, :18])
+
+
+def test_privileged_encoder_rejects_what_it_cannot_encode(tmp_path):
+    from auv_env.rl import PrivilegedEncoder
+    from auv_env.rl.policy_file import Layer, NumpyPolicy
+
+    plain = gym.make(ENV_ID).observation_space  # 18 entries: nothing privileged to split off
+    with pytest.raises(ValueError, match=r"privileged_dim must be an integer in 1\.\.17"):
+        PrivilegedEncoder(plain)
+    space = gym.make(ENV_ID, privileged_obs=True).observation_space
+    with pytest.raises(ValueError, match="activation='sigmoid' is not known"):
+        PrivilegedEncoder(space, activation="sigmoid")
+    with pytest.raises(ValueError, match="latent_dim must be an integer >= 1, got 0"):
+        PrivilegedEncoder(space, latent_dim=0)
+    rng = np.random.default_rng(0)
+
+    def layer(n_out, n_in):
+        return Layer(rng.normal(size=(n_out, n_in)), rng.normal(size=n_out), "tanh")
+
+    head = [layer(8, 18 + 4), layer(3, 8)]
+    with pytest.raises(PolicyFileError, match="without a frame stack"):
+        NumpyPolicy(head, None, None, frame_stack=3, encoder=[layer(4, 10)])
+    with pytest.raises(PolicyFileError, match="encoder layer 0 gives 5 values; encoder layer 1"):
+        NumpyPolicy(head, None, None, encoder=[layer(5, 10), layer(4, 6)])
+    with pytest.raises(PolicyFileError, match="no sensor entries are left"):
+        NumpyPolicy([layer(3, 4)], None, None, encoder=[layer(4, 10)])
+    policy = NumpyPolicy(head, None, None, encoder=[layer(4, 10)])
+    assert policy.obs_dim == 28  # 18 sensor entries and 10 privileged ones
+    policy.save(tmp_path)
+    again = load_policy_file(tmp_path)
+    raw = rng.normal(size=(5, 28))
+    np.testing.assert_allclose(again.predict(raw)[0], policy.predict(raw)[0], atol=1e-6)
+
+
 def test_incremental_action_moves_at_most_max_step_from_the_applied_command():
     raw = _raw_observations(8)
     agent = np.array([[1, -1, 0.5]] * 8, dtype=np.float32)

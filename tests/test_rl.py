@@ -74,6 +74,24 @@ def test_parse_zoo_expression_resolves_activations_only():
     assert parse_zoo_expression("th.nn.ReLU") is torch.nn.ReLU
 
 
+def test_parse_zoo_expression_resolves_the_privileged_encoder():
+    """The teacher's features extractor is the one class name a yml may give besides the
+    activations; a neighbouring name of the package is still code, and refused."""
+    from auv_env.rl.encoder import PrivilegedEncoder
+
+    value = parse_zoo_expression(
+        "dict(features_extractor_class=auv_env.rl.PrivilegedEncoder, "
+        "features_extractor_kwargs=dict(latent_dim=8, hidden=[64]))"
+    )
+    assert value["features_extractor_class"] is PrivilegedEncoder
+    assert value["features_extractor_kwargs"] == {"latent_dim": 8, "hidden": [64]}
+    import auv_env.rl
+
+    assert auv_env.rl.PrivilegedEncoder is PrivilegedEncoder
+    with pytest.raises(ValueError, match="'auv_env.rl.RLPolicy' is not an allowed"):
+        parse_zoo_expression("auv_env.rl.RLPolicy")
+
+
 @pytest.mark.parametrize(
     "text",
     [

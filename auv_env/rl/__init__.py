@@ -95,6 +95,16 @@ _SCHEDULE_KEYS = ("learning_rate", "clip_range")
 _ACTIVATIONS = ("ReLU", "Tanh", "ELU", "LeakyReLU", "SiLU", "GELU")
 
 
+def _privileged_encoder() -> type:
+    from auv_env.rl.encoder import PrivilegedEncoder
+
+    return PrivilegedEncoder
+
+
+#: features extractors a zoo string may name (dotted name -> loader; they import torch)
+_EXTRACTORS = {"auv_env.rl.PrivilegedEncoder": _privileged_encoder}
+
+
 # ---------------------------------------------------------------------- zoo hyperparameters
 @dataclass(frozen=True)
 class LinearSchedule:
@@ -129,7 +139,9 @@ def parse_zoo_expression(text: str) -> Any:
 
     Accepted: literals (numbers, strings, True/False/None), lists, tuples, dict displays,
     ``dict(key=value, ...)``, unary minus, and the activation classes ``nn.ReLU`` /
-    ``th.nn.Tanh`` / ... (resolved to ``torch.nn`` classes). Anything else raises ValueError.
+    ``th.nn.Tanh`` / ... (resolved to ``torch.nn`` classes), and the features extractor
+    ``auv_env.rl.PrivilegedEncoder`` (:mod:`auv_env.rl.encoder`). Anything else raises
+    ValueError.
 
     :param text: e.g. ``"dict(net_arch=[64, 64], activation_fn=nn.Tanh)"``
     """
@@ -163,11 +175,13 @@ def _eval_node(node: ast.AST, text: str) -> Any:
         and all(k.arg is not None for k in node.keywords)
     ):
         return {k.arg: _eval_node(k.value, text) for k in node.keywords}
+    if isinstance(node, ast.Attribute) and _dotted_name(node) in _EXTRACTORS:
+        return _EXTRACTORS[_dotted_name(node)]()
     if isinstance(node, ast.Attribute) and _dotted_name(node) is not None:
         return _activation(_dotted_name(node), text)
     raise ValueError(
         f"hyperparameter string {text!r}: {ast.unparse(node)!r} is not allowed; use literals, "
-        f"lists, dict(...) and nn.<{'|'.join(_ACTIVATIONS)}>"
+        f"lists, dict(...), nn.<{'|'.join(_ACTIVATIONS)}> and {', '.join(_EXTRACTORS)}"
     )
 
 
@@ -769,3 +783,10 @@ class RandomPolicy:
     ) -> tuple[np.ndarray, Any]:
         shape = np.asarray(observation).shape[:-1] + (3,)
         return self.rng.uniform(-1.0, 1.0, size=shape).astype(np.float32), state
+
+
+def __getattr__(name: str) -> Any:
+    """``auv_env.rl.PrivilegedEncoder``, imported on first use (it needs torch)."""
+    if name == "PrivilegedEncoder":
+        return _privileged_encoder()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

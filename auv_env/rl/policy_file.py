@@ -9,7 +9,9 @@ either runs whatever code the file carries. A shipped agent is therefore stored 
 * ``policy.npz``: the actor's weights and biases (``layer<i>_weight``, ``layer<i>_bias``), for a
   recurrent actor its LSTM layers (``lstm<l>_weight_ih``, ``_weight_hh``, ``_bias_ih``,
   ``_bias_hh``, torch's gate order i, f, g, o), and the observation statistics (``obs_mean``,
-  ``obs_var``), read with ``allow_pickle=False``.
+  ``obs_var``), read with ``allow_pickle=False``; a privileged teacher's encoder of its
+  trailing privileged entries (``encoder<i>_weight``, ``encoder<i>_bias``;
+  :class:`auv_env.rl.encoder.PrivilegedEncoder`).
 
 The deterministic action is computed exactly as stable-baselines3's ``predict`` does it:
 
@@ -26,7 +28,10 @@ LSTM layers before the layers above,
           \\quad c' = f c + i g, \\quad h' = o \\tanh(c'),
 
 and its ``state`` is sb3-contrib's: the tuple (h, c) of arrays (layers, n, hidden), zeroed for
-the envs of ``episode_start``. Reading a file imports neither torch nor pickle.
+the envs of ``episode_start``. A teacher with an encoder feeds the layers
+:math:`[x_{sensor}, \\mu(x_{privileged})]`, its last ``encoder_inputs`` normalised entries
+through the encoder layers :math:`\\mu` (same form as the layers above). Reading a file
+imports neither torch nor pickle.
 :func:`export_sb3` (which needs torch) writes the format from an SB3 model.
 """
 
@@ -217,6 +222,9 @@ class NumpyPolicy:
     :param max_step: the incremental transform's largest change per step
     :param algo: for messages and metadata only
     :param lstm: the LSTM layers of a recurrent actor, before ``layers`` (none: feed-forward)
+    :param encoder: the layers of a privileged teacher's encoder (none: no encoder); they take
+        the last ``encoder_inputs`` entries of the normalised observation, and the layers take
+        the other entries followed by the encoder's output
     """
 
     def __init__(
@@ -232,6 +240,7 @@ class NumpyPolicy:
         max_step: float | None = None,
         algo: str = "",
         lstm: list[LSTMLayer] | tuple[LSTMLayer, ...] = (),
+        encoder: list[Layer] | tuple[Layer, ...] = (),
     ) -> None:
         if action_transform not in ACTION_TRANSFORMS:
             raise PolicyFileError(
@@ -252,8 +261,12 @@ class NumpyPolicy:
                     f"LSTM layer {k} gives {cell.hidden_size} values; the layer after it takes "
                     f"{inputs[k]}"
                 )
+        self.encoder = list(encoder)
         first = self.lstm[0].weight_ih if self.lstm else self.layers[0].weight
         input_dim = int(first.shape[1])
+        self.encoder_inputs = 0
+        if self.encoder:
+            input_dim = self._check_encoder(input_dim, int(frame_stack))
         self.obs_dim = input_dim // max(int(frame_stack), 1)
         self.action_dim = int(self.layers[-1].weight.shape[0])
         if self.obs_dim * max(int(frame_stack), 1) != input_dim:
@@ -265,6 +278,38 @@ class NumpyPolicy:
         self.chain = ChainTransforms(
             self.obs_dim, obs_mean, obs_var, clip_obs, epsilon, frame_stack, transform_step
         )
+
+    def _check_encoder(self, layers_input: int, frame_stack: int) -> int:
+        """The observation size of a policy with an encoder (after checking the shapes)."""
+        if self.lstm or frame_stack > 1:
+            raise PolicyFileError(
+                "an encoder of privileged entries is for a feed-forward actor without a frame "
+                "stack (a privileged teacher)"
+            )
+        for k in range(1, len(self.encoder)):
+            given, taken = self.encoder[k - 1].weight.shape[0], self.encoder[k].weight.shape[1]
+            if given != taken:
+                raise PolicyFileError(
+                    f"encoder layer {k - 1} gives {given} values; encoder layer {k} takes {taken}"
+                )
+        self.encoder_inputs = int(self.encoder[0].weight.shape[1])
+        latent = int(self.encoder[-1].weight.shape[0])
+        if layers_input <= latent:
+            raise PolicyFileError(
+                f"the first layer takes {layers_input} values, not more than the encoder's "
+                f"{latent}: no sensor entries are left"
+            )
+        return layers_input - latent + self.encoder_inputs
+
+    def features(self, x: np.ndarray) -> np.ndarray:
+        """The layers' input from the normalised observation x (n, obs_dim): x itself, or for
+        a teacher [x_sensor, encoder(x_privileged)]."""
+        if not self.encoder:
+            return x
+        latent = x[:, x.shape[1] - self.encoder_inputs :]
+        for layer in self.encoder:
+            latent = layer(latent)
+        return np.concatenate([x[:, : x.shape[1] - self.encoder_inputs], latent], axis=1)
 
     # ------------------------------------------------------------------ forward pass
 
@@ -298,7 +343,7 @@ class NumpyPolicy:
             x, state = self._recurrent(x, state, episode_start)
             return self.chain.actions(obs, self.network(x), single), state
         obs, x, state, single = self.chain.inputs(observation, state, episode_start)
-        return self.chain.actions(obs, self.network(x), single), state
+        return self.chain.actions(obs, self.network(self.features(x)), single), state
 
     def initial_state(self, n: int) -> tuple[np.ndarray, np.ndarray]:
         """The zero LSTM state (h, c) of n envs, each (layers, n, hidden)."""
@@ -339,6 +384,11 @@ class NumpyPolicy:
         for k, cell in enumerate(self.lstm):
             for part in ("weight_ih", "weight_hh", "bias_ih", "bias_hh"):
                 arrays[f"lstm{k}_{part}"] = np.asarray(getattr(cell, part), dtype=np.float32)
+        encoder = []
+        for i, layer in enumerate(self.encoder):
+            arrays[f"encoder{i}_weight"] = np.asarray(layer.weight, dtype=np.float32)
+            arrays[f"encoder{i}_bias"] = np.asarray(layer.bias, dtype=np.float32)
+            encoder.append({"activation": layer.activation, "clip": layer.clip})
         chain = self.chain  # the observation statistics, clipping and frame stack live there
         if chain.obs_mean is not None:
             arrays["obs_mean"], arrays["obs_var"] = chain.obs_mean, chain.obs_var
@@ -358,6 +408,7 @@ class NumpyPolicy:
             "action_transform": self.action_transform,
             "max_step": self.max_step,
             "lstm": [{"hidden_size": cell.hidden_size} for cell in self.lstm],
+            "encoder": encoder,
             "weights_sha256": _sha256(weights_path),
         }
         json_path = directory / JSON_FILE
@@ -395,15 +446,19 @@ def load_policy_file(directory: str | Path) -> NumpyPolicy:
     try:
         with np.load(weights_path, allow_pickle=False) as data:
             arrays = {key: np.array(data[key]) for key in data.files}
-        layers = [
-            Layer(
-                arrays[f"layer{i}_weight"].astype(np.float64),
-                arrays[f"layer{i}_bias"].astype(np.float64),
-                _activation(item["activation"]),
-                None if item.get("clip") is None else float(item["clip"]),
-            )
-            for i, item in enumerate(spec["layers"])
-        ]
+        layers, encoder = (
+            [
+                Layer(
+                    arrays[f"{prefix}{i}_weight"].astype(np.float64),
+                    arrays[f"{prefix}{i}_bias"].astype(np.float64),
+                    _activation(item["activation"]),
+                    None if item.get("clip") is None else float(item["clip"]),
+                )
+                for i, item in enumerate(items)
+            ]
+            # files before privileged teachers have no encoder
+            for prefix, items in (("layer", spec["layers"]), ("encoder", spec.get("encoder", [])))
+        )
         normalize = bool(spec["normalize_obs"])
         lstm = [
             LSTMLayer(
@@ -426,6 +481,7 @@ def load_policy_file(directory: str | Path) -> NumpyPolicy:
             max_step=None if spec["max_step"] is None else float(spec["max_step"]),
             algo=str(spec.get("algo", "")),
             lstm=lstm,
+            encoder=encoder,
         )
     except PolicyFileError:
         raise
@@ -466,7 +522,8 @@ def export_sb3(
 
     Supported: ``MlpPolicy`` with a flatten feature extractor, Gaussian or gSDE actions, with
     or without tanh squashing (PPO) and SAC's squashed actor (including gSDE's Hardtanh clip
-    of the mean); RecurrentPPO's ``MlpLstmPolicy`` (its actor LSTM, unidirectional, with biases).
+    of the mean); RecurrentPPO's ``MlpLstmPolicy`` (its actor LSTM, unidirectional, with biases);
+    PPO with the privileged teacher's :class:`auv_env.rl.encoder.PrivilegedEncoder`.
     Needs torch.
 
     :param model: a stable-baselines3 PPO or SAC, or an sb3-contrib RecurrentPPO
@@ -497,9 +554,13 @@ def export_sb3(
         squash = True
     else:
         raise ValueError(f"model of type {type(model).__name__} is not supported; use PPO or SAC")
-    if not isinstance(extractor, FlattenExtractor):
+    encoder: list[Layer] = []
+    if type(extractor).__name__ == "PrivilegedEncoder" and name == "ppo":
+        encoder = _layers(list(extractor.encoder), nn)
+    elif not isinstance(extractor, FlattenExtractor):
         raise ValueError(
-            f"feature extractor {type(extractor).__name__} is not supported; use MlpPolicy"
+            f"feature extractor {type(extractor).__name__} is not supported; use MlpPolicy "
+            "(or, for PPO, auv_env.rl.PrivilegedEncoder)"
         )
     layers = _layers(modules, nn)
     mean = var = None
@@ -520,6 +581,7 @@ def export_sb3(
         max_step=max_step,
         algo=name,
         lstm=lstm,
+        encoder=encoder,
     )
 
 
