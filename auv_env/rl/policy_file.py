@@ -306,10 +306,11 @@ class NumpyPolicy:
         a teacher [x_sensor, encoder(x_privileged)]."""
         if not self.encoder:
             return x
-        latent = x[:, x.shape[1] - self.encoder_inputs :]
+        split = x.shape[1] - self.encoder_inputs
+        latent = x[:, split:]
         for layer in self.encoder:
             latent = layer(latent)
-        return np.concatenate([x[:, : x.shape[1] - self.encoder_inputs], latent], axis=1)
+        return np.concatenate([x[:, :split], latent], axis=1)
 
     # ------------------------------------------------------------------ forward pass
 
@@ -376,19 +377,18 @@ class NumpyPolicy:
         directory = Path(directory)
         directory.mkdir(parents=True, exist_ok=True)
         arrays: dict[str, np.ndarray] = {}
-        layers = []
-        for i, layer in enumerate(self.layers):
-            arrays[f"layer{i}_weight"] = np.asarray(layer.weight, dtype=np.float32)
-            arrays[f"layer{i}_bias"] = np.asarray(layer.bias, dtype=np.float32)
-            layers.append({"activation": layer.activation, "clip": layer.clip})
+
+        def affine(prefix: str, chain: list[Layer]) -> list[dict[str, Any]]:
+            """Store ``chain``'s weights as ``<prefix><i>_weight`` / ``_bias``; its spec."""
+            for i, layer in enumerate(chain):
+                arrays[f"{prefix}{i}_weight"] = np.asarray(layer.weight, dtype=np.float32)
+                arrays[f"{prefix}{i}_bias"] = np.asarray(layer.bias, dtype=np.float32)
+            return [{"activation": layer.activation, "clip": layer.clip} for layer in chain]
+
+        layers, encoder = affine("layer", self.layers), affine("encoder", self.encoder)
         for k, cell in enumerate(self.lstm):
             for part in ("weight_ih", "weight_hh", "bias_ih", "bias_hh"):
                 arrays[f"lstm{k}_{part}"] = np.asarray(getattr(cell, part), dtype=np.float32)
-        encoder = []
-        for i, layer in enumerate(self.encoder):
-            arrays[f"encoder{i}_weight"] = np.asarray(layer.weight, dtype=np.float32)
-            arrays[f"encoder{i}_bias"] = np.asarray(layer.bias, dtype=np.float32)
-            encoder.append({"activation": layer.activation, "clip": layer.clip})
         chain = self.chain  # the observation statistics, clipping and frame stack live there
         if chain.obs_mean is not None:
             arrays["obs_mean"], arrays["obs_var"] = chain.obs_mean, chain.obs_var
@@ -555,7 +555,9 @@ def export_sb3(
     else:
         raise ValueError(f"model of type {type(model).__name__} is not supported; use PPO or SAC")
     encoder: list[Layer] = []
-    if type(extractor).__name__ == "PrivilegedEncoder" and name == "ppo":
+    from auv_env.rl.encoder import PrivilegedEncoder
+
+    if isinstance(extractor, PrivilegedEncoder) and name == "ppo":
         encoder = _layers(list(extractor.encoder), nn)
     elif not isinstance(extractor, FlattenExtractor):
         raise ValueError(
