@@ -3,15 +3,20 @@
 # from a history of states and actions). The last 50 normalised observations (5 s at 0.1 s;
 # each observation holds the previous applied fin commands, so the history has the actions
 # too) are stacked (VecFrameStack, outside VecNormalize; the shipped policy's explicit state),
-# against the 4 frames (0.4 s) of ppo_adaptive.yml, on the same randomised distribution.
+# on the adaptive distribution (buoyancy within +-2 % with mid-episode changes, every
+# hydrodynamic coefficient x U(0.7, 1.3) per episode).
 # The setting is the best trial of its search (results/search/ppo_history.json: 39 finished
 # trials on the adaptive tuning episodes, stopped by the plateau rule; tuning score 0.334 at
-# 1.2M steps, against -0.269 for this file's earlier zoo-style setting, the search's first
-# trial). The budget is twice the one it was scored at, as its curve still rose at 1.2M steps.
+# 1.2M steps, against -0.269 for the search's first, zoo-style trial), with two changes:
+# - the rate step max_step is bounded at the servo's 0.1 (the search ranged to 0.2 before the
+#   RL spaces were bounded; its best, 0.132, drove a fin faster than the benchmark's servo
+#   passes);
+# - the budget is 4.8M steps, four times the one it was scored at: at 2.4M, three of five
+#   seeds still rose by more than 2 % over their last 20 %.
 # rl-baselines3-zoo format; scripts/train_rl.py reads the same file.
 AUVAttitude-v0:
   n_envs: 32
-  n_timesteps: !!float 2.4e6
+  n_timesteps: !!float 4.8e6
   policy: 'MlpPolicy'
   normalize: "{'norm_obs': True, 'norm_reward': True}"
   frame_stack: 50
@@ -26,7 +31,7 @@ AUVAttitude-v0:
         rate_weight: 0.712933916225504
   vec_env_wrapper:
     - auv_env.sb3_wrappers.VecIncrementalAction:
-        max_step: 0.13202497892084936
+        max_step: 0.1
   n_steps: 256
   batch_size: 1024
   gamma: 0.99

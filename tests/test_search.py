@@ -93,12 +93,6 @@ def test_adaptive_targets_search_on_their_randomised_distribution_too(target):
     assert settings["episodes"][: len(TUNING_EPISODES.entries)] == TUNING_EPISODES.as_dict()
     assert all(purpose_of(s) == "tuning" for e in settings["episodes"] for s in e["seeds"])
     base = settings["base_entry"]
-    if target == "ppo_history":  # its searched step predates the servo bound of the space
-        step = incremental_max_step(zoo_to_sb3(base).vec_env_wrapper)
-        assert step > search.PPO_SPACE["max_step"][1][1]
-        with pytest.raises(ValueError, match=r"max_step=0\.13.* outside the ppo_history search"):
-            search.rl_point(target, base)
-        return
     point = search.rl_point(target, base)
     assert list(point) == list(search.RL_TARGETS[target].space)
     entry = search.rl_entry(
@@ -174,6 +168,9 @@ def test_a_zoo_setting_outside_the_space_is_refused_by_name():
         search.ppo_point({**base, "n_steps": 80})
     with pytest.raises(ValueError, match="has no auv_env.rl.TrackingRewardShaping"):
         search.ppo_point({**base, "env_wrapper": []})
+    faster = [{"auv_env.sb3_wrappers.VecIncrementalAction": {"max_step": 0.132}}]
+    with pytest.raises(ValueError, match=r"max_step=0\.132 is outside the ppo search space"):
+        search.ppo_point({**base, "vec_env_wrapper": faster})  # faster than the servo passes
 
 
 def test_a_searched_setting_round_trips_through_its_zoo_file_into_train_rl(tmp_path):
