@@ -202,16 +202,22 @@ def _privileged_observations(n: int = 64) -> np.ndarray:
     return np.array(rows)
 
 
-@pytest.mark.parametrize("hidden, latent_activation", [((32,), "tanh"), ((24, 16), "identity")])
-def test_privileged_encoder_teacher_matches_sb3_predict(hidden, latent_activation, tmp_path):
-    """A PPO teacher whose privileged entries pass through PrivilegedEncoder: the safe file
-    stores the encoder, and its actions are SB3's deterministic predict within 1e-5."""
+@pytest.mark.parametrize(
+    "hidden, latent_activation, gated",
+    [((32,), "tanh", False), ((24, 16), "identity", False), ((32,), "tanh", True)],
+)
+def test_privileged_encoder_teacher_matches_sb3_predict(hidden, latent_activation, gated, tmp_path):
+    """A PPO teacher whose privileged entries pass through PrivilegedEncoder (gated or not):
+    the safe file stores the encoder, and its actions are SB3's deterministic predict within
+    1e-5."""
     from auv_env.rl import PrivilegedEncoder
     from auv_env.task.observation import PRIVILEGED_NAMES
 
     kwargs = dict(privileged_obs=True, hydro_perturbation=0.3, scenario="random-2pct")
     venv = VecNormalize(make_vec_env(ENV_ID, n_envs=1, seed=2, env_kwargs=kwargs))
-    encoder_kwargs = dict(latent_dim=6, hidden=list(hidden), latent_activation=latent_activation)
+    encoder_kwargs = dict(
+        latent_dim=6, hidden=list(hidden), latent_activation=latent_activation, gated=gated
+    )
     model = sb3.PPO(
         "MlpPolicy",
         venv,
@@ -226,6 +232,10 @@ def test_privileged_encoder_teacher_matches_sb3_predict(hidden, latent_activatio
         ),
     )
     _randomise(model, 2)
+    if gated:  # a trained gate's scale, each entry of its own size and sign
+        gate = model.policy.features_extractor.gate
+        with torch.no_grad():
+            gate.copy_(torch.tensor([0.7, -1.3, 0.2, 1.1, -0.5, 0.9]))
     dim = 18 + len(PRIVILEGED_NAMES)
     rng = np.random.default_rng(2)
     venv.obs_rms.mean, venv.obs_rms.var = rng.normal(size=dim) * 0.1, rng.uniform(0.01, 2, dim)
@@ -247,6 +257,40 @@ def test_privileged_encoder_teacher_matches_sb3_predict(hidden, latent_activatio
     assert np.abs(policy.predict(changed)[0] - actions).max() > 1e-3
     with pytest.raises(ValueError, match=rf"observation must have shape \({dim},\)"):
         policy.predict(raw[:, :18])
+
+
+def test_gated_encoder_starts_closed_and_can_open():
+    """With gated=True the untrained teacher ignores its privileged entries (the gate is 0
+    after SB3's orthogonal initialisation), and the gate still gets a gradient, so training
+    can open it."""
+    from auv_env.rl import PrivilegedEncoder
+
+    kwargs = dict(privileged_obs=True, hydro_perturbation=0.3, scenario="random-2pct")
+    venv = make_vec_env(ENV_ID, n_envs=1, seed=3, env_kwargs=kwargs)
+    model = sb3.PPO(
+        "MlpPolicy",
+        venv,
+        device="cpu",
+        seed=3,
+        policy_kwargs=dict(
+            features_extractor_class=PrivilegedEncoder,
+            features_extractor_kwargs=dict(latent_dim=4, hidden=[16], gated=True),
+            net_arch=dict(pi=[16], vf=[16]),
+        ),
+    )
+    extractor = model.policy.features_extractor
+    assert extractor.gate is not None and torch.count_nonzero(extractor.gate) == 0
+    obs = torch.as_tensor(_privileged_observations(8), dtype=torch.float32)
+    changed = obs.clone()
+    changed[:, 18:] = torch.randn(changed[:, 18:].shape) * 3.0
+    actions = model.policy.get_distribution(obs).distribution.mean
+    assert torch.equal(actions, model.policy.get_distribution(changed).distribution.mean)
+    actions.square().sum().backward()
+    assert extractor.gate.grad is not None and extractor.gate.grad.abs().max() > 1e-6
+    ungated = PrivilegedEncoder(venv.observation_space, latent_dim=4)
+    assert ungated.gate is None
+    with pytest.raises(ValueError, match="gated must be True or False, got 1"):
+        PrivilegedEncoder(venv.observation_space, gated=1)
 
 
 def test_privileged_encoder_rejects_what_it_cannot_encode(tmp_path):

@@ -13,7 +13,13 @@ a function mostly of them.
     features = [o_sensor, mu(o_privileged)]
 
 (``o`` the normalised observation; ``mu`` Linear-activation layers, the last one to
-``latent_dim`` values). On-policy algorithms share it between actor and critic by default. The
+``latent_dim`` values). With ``gated=True`` the latent is scaled entrywise by a learned gate
+that starts at zero, ``z = g * mu(o_privileged)`` with ``g = 0`` at initialisation (as ReZero
+gates a residual branch: Bachlechner et al. 2021, "ReZero is All You Need"): the untrained
+policy is then a function of the sensor entries alone, as a policy without privileged entries
+is, and the privileged latent enters only as far as the gradient moves ``g``. The gate is an
+``nn.Parameter`` of the extractor, not a Linear layer, so stable-baselines3's orthogonal
+initialisation, which resets every Linear, leaves it at zero. On-policy algorithms share it between actor and critic by default. The
 safe policy file stores it as the actor's ``encoder`` (:mod:`auv_env.rl.policy_file`), so a
 shipped teacher runs without torch.
 
@@ -51,6 +57,8 @@ class PrivilegedEncoder(BaseFeaturesExtractor):
     :param activation: activation after each hidden layer (a key of ENCODER_ACTIVATIONS)
     :param latent_activation: activation of the output (``"tanh"`` bounds z to (-1, 1), so it
         cannot outweigh the sensor entries by its scale)
+    :param gated: scale the latent entrywise by a learned gate initialised to zero (``gate``;
+        None without it)
     """
 
     def __init__(
@@ -61,6 +69,7 @@ class PrivilegedEncoder(BaseFeaturesExtractor):
         hidden: tuple[int, ...] | list[int] = (64,),
         activation: str = "tanh",
         latent_activation: str = "tanh",
+        gated: bool = False,
     ) -> None:
         shape = getattr(observation_space, "shape", None)
         if not isinstance(observation_space, gym.spaces.Box) or shape is None or len(shape) != 1:
@@ -82,6 +91,8 @@ class PrivilegedEncoder(BaseFeaturesExtractor):
                 raise ValueError(
                     f"{name}={value!r} is not known; allowed: {sorted(ENCODER_ACTIVATIONS)}"
                 )
+        if not isinstance(gated, bool):
+            raise ValueError(f"gated must be True or False, got {gated!r}")
         super().__init__(observation_space, features_dim=obs_dim - privileged_dim + latent_dim)
         self.sensor_dim, self.privileged_dim = obs_dim - privileged_dim, privileged_dim
         modules: list[nn.Module] = []
@@ -92,8 +103,11 @@ class PrivilegedEncoder(BaseFeaturesExtractor):
                 modules.append(ENCODER_ACTIVATIONS[act]())
             width = out
         self.encoder = nn.Sequential(*modules)
+        self.gate = nn.Parameter(torch.zeros(latent_dim)) if gated else None
 
     def forward(self, observations: torch.Tensor) -> torch.Tensor:
         sensor = observations[..., : self.sensor_dim]
         latent = self.encoder(observations[..., self.sensor_dim :])
+        if self.gate is not None:
+            latent = latent * self.gate
         return torch.cat([sensor, latent], dim=-1)

@@ -523,8 +523,8 @@ def export_sb3(
     Supported: ``MlpPolicy`` with a flatten feature extractor, Gaussian or gSDE actions, with
     or without tanh squashing (PPO) and SAC's squashed actor (including gSDE's Hardtanh clip
     of the mean); RecurrentPPO's ``MlpLstmPolicy`` (its actor LSTM, unidirectional, with biases);
-    PPO with the privileged teacher's :class:`auv_env.rl.encoder.PrivilegedEncoder`.
-    Needs torch.
+    PPO with the privileged teacher's :class:`auv_env.rl.encoder.PrivilegedEncoder`, gated or
+    not (the gate is folded into the first layer). Needs torch.
 
     :param model: a stable-baselines3 PPO or SAC, or an sb3-contrib RecurrentPPO
     :param vec_normalize: the VecNormalize the model trained with (statistics are copied)
@@ -557,14 +557,25 @@ def export_sb3(
     encoder: list[Layer] = []
     from auv_env.rl.encoder import PrivilegedEncoder
 
+    gate = None
     if isinstance(extractor, PrivilegedEncoder) and name == "ppo":
         encoder = _layers(list(extractor.encoder), nn)
+        if extractor.gate is not None:
+            gate = extractor.gate.detach().cpu().numpy().astype(np.float64)
     elif not isinstance(extractor, FlattenExtractor):
         raise ValueError(
             f"feature extractor {type(extractor).__name__} is not supported; use MlpPolicy "
             "(or, for PPO, auv_env.rl.PrivilegedEncoder)"
         )
     layers = _layers(modules, nn)
+    if gate is not None:
+        # the gate scales the latent, the last entries of the first layer's input: fold it into
+        # that layer's columns (W [x, g * z] = [W_x, W_z diag(g)] [x, z]), so the file needs
+        # no field for it
+        first = layers[0]
+        weight = first.weight.copy()
+        weight[:, weight.shape[1] - gate.size :] *= gate
+        layers[0] = Layer(weight, first.bias, first.activation, first.clip)
     mean = var = None
     clip_obs, epsilon = 10.0, 1e-8
     if vec_normalize is not None and vec_normalize.norm_obs:
