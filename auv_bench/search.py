@@ -384,7 +384,8 @@ def _wrapper_kwargs(entry: dict, key: str, name: str) -> dict:
 
 def _zoo_literal(value: Any) -> str:
     """``value`` as a zoo hyperparameter string that ``auv_env.rl.parse_zoo_expression`` reads
-    back as the same value (literals, lists, tuples, ``dict(...)``, ``nn.<activation>``)."""
+    back as the same value (literals, lists, tuples, ``dict(...)``, ``nn.<activation>``, the
+    features extractor ``auv_env.rl.PrivilegedEncoder``)."""
     if isinstance(value, dict):
         return "dict(" + ", ".join(f"{k}={_zoo_literal(v)}" for k, v in value.items()) + ")"
     if isinstance(value, list):
@@ -393,6 +394,12 @@ def _zoo_literal(value: Any) -> str:
         return "(" + "".join(_zoo_literal(v) + ", " for v in value).rstrip() + ")"
     if isinstance(value, type) and value.__module__.startswith("torch.nn"):
         return f"nn.{value.__name__}"
+    if isinstance(value, type) and value.__module__.startswith("auv_env.rl"):
+        from auv_env.rl import _EXTRACTORS  # a features extractor, by the name the zoo reads
+
+        for name, load in _EXTRACTORS.items():
+            if load() is value:
+                return name
     if value is None or isinstance(value, (bool, int, float, str)):
         return repr(value)
     raise ValueError(f"policy_kwargs value {value!r} has no zoo-string form")

@@ -204,6 +204,26 @@ def test_a_searched_setting_round_trips_through_its_zoo_file_into_train_rl(tmp_p
     assert incremental_max_step(trained.vec_env_wrapper) == 0.175
 
 
+def test_an_oracle_with_the_gated_encoder_is_searched_with_its_encoder(tmp_path):
+    """A zoo file whose policy names the privileged encoder (the gated oracle's diagnostic
+    file) is a point of the oracle's space, and a searched setting keeps the encoder and its
+    arguments through the written yml."""
+    pytest.importorskip("torch")
+    from auv_env.rl.encoder import PrivilegedEncoder
+
+    path = ROOT / "results" / "diagnostics" / "oracle_gated" / "ppo_oraclegate.yml"
+    base = load_hyperparams(path)
+    point = search.rl_point("ppo_oracle", base)
+    entry = search.rl_entry("ppo_oracle", base, {**point, "net_width": 128}, 32, 1_200_000)
+    search.write_zoo_yml(entry, tmp_path / "ppo_oracle_searched.yml", "gated")
+    kwargs = zoo_to_sb3(load_hyperparams(tmp_path / "ppo_oracle_searched.yml")).algo_kwargs
+    policy = kwargs["policy_kwargs"]
+    assert policy["features_extractor_class"] is PrivilegedEncoder
+    assert policy["features_extractor_kwargs"] == {"latent_dim": 8, "hidden": [64], "gated": True}
+    assert policy["net_arch"] == {"pi": [128, 128], "vf": [128, 128]}
+    assert search.rl_point("ppo_oracle", entry) == {**point, "net_width": 128}
+
+
 # ---------------------------------------------------------------------- stopping rule
 class Clock:
     def __init__(self) -> None:
