@@ -19,9 +19,9 @@ gates a residual branch: Bachlechner et al. 2021, "ReZero is All You Need"): the
 policy is then a function of the sensor entries alone, as a policy without privileged entries
 is, and the privileged latent enters only as far as the gradient moves ``g``. The gate is an
 ``nn.Parameter`` of the extractor, not a Linear layer, so stable-baselines3's orthogonal
-initialisation, which resets every Linear, leaves it at zero. On-policy algorithms share it between actor and critic by default. The
-safe policy file stores it as the actor's ``encoder`` (:mod:`auv_env.rl.policy_file`), so a
-shipped teacher runs without torch.
+initialisation, which resets every Linear, leaves it at zero. On-policy algorithms share the
+extractor between actor and critic by default. The safe policy file stores it as the actor's
+``encoder`` (:mod:`auv_env.rl.policy_file`), so a shipped teacher runs without torch.
 
 This module imports torch and stable-baselines3; ``import auv_env`` never imports it. A zoo
 yml names the class in ``policy_kwargs`` as ``auv_env.rl.PrivilegedEncoder``.

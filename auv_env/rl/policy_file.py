@@ -39,7 +39,7 @@ from __future__ import annotations
 
 import hashlib
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -572,10 +572,9 @@ def export_sb3(
         # the gate scales the latent, the last entries of the first layer's input: fold it into
         # that layer's columns (W [x, g * z] = [W_x, W_z diag(g)] [x, z]), so the file needs
         # no field for it
-        first = layers[0]
-        weight = first.weight.copy()
+        weight = layers[0].weight.copy()
         weight[:, weight.shape[1] - gate.size :] *= gate
-        layers[0] = Layer(weight, first.bias, first.activation, first.clip)
+        layers[0] = replace(layers[0], weight=weight)
     mean = var = None
     clip_obs, epsilon = 10.0, 1e-8
     if vec_normalize is not None and vec_normalize.norm_obs:
