@@ -1,6 +1,12 @@
-# SAC for AUVAttitude-v0 (rl-baselines3-zoo format; scripts/train_rl.py reads the same file).
-# The same shaping and rate commands as ppo.yml. Budget and wall time of the shipped agent:
-# agents/sac/metadata.json (every training seed).
+# SAC for AUVAttitude-v0: the searched setting (results/search/sac.json, whose best is this
+# file's first, zoo-style trial) with one change: the learning rate decays linearly from
+# 7.3e-4 to 0 over the budget (lin_), as every PPO file's does. With the constant rate, three
+# of five seeds moved by more than 2 % over their last 20 % (-3.4, -2.7, +6.5 %): the held-out
+# return swung between about 1440 and 1620 from one evaluation to the next long after it had
+# stopped rising, which is the optimiser's step, not an unfinished budget.
+# The same shaping and rate commands as ppo.yml. rl-baselines3-zoo format; scripts/train_rl.py
+# reads the same file. Budget and wall time of the shipped agent: agents/sac/metadata.json (every
+# training seed).
 AUVAttitude-v0:
   n_envs: 16
   n_timesteps: !!float 2e6
@@ -20,13 +26,11 @@ AUVAttitude-v0:
   batch_size: 512
   gamma: 0.99
   tau: 0.01
-  learning_rate: !!float 7.3e-4
+  learning_rate: lin_7.3e-4
   # one vector step (16 transitions) per call, 2 gradient steps of 512: 0.125 updates per
   # transition, each on twice the batch of the 8-env setting. Against 8 envs / batch 256 this
   # halves the gradient steps per env step (1e6 steps in 32 min instead of 85, three seeds
   # sharing 2 cores).
-  # At 1e6 steps the three seeds scored 1624, 1603, 1617 held-out but two still gained 3.7 % and
-  # 7.5 % over the last 20 %, hence 2e6 (the constant learning rate keeps the first 1e6 identical).
   train_freq: 1
   gradient_steps: 2
   ent_coef: 'auto'

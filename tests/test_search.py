@@ -134,7 +134,7 @@ def test_a_searched_sac_setting_lands_where_sb3_reads_it(tmp_path):
         load_hyperparams(train_rl.settings_of(args, "sac_searched", 0)["hyperparams"])
     )
     kwargs = trained.algo_kwargs
-    assert kwargs["learning_rate"] == 2.5e-4  # constant, as in the file
+    assert kwargs["learning_rate"] == LinearSchedule(2.5e-4)  # the file's lin_ schedule
     assert (kwargs["batch_size"], kwargs["gradient_steps"], kwargs["tau"]) == (1024, 4, 0.004)
     assert kwargs["policy_kwargs"] == {"log_std_init": -1.5, "net_arch": [256, 256]}
     assert kwargs["buffer_size"] == 300_000 and kwargs["ent_coef"] == "auto"  # the file's
