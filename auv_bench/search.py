@@ -141,8 +141,8 @@ PPO_SPACE: dict[str, tuple[str, tuple, str]] = {
 #: per env step of the 16 envs sets the updates per transition, SAC's counterpart of PPO's
 #: rollout and epochs; the shaping and rate-command keys are PPO's.
 SAC_SPACE: dict[str, tuple[str, tuple, str]] = {
-    "learning_rate": ("loguniform", (1e-4, 2e-3),
-                      "initial Adam step size (the file's lin_ schedule: to 0 at the budget)"),
+    # a narrower range than PPO's; the same meaning (the file's schedule applies)
+    "learning_rate": ("loguniform", (1e-4, 2e-3), PPO_SPACE["learning_rate"][2]),
     "batch_size": ("choice", ([128, 256, 512, 1024],), "minibatch of each gradient step"),
     "gradient_steps": ("choice", ([1, 2, 4],), "gradient steps per step of the 16 envs"),
     "tau": ("loguniform", (0.002, 0.05), "Polyak rate of the target critics"),
