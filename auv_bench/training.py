@@ -20,6 +20,11 @@ and a ``metadata.json`` with every seed's record. Periodic evaluations run on th
 held-out seeds (``--eval-seeds``) with the env's unshaped reward, so learning curves of
 different seeds and algorithms are comparable.
 
+A file with ``distill: rma`` (``hyperparams/ppo_rma.yml``) is not an SB3 agent but the RMA
+student of a privileged teacher (:mod:`auv_env.rl.rma`): ``--train`` distils it
+(:func:`train_student`) into the same kind of run folder and record, so ``--ship-to``,
+``--ship-from`` and ``--add-to`` treat it as any agent.
+
 Runs on the CPU with one torch thread per training process (the env is cheap, the networks are
 small, and more threads only contend on a small machine).
 """
@@ -230,6 +235,8 @@ def train_one(settings: dict[str, Any]) -> dict[str, Any]:
     agent, seed = settings["agent"], settings["seed"]
     algo = algo_of(agent)
     entry = load_hyperparams(settings["hyperparams"], "AUVAttitude-v0")
+    if entry.get("distill") is not None:  # an RMA student (hyperparams/ppo_rma.yml)
+        return train_student(settings, entry)
     config = zoo_to_sb3(entry)
     n_envs = settings["n_envs"] or config.n_envs
     timesteps = settings["timesteps"] or config.n_timesteps
@@ -393,6 +400,18 @@ class PeriodicEvaluation:
         if num_timesteps - self._last >= self.freq:
             self.evaluate_now()
 
+    def _policy(self):
+        """The policy to evaluate now (raw observations in, the SB3 ``predict`` interface)."""
+        return sb3_policy(self.model, self.vec_normalize, self.config)
+
+    def _save(self, policy, directory: Path) -> None:
+        """Keep the current model in ``directory`` (a new best)."""
+        save_model(self.model, self.vec_normalize, self.config, directory)
+
+    def _extra(self, policy, steps: int) -> dict[str, Any]:
+        """More entries of the evaluation's row (none here)."""
+        return {}
+
     def evaluate_now(self) -> None:
         from auv_env.rl import evaluate_returns_batched
 
@@ -400,7 +419,7 @@ class PeriodicEvaluation:
         if self.history and self.history[-1]["timesteps"] == steps:
             return
         self._last = steps
-        policy = sb3_policy(self.model, self.vec_normalize, self.config)
+        policy = self._policy()
         from auv_bench.controllers import ControllerSpec, observation_kwargs
         from auv_bench.tuning import tuning_score
 
@@ -415,8 +434,10 @@ class PeriodicEvaluation:
             "std_reward": round(float(np.std(returns)), 2),
             "tuning_score": round(float(score), 6),
         }
+        extra = self._extra(policy, steps)
+        row.update(extra)
         if not self.history or row["tuning_score"] > max(r["tuning_score"] for r in self.history):
-            save_model(self.model, self.vec_normalize, self.config, self.run_dir / "best")
+            self._save(policy, self.run_dir / "best")
         self.history.append(row)
         self._returns.append(returns)
         (self.run_dir / "eval").mkdir(exist_ok=True)
@@ -427,7 +448,7 @@ class PeriodicEvaluation:
         )
         print(
             f"  eval at {steps}: {row['mean_reward']:.1f} +- {row['std_reward']:.1f}, tuning "
-            f"score {row['tuning_score']:.4f}",
+            f"score {row['tuning_score']:.4f}" + "".join(f", {k} {v}" for k, v in extra.items()),
             flush=True,
         )
 
@@ -440,6 +461,175 @@ class PeriodicEvaluation:
             "eval_mean_reward": best["mean_reward"],
             "tuning_score": best["tuning_score"],
         }
+
+
+class StudentEvaluation(PeriodicEvaluation):
+    """:class:`PeriodicEvaluation` of an RMA student (:class:`auv_env.rl.rma.Distillation`) in
+    its safe form, the policy that ships: the same learning curve and checkpoint choice, and
+    the latent error on held-out episodes of the teacher's distribution (``latent_mse``, on the
+    evaluation seeds; :func:`auv_env.rl.rma.heldout_latent_error`)."""
+
+    def __init__(self, distillation, config, run_dir: Path, seeds, freq: int, tuning_s=None):
+        super().__init__(distillation, None, config, run_dir, seeds, freq, tuning_s)
+        #: the held-out latent error at each evaluation's env steps
+        self.heldout: dict[int, dict[str, float]] = {}
+
+    def _policy(self):
+        return self.model.student.to_numpy()
+
+    def _save(self, policy, directory: Path) -> None:
+        policy.save(directory)
+
+    def _extra(self, policy, steps: int) -> dict[str, Any]:
+        from auv_env.rl.rma import heldout_latent_error
+
+        self.heldout[steps] = heldout_latent_error(policy, self.model.teacher, self.seeds)
+        return {"latent_mse": round(self.heldout[steps]["latent_mse"], 8)}
+
+
+def train_student(settings: dict[str, Any], entry: dict[str, Any]) -> dict[str, Any]:
+    """Distil one seed of an RMA student (an entry with ``distill: rma``,
+    ``hyperparams/ppo_rma.yml``; :class:`auv_env.rl.rma.Distillation`) and return its record,
+    as :func:`train_one` does for an SB3 agent.
+
+    The run folder holds the best student (the best tuning score on the agent's tuning
+    episodes, as every agent's kept checkpoint) and the final one in the safe format,
+    ``checkpoints/``, the periodic evaluations (``eval/evaluations.npz``), the loss curve as a
+    TensorBoard and CSV log (``tb/``) and ``record.json``, whose ``distillation`` entry has the
+    teacher, the loss curve and the kept student's held-out latent error. The student's
+    ``hyperparameters`` are the entry plus the teacher's ``env_kwargs`` less the privileged
+    entries (what it observes: its evaluations and the choice of its shipped seed give it the
+    sensor entries alone, on the adaptive tuning episodes) and the checksum of the teacher's
+    weights (``teacher_weights_sha256``).
+    """
+    from types import SimpleNamespace
+
+    from auv_env.rl.policy_file import load_policy_file
+    from auv_env.rl.rma import Distillation, DistillSettings, load_teacher
+
+    agent, seed = settings["agent"], settings["seed"]
+    if entry.get("distill") != "rma":
+        raise ValueError(
+            f"{settings['hyperparams']}: distill={entry.get('distill')!r} is not known; "
+            "allowed: 'rma'"
+        )
+    if settings["vec"] != "batched":
+        raise ValueError(
+            f"--vec {settings['vec']}: the RMA distillation steps the batched env only; use "
+            "--vec batched (the default)"
+        )
+    config = DistillSettings.from_entry(entry)
+    teacher = load_teacher(config.teacher, config.teacher_seed)
+    n_envs = settings["n_envs"] or config.n_envs
+    timesteps = settings["timesteps"] or config.n_timesteps
+    run_dir = Path(settings["run_dir"])
+    if run_dir.exists():
+        shutil.rmtree(run_dir)
+    run_dir.mkdir(parents=True)
+    distillation = Distillation(teacher, config, seed, n_envs)
+    seen = SimpleNamespace(env_kwargs=teacher.student_env_kwargs)
+    evaluation = StudentEvaluation(
+        distillation,
+        seen,
+        run_dir,
+        settings["eval_seeds"],
+        settings["eval_freq"],
+        settings.get("tuning_duration_s"),
+    )
+    logger = _distillation_logger(run_dir / "tb" / f"{agent}_1")
+    checkpoints = {"last": 0}
+    start = time.perf_counter()
+
+    def after_iteration(run: Distillation) -> None:
+        row = run.loss_curve[-1]
+        for key in ("rollout_mse", "fit_mse", "learning_rate"):
+            logger.record(f"distill/{key}", row[key])
+        if row["mean_episode_return"] is not None:
+            logger.record("rollout/ep_rew_mean", row["mean_episode_return"])
+        logger.record("time/fps", int(run.num_timesteps / (time.perf_counter() - start)))
+        logger.dump(run.num_timesteps)
+        if settings["verbose"]:
+            print(f"  iteration {row['iteration']}: {row}", flush=True)
+        evaluation.maybe_evaluate(run.num_timesteps)
+        if run.num_timesteps - checkpoints["last"] >= settings["checkpoint_freq"]:
+            checkpoints["last"] = run.num_timesteps
+            path = run_dir / "checkpoints" / f"student_{run.num_timesteps}_steps"
+            run.student.to_numpy().save(path)
+
+    print(
+        f"[{agent} seed {seed}] distilling {timesteps} env steps on {n_envs} envs (batched) "
+        f"from the teacher {teacher.source}; writing {run_dir}",
+        flush=True,
+    )
+    distillation.learn(timesteps, callback=after_iteration)
+    wall_time = time.perf_counter() - start
+    evaluation.evaluate_now()  # the final student is always evaluated
+    distillation.student.to_numpy().save(run_dir / "final")
+    distillation.close()
+    logger.close()
+    best_dir, which = run_dir / "best", "best"
+    if not (best_dir / "policy.json").is_file():
+        best_dir, which = run_dir / "final", "final"
+    final_eval = evaluate_policy_dir(best_dir, settings["report_seeds"], None)
+    best = evaluation.best_row()
+    kept = best.get("at_timesteps", distillation.num_timesteps)
+    heldout = evaluation.heldout.get(kept)
+    if heldout is None:  # no periodic evaluation: the final student
+        from auv_env.rl.rma import heldout_latent_error
+
+        heldout = heldout_latent_error(load_policy_file(best_dir), teacher, settings["eval_seeds"])
+    record = {
+        "agent": agent,
+        "algo": teacher.policy.algo,
+        "seed": seed,
+        "n_envs": n_envs,
+        "timesteps": int(distillation.num_timesteps),
+        "wall_time_s": round(wall_time, 1),
+        "vec_env": settings["vec"],
+        "selected_model": {"which": which, **best},
+        "eval_seeds": settings["eval_seeds"],
+        "eval_history": evaluation.history,
+        "plateau": plateau(evaluation.history, int(distillation.num_timesteps)),
+        "final_eval": {"seeds": settings["report_seeds"], **final_eval},
+        # the student observes its teacher's distribution less the privileged entries; the
+        # teacher's checksum makes --add-to refuse seeds distilled from another teacher
+        "hyperparameters": {
+            **entry,
+            "env_kwargs": teacher.student_env_kwargs,
+            "teacher_weights_sha256": teacher.weights_sha256,
+        },
+        "distillation": {
+            "method": "rma",
+            "teacher": {"folder": str(config.teacher), **teacher.record()},
+            "loss_curve": distillation.loss_curve,
+            "heldout": {"seeds": settings["eval_seeds"], **heldout},
+        },
+        "hardware": hardware(),
+        "versions": versions(),
+        "command": settings["command"],
+    }
+    (run_dir / "record.json").write_text(json.dumps(record, indent=2) + "\n", encoding="utf-8")
+    print(
+        f"[{agent} seed {seed}] done in {wall_time:.0f} s: held-out return "
+        f"{final_eval['mean_reward']:.1f}, held-out latent error {heldout['latent_mse']:.5f}; "
+        f"record {run_dir / 'record.json'}",
+        flush=True,
+    )
+    return record
+
+
+def _distillation_logger(folder: Path):
+    """SB3's logger writing TensorBoard (when installed) and CSV files into ``folder``."""
+    from stable_baselines3.common.logger import configure
+
+    formats = ["csv"]
+    try:
+        import tensorboard  # noqa: F401
+
+        formats.append("tensorboard")
+    except ImportError:
+        pass
+    return configure(str(folder), formats)
 
 
 def make_callbacks(evaluation: PeriodicEvaluation, run_dir: Path, n_envs: int, ckpt_freq: int):
@@ -628,7 +818,10 @@ def _seed_summary(record: dict[str, Any]) -> dict[str, Any]:
         "eval_history",
         "command",
     )
-    return {k: record[k] for k in keys}
+    summary = {k: record[k] for k in keys}
+    if "distillation" in record:  # an RMA student: its teacher, loss curve and latent error
+        summary["distillation"] = record["distillation"]
+    return summary
 
 
 # ---------------------------------------------------------------------- checking
@@ -638,6 +831,7 @@ AGENT_LABELS = {
     "sac": "SAC",
     "ppo_history": "PPO with 5 s of history",
     "ppo_oracle": "PPO oracle (true parameters observed)",
+    "ppo_rma": "RMA student of the oracle (5 s of history)",
     "ppo_adaptive": "adaptive PPO",
 }
 

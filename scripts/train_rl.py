@@ -6,6 +6,7 @@ does and where it writes); this file is its command line.
     python scripts/train_rl.py                                   # check the shipped agents
     python scripts/train_rl.py --train --agent ppo --seeds 0 1 2 3 4
     python scripts/train_rl.py --ship-from runs/ppo --agent ppo --ship-to agents/ppo
+    python scripts/train_rl.py --train --agent ppo_rma --seeds 0 1 2 3 4   # RMA student
 """
 
 from auv_bench.training import main

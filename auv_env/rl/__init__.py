@@ -18,6 +18,9 @@ Everything that needs stable-baselines3 or torch imports them inside the functio
   :class:`auv_env.rl.sb3_wrappers.VecIncrementalAction`.
 * :func:`evaluate_tracking` rolls out any such policy on seeded episodes and reports the return
   and the mean absolute pitch and yaw errors.
+* :mod:`auv_env.rl.rma` (imports torch; import it by its own name) distils a privileged
+  teacher into an RMA student that infers the teacher's latent from 5 s of history; the
+  student ships in the same safe format.
 """
 
 from __future__ import annotations

@@ -11,7 +11,15 @@ either runs whatever code the file carries. A shipped agent is therefore stored 
   ``_bias_hh``, torch's gate order i, f, g, o), and the observation statistics (``obs_mean``,
   ``obs_var``), read with ``allow_pickle=False``; a privileged teacher's encoder of its
   trailing privileged entries (``encoder<i>_weight``, ``encoder<i>_bias``;
-  :class:`auv_env.rl.encoder.PrivilegedEncoder`).
+  :class:`auv_env.rl.encoder.PrivilegedEncoder`) and, when it is gated, the gate
+  (``encoder_gate``: already folded into the first layer, kept for an RMA student's targets);
+  an RMA student's adaptation module (``adaptation_step<i>_weight``, ``_bias`` for its
+  per-step layers, ``adaptation<i>_weight``, ``_bias`` for the layers after them;
+  :mod:`auv_env.rl.rma`).
+
+Format versions: 1 is every file without an adaptation module (what :meth:`NumpyPolicy.save`
+still writes for them, so that older readers load them unchanged); 2 adds the ``adaptation``
+entry of an RMA student. Both are read.
 
 The deterministic action is computed exactly as stable-baselines3's ``predict`` does it:
 
@@ -30,8 +38,12 @@ LSTM layers before the layers above,
 and its ``state`` is sb3-contrib's: the tuple (h, c) of arrays (layers, n, hidden), zeroed for
 the envs of ``episode_start``. A teacher with an encoder feeds the layers
 :math:`[x_{sensor}, \\mu(x_{privileged})]`, its last ``encoder_inputs`` normalised entries
-through the encoder layers :math:`\\mu` (same form as the layers above). Reading a file
-imports neither torch nor pickle.
+through the encoder layers :math:`\\mu` (same form as the layers above). An RMA student
+(:mod:`auv_env.rl.rma`) has a frame stack of H normalised sensor observations as its ``state``
+and feeds the layers :math:`[x_t, \\phi(x_{t-H+1}, \\dots, x_t)]`: the newest observation and
+the adaptation module's latent estimate, :math:`\\phi` its per-step layers applied to each
+stacked observation with the same weights, their outputs concatenated oldest first, then its
+dense layers. Reading a file imports neither torch nor pickle.
 :func:`export_sb3` (which needs torch) writes the format from an SB3 model.
 """
 
@@ -49,13 +61,19 @@ from auv_env.rl.action_transform import incremental_action
 
 __all__ = [
     "FORMAT_VERSION",
+    "READABLE_VERSIONS",
+    "Adaptation",
     "NumpyPolicy",
     "PolicyFileError",
     "export_sb3",
     "load_policy_file",
 ]
 
-FORMAT_VERSION = 1
+#: the newest format version (an RMA student's adaptation module); files without one are
+#: still written as version 1, the version every earlier file has
+FORMAT_VERSION = 2
+#: the format versions :func:`load_policy_file` reads
+READABLE_VERSIONS = (1, 2)
 JSON_FILE, WEIGHTS_FILE = "policy.json", "policy.npz"
 #: Elementwise activations the forward pass knows (torch module name -> numpy function).
 ACTIVATIONS = {
@@ -113,6 +131,45 @@ class LSTMLayer:
         i, f, g, o = np.split(gates, 4, axis=1)
         c_new = _sigmoid(f) * c + _sigmoid(i) * np.tanh(g)
         return _sigmoid(o) * np.tanh(c_new), c_new
+
+
+@dataclass(frozen=True)
+class Adaptation:
+    """An RMA student's adaptation module: the latent estimate from a history of observations.
+
+    ``step_layers`` act on each observation of the history alone, with the same weights for
+    every step (none: the history goes to ``layers`` as it is); ``layers`` act on the
+    concatenation of their outputs, oldest first, and the last one gives the latent.
+    """
+
+    step_layers: tuple[Layer, ...]
+    layers: tuple[Layer, ...]
+
+    @property
+    def latent_dim(self) -> int:
+        return int(self.layers[-1].weight.shape[0])
+
+    def __call__(self, stack: np.ndarray, history: int) -> np.ndarray:
+        """The latent (n, latent_dim) of n histories ``stack`` (n, history * obs_dim), newest
+        last (the frame stack)."""
+        n = stack.shape[0]
+        x = stack.reshape(n * history, -1)
+        for layer in self.step_layers:
+            x = layer(x)
+        x = x.reshape(n, -1)
+        for layer in self.layers:
+            x = layer(x)
+        return x
+
+
+def _check_chain(name: str, chain: list[Layer] | tuple[Layer, ...]) -> None:
+    """Each layer of ``chain`` takes as many values as the one before it gives."""
+    for k in range(1, len(chain)):
+        given, taken = chain[k - 1].weight.shape[0], chain[k].weight.shape[1]
+        if given != taken:
+            raise PolicyFileError(
+                f"{name} layer {k - 1} gives {given} values; {name} layer {k} takes {taken}"
+            )
 
 
 def _sigmoid(x: np.ndarray) -> np.ndarray:
@@ -225,6 +282,12 @@ class NumpyPolicy:
     :param encoder: the layers of a privileged teacher's encoder (none: no encoder); they take
         the last ``encoder_inputs`` entries of the normalised observation, and the layers take
         the other entries followed by the encoder's output
+    :param encoder_gate: a gated encoder's gate (latent_dim,), or None; it is already folded
+        into the first layer (the forward pass does not use it), and is kept so that an RMA
+        student can regress the gated latent
+    :param adaptation: an RMA student's adaptation module (None: none); it takes the frame
+        stack (``frame_stack`` >= 2 normalised observations), and the layers take the newest
+        observation followed by the module's latent
     """
 
     def __init__(
@@ -241,6 +304,8 @@ class NumpyPolicy:
         algo: str = "",
         lstm: list[LSTMLayer] | tuple[LSTMLayer, ...] = (),
         encoder: list[Layer] | tuple[Layer, ...] = (),
+        encoder_gate: np.ndarray | None = None,
+        adaptation: Adaptation | None = None,
     ) -> None:
         if action_transform not in ACTION_TRANSFORMS:
             raise PolicyFileError(
@@ -267,6 +332,10 @@ class NumpyPolicy:
         self.encoder_inputs = 0
         if self.encoder:
             input_dim = self._check_encoder(input_dim, int(frame_stack))
+        self.encoder_gate = self._check_gate(encoder_gate)
+        self.adaptation = adaptation
+        if adaptation is not None:
+            input_dim = self._check_adaptation(input_dim, int(frame_stack))
         self.obs_dim = input_dim // max(int(frame_stack), 1)
         self.action_dim = int(self.layers[-1].weight.shape[0])
         if self.obs_dim * max(int(frame_stack), 1) != input_dim:
@@ -286,12 +355,7 @@ class NumpyPolicy:
                 "an encoder of privileged entries is for a feed-forward actor without a frame "
                 "stack (a privileged teacher)"
             )
-        for k in range(1, len(self.encoder)):
-            given, taken = self.encoder[k - 1].weight.shape[0], self.encoder[k].weight.shape[1]
-            if given != taken:
-                raise PolicyFileError(
-                    f"encoder layer {k - 1} gives {given} values; encoder layer {k} takes {taken}"
-                )
+        _check_chain("encoder", self.encoder)
         self.encoder_inputs = int(self.encoder[0].weight.shape[1])
         latent = int(self.encoder[-1].weight.shape[0])
         if layers_input <= latent:
@@ -301,9 +365,71 @@ class NumpyPolicy:
             )
         return layers_input - latent + self.encoder_inputs
 
+    def _check_gate(self, gate: Any) -> np.ndarray | None:
+        """The encoder's gate as float64 (latent_dim,), after checking it fits the encoder."""
+        if gate is None:
+            return None
+        gate = np.asarray(gate, dtype=np.float64)
+        latent = int(self.encoder[-1].weight.shape[0]) if self.encoder else None
+        if latent is None or gate.shape != (latent,):
+            raise PolicyFileError(
+                f"encoder_gate of shape {gate.shape} does not fit the encoder (latent size "
+                f"{latent}; a gate needs an encoder)"
+            )
+        return gate
+
+    def _check_adaptation(self, layers_input: int, frame_stack: int) -> int:
+        """The network input (the frame stack's width) of an RMA student, after checking the
+        adaptation module's shapes."""
+        module = self.adaptation
+        if not isinstance(module, Adaptation) or not module.layers:
+            raise PolicyFileError(
+                "adaptation must be an Adaptation with at least one dense layer, got "
+                f"{type(module).__name__}"
+            )
+        if self.lstm or self.encoder:
+            raise PolicyFileError(
+                "an adaptation module is for a feed-forward actor without an encoder (an RMA "
+                "student)"
+            )
+        if frame_stack < 2:
+            raise PolicyFileError(
+                f"an adaptation module reads the frame stack: frame_stack must be >= 2, got "
+                f"{frame_stack}"
+            )
+        _check_chain("adaptation step", module.step_layers)
+        _check_chain("adaptation", module.layers)
+        latent = module.latent_dim
+        obs_dim = layers_input - latent
+        if obs_dim < 1:
+            raise PolicyFileError(
+                f"the first layer takes {layers_input} values, not more than the adaptation "
+                f"module's latent {latent}: no observation entries are left"
+            )
+        per_step = obs_dim
+        if module.step_layers:
+            taken = int(module.step_layers[0].weight.shape[1])
+            if taken != obs_dim:
+                raise PolicyFileError(
+                    f"adaptation step layer 0 takes {taken} values; the observation has "
+                    f"{obs_dim} (the first layer's {layers_input} inputs less the latent {latent})"
+                )
+            per_step = int(module.step_layers[-1].weight.shape[0])
+        taken = int(module.layers[0].weight.shape[1])
+        if taken != frame_stack * per_step:
+            raise PolicyFileError(
+                f"adaptation layer 0 takes {taken} values; the history gives frame_stack="
+                f"{frame_stack} times {per_step}"
+            )
+        return obs_dim * frame_stack
+
     def features(self, x: np.ndarray) -> np.ndarray:
         """The layers' input from the normalised observation x (n, obs_dim): x itself, or for
-        a teacher [x_sensor, encoder(x_privileged)]."""
+        a teacher [x_sensor, encoder(x_privileged)], or for an RMA student, from its frame
+        stack x (n, frame_stack * obs_dim), [newest observation, adaptation latent]."""
+        if self.adaptation is not None:
+            latent = self.adaptation(x, self.chain.frame_stack)
+            return np.concatenate([x[:, -self.obs_dim :], latent], axis=1)
         if not self.encoder:
             return x
         split = x.shape[1] - self.encoder_inputs
@@ -345,6 +471,22 @@ class NumpyPolicy:
             return self.chain.actions(obs, self.network(x), single), state
         obs, x, state, single = self.chain.inputs(observation, state, episode_start)
         return self.chain.actions(obs, self.network(self.features(x)), single), state
+
+    def adapted_latent(self, state: np.ndarray) -> np.ndarray:
+        """An RMA student's latent estimate (n, latent_dim) from its ``state``, the history of
+        normalised observations (n, frame_stack * obs_dim) that :meth:`predict` returns.
+
+        :raises ValueError: the policy has no adaptation module, or ``state`` has another shape
+        """
+        if self.adaptation is None:
+            raise ValueError(
+                f"this {self.algo or 'policy'} has no adaptation module (not an RMA student)"
+            )
+        stack = np.asarray(state, dtype=np.float64)
+        width = self.chain.input_dim
+        if stack.ndim != 2 or stack.shape[1] != width:
+            raise ValueError(f"state must have shape (n, {width}), got {stack.shape}")
+        return self.adaptation(stack, self.chain.frame_stack)
 
     def initial_state(self, n: int) -> tuple[np.ndarray, np.ndarray]:
         """The zero LSTM state (h, c) of n envs, each (layers, n, hidden)."""
@@ -389,6 +531,17 @@ class NumpyPolicy:
         for k, cell in enumerate(self.lstm):
             for part in ("weight_ih", "weight_hh", "bias_ih", "bias_hh"):
                 arrays[f"lstm{k}_{part}"] = np.asarray(getattr(cell, part), dtype=np.float32)
+        # entries that only some files have (a file without them is as an earlier package wrote
+        # it, and an earlier package reads it unchanged)
+        optional: dict[str, Any] = {}
+        if self.encoder_gate is not None:
+            arrays["encoder_gate"] = np.asarray(self.encoder_gate, dtype=np.float32)
+            optional["encoder_gate"] = True
+        if self.adaptation is not None:
+            optional["adaptation"] = {
+                "step_layers": affine("adaptation_step", list(self.adaptation.step_layers)),
+                "layers": affine("adaptation", list(self.adaptation.layers)),
+            }
         chain = self.chain  # the observation statistics, clipping and frame stack live there
         if chain.obs_mean is not None:
             arrays["obs_mean"], arrays["obs_var"] = chain.obs_mean, chain.obs_var
@@ -397,7 +550,9 @@ class NumpyPolicy:
             np.savez(stream, **arrays)
         spec = {
             "format": "auv-policy",
-            "format_version": FORMAT_VERSION,
+            # version 2 only where its entry is needed: every other file stays readable by a
+            # package that reads version 1 alone
+            "format_version": FORMAT_VERSION if self.adaptation is not None else 1,
             "algo": self.algo,
             "layers": layers,
             "squash": self.squash,
@@ -409,6 +564,7 @@ class NumpyPolicy:
             "max_step": self.max_step,
             "lstm": [{"hidden_size": cell.hidden_size} for cell in self.lstm],
             "encoder": encoder,
+            **optional,
             "weights_sha256": _sha256(weights_path),
         }
         json_path = directory / JSON_FILE
@@ -435,10 +591,15 @@ def load_policy_file(directory: str | Path) -> NumpyPolicy:
         raise PolicyFileError(f"{json_path} is not valid JSON: {err}") from err
     if not isinstance(spec, dict) or spec.get("format") != "auv-policy":
         raise PolicyFileError(f"{json_path} is not an auv-policy file")
-    if spec.get("format_version") != FORMAT_VERSION:
+    version = spec.get("format_version")
+    if isinstance(version, bool) or version not in READABLE_VERSIONS:
         raise PolicyFileError(
-            f"{json_path}: format_version={spec.get('format_version')!r}, this package reads "
-            f"{FORMAT_VERSION}"
+            f"{json_path}: format_version={version!r}, this package reads "
+            f"{' and '.join(map(str, READABLE_VERSIONS))}"
+        )
+    if "adaptation" in spec and version < 2:
+        raise PolicyFileError(
+            f"{json_path}: an adaptation module needs format_version 2, the file says {version}"
         )
     digest = _sha256(weights_path)
     if spec.get("weights_sha256") != digest:
@@ -446,8 +607,9 @@ def load_policy_file(directory: str | Path) -> NumpyPolicy:
     try:
         with np.load(weights_path, allow_pickle=False) as data:
             arrays = {key: np.array(data[key]) for key in data.files}
-        layers, encoder = (
-            [
+
+        def affine(prefix: str, items: list[dict[str, Any]]) -> list[Layer]:
+            return [
                 Layer(
                     arrays[f"{prefix}{i}_weight"].astype(np.float64),
                     arrays[f"{prefix}{i}_bias"].astype(np.float64),
@@ -456,9 +618,17 @@ def load_policy_file(directory: str | Path) -> NumpyPolicy:
                 )
                 for i, item in enumerate(items)
             ]
-            # files before privileged teachers have no encoder
-            for prefix, items in (("layer", spec["layers"]), ("encoder", spec.get("encoder", [])))
-        )
+
+        layers = affine("layer", spec["layers"])
+        encoder = affine("encoder", spec.get("encoder", []))  # none before privileged teachers
+        gate = arrays["encoder_gate"].astype(np.float64) if spec.get("encoder_gate") else None
+        adaptation = None
+        if "adaptation" in spec:  # an RMA student (format version 2)
+            module = spec["adaptation"]
+            adaptation = Adaptation(
+                tuple(affine("adaptation_step", module["step_layers"])),
+                tuple(affine("adaptation", module["layers"])),
+            )
         normalize = bool(spec["normalize_obs"])
         lstm = [
             LSTMLayer(
@@ -482,6 +652,8 @@ def load_policy_file(directory: str | Path) -> NumpyPolicy:
             algo=str(spec.get("algo", "")),
             lstm=lstm,
             encoder=encoder,
+            encoder_gate=gate,
+            adaptation=adaptation,
         )
     except PolicyFileError:
         raise
@@ -524,7 +696,8 @@ def export_sb3(
     or without tanh squashing (PPO) and SAC's squashed actor (including gSDE's Hardtanh clip
     of the mean); RecurrentPPO's ``MlpLstmPolicy`` (its actor LSTM, unidirectional, with biases);
     PPO with the privileged teacher's :class:`auv_env.rl.encoder.PrivilegedEncoder`, gated or
-    not (the gate is folded into the first layer). Needs torch.
+    not (the gate is folded into the first layer, and recorded as ``encoder_gate`` for an RMA
+    student's targets). Needs torch.
 
     :param model: a stable-baselines3 PPO or SAC, or an sb3-contrib RecurrentPPO
     :param vec_normalize: the VecNormalize the model trained with (statistics are copied)
@@ -594,6 +767,7 @@ def export_sb3(
         algo=name,
         lstm=lstm,
         encoder=encoder,
+        encoder_gate=gate,
     )
 
 

@@ -1,0 +1,32 @@
+# The RMA student of the PPO oracle for AUVAttitude-v0 (Kumar et al. 2021, "RMA: Rapid Motor
+# Adaptation for Legged Robots", phase 2): an adaptation module infers the teacher's privileged
+# latent from the last 50 normalised sensor observations (5 s at 0.1 s; each holds the previous
+# applied fin commands, so the history has the actions too) and the student acts with the
+# teacher's frozen policy head on [newest observation, inferred latent].
+# Not an rl-baselines3-zoo file: `distill: rma` makes scripts/train_rl.py run
+# auv_env.rl.rma.Distillation instead of an SB3 algorithm (the zoo cannot train it). The run
+# writes the run folder, record.json and, with --ship-to, the metadata.json the other agents do.
+# Its distribution, observation statistics and action transform are the teacher's (its
+# metadata.json): the student rolls out on random-2pct with hydro_perturbation 0.3, the
+# privileged entries giving the targets through the teacher's frozen encoder and gate.
+# The settings were chosen by hand, not searched: RMA's learning rate (5e-4, here decaying
+# linearly to 0 as every PPO file's rate), one rollout of PPO's shape per iteration
+# (32 envs x 256 steps) as on-policy data, the teacher's budget.
+AUVAttitude-v0:
+  distill: rma
+  # the shipped oracle (auv_env.rl.agents_dir() / "ppo_oracle"); a path names another, e.g. a
+  # training run's seed folder runs/ppo_oracle/seed0
+  teacher: agents/ppo_oracle
+  teacher_seed: null  # null: the teacher's shipped seed
+  history: 50  # observations, >= 50 (5 s)
+  embed: [16]  # per-step embedding widths (shared by the 50 steps)
+  hidden: [128, 64]  # dense layers on the 50 concatenated embeddings (800 inputs)
+  activation: tanh
+  latent_activation: tanh  # the teacher's latent is a tanh output
+  learning_rate: lin_0.0005
+  n_envs: 32
+  n_steps: 256
+  n_timesteps: !!float 2.4e6
+  n_epochs: 4
+  batch_size: 1024
+  keep_rollouts: 1  # on-policy data, as RMA; more keeps DAgger's aggregate of recent rollouts
