@@ -394,10 +394,18 @@ def _search_budget(report: dict[str, Any]) -> str:
     where = "the tuning episodes" + (
         f" and {len(own)} of its randomised distribution" if own else ""
     )
+    again = report.get("rescoring")
+    rescored = (
+        f", then its best {again['top']} re-scored on {len(again['seeds']) - 1} more training "
+        f"seeds, {again['cpu_s'] / 3600:.2f} CPU-h"
+        if again
+        else ""
+    )
     return (
         f"{report['trials_finished']} search trials on {where}, "
         f"{report['trial_cpu_s'] / 3600:.2f} CPU-h ({report['wall_time_s'] / 60:.0f} min on "
         f"{cpus} CPU{'' if cpus == '1' else 's'}{f', {runs} runs' if runs > 1 else ''}), {how}"
+        f"{rescored}"
     )
 
 

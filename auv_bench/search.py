@@ -43,6 +43,16 @@ with the earlier trials' scores there (every trial that reached a rung, cut ones
 the earlier run's scheduler had recorded them): a new trial is compared at a rung with the
 earlier ones too, instead of passing every rung while the rungs are empty.
 
+Re-scoring (RL targets): every trial of an RL search trains on the one seed ``--seed``, so
+the search ranks each setting together with that seed's luck (a setting of the gated oracle
+scored 0.560 on seed 0 and -0.006 on seed 1). ``--rescore <out>/<target>.json`` runs no search:
+it trains the best ``--rescore-top`` trials that reached the full budget again on each of
+``--rescore-seeds``, exactly as the search trained them, and makes the setting with the best
+mean tuning score over all its seeds the report's ``best`` (and its yml); the report gains
+``rescoring`` with every finalist's score per seed, and the benchmark's budget table adds its
+CPU-hours to the search's. It runs on Ray with ``--concurrent`` calls at once (``--concurrent 1``:
+one after the other, in this process).
+
 Results: ``<out>/<target>.json`` (objective, search space, tuning episodes, scheduler, stopping
 rule and why the search stopped, every trial with its status and, for ppo, its curve of scores,
 the best-so-far curve against finished trials and against the trials' CPU seconds, the best
@@ -56,6 +66,7 @@ the best setting as a zoo file ``<out>/ppo_searched.yml`` that ``scripts/train_r
         --seeds 0 1 2 3 4                                           # train the best PPO setting
     python scripts/search.py --target sac --concurrent 2 --time-budget-s 4800
     python scripts/search.py --target sac --resume results/search/sac.json   # go on
+    python scripts/search.py --rescore results/search/sac.json --concurrent 2   # top 3 on seeds 1, 2
     python scripts/search.py --redraw results/search/mrac.json      # .md, figure, yml again
     python scripts/search.py --ray auto ...                         # on a running cluster
 """
@@ -843,6 +854,9 @@ class Args:
     hyperparams: Path = PPO_DEFAULTS["hyperparams"]  # RL: the zoo file searched around
     redraw: Path | None = None  # rewrite the .md, figure (and yml) of this report; no search
     resume: Path | None = None  # continue the search of this report (its finished trials)
+    rescore: Path | None = None  # no search: train this RL report's finalists on more seeds
+    rescore_top: int = 3  # --rescore: how many full-budget trials, best first
+    rescore_seeds: list[int] = field(default_factory=lambda: [1, 2])  # --rescore: more seeds
     argv: list[str] = field(default_factory=list)  # as given, for the report
 
 
@@ -874,7 +888,13 @@ def parse_args(argv: list[str] | None = None) -> Args:
         help="the improvement that counts (score units)",
     )
     p.add_argument("--seed", type=int, default=defaults.seed, help="sampler (and PPO) seed")
-    p.add_argument("--out", type=Path, default=defaults.out, help="directory of the results")
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help=f"directory of the results (default: {_shown(defaults.out)}; with --rescore: the "
+        "report's own folder)",
+    )
     p.add_argument(
         "--ray",
         nargs="?",
@@ -940,6 +960,32 @@ def parse_args(argv: list[str] | None = None) -> Args:
         metavar="JSON",
         help="no search: rewrite the .md, the curve figure and (RL) the yml of this report",
     )
+    again = p.add_argument_group(
+        "re-scoring an RL search's finalists on more training seeds (no search)"
+    )
+    again.add_argument(
+        "--rescore",
+        type=Path,
+        default=None,
+        metavar="JSON",
+        help="train the best --rescore-top full-budget trials of this RL report again on each "
+        "of --rescore-seeds, as the search trained them, and select the setting with the best "
+        "mean tuning score over the search's seed and these (the report gains 'rescoring'; "
+        "'best' becomes the selected setting)",
+    )
+    again.add_argument(
+        "--rescore-top",
+        type=int,
+        default=defaults.rescore_top,
+        help=f"finalists: the best full-budget trials ({defaults.rescore_top})",
+    )
+    again.add_argument(
+        "--rescore-seeds",
+        type=int,
+        nargs="+",
+        default=list(defaults.rescore_seeds),
+        help=f"training seeds besides the search's own ({' '.join(map(str, defaults.rescore_seeds))})",
+    )
     ns = p.parse_args(argv)
     _check(p, ns)
     for name, value in rl_defaults(ns.target).items():
@@ -947,6 +993,8 @@ def parse_args(argv: list[str] | None = None) -> Args:
             setattr(ns, name, value)
     if ns.plateau_trials is None:
         ns.plateau_trials = PLATEAU_DEFAULTS[ns.target]
+    if ns.out is None:
+        ns.out = defaults.out if ns.rescore is None else ns.rescore.parent
     budget = ns.time_budget_s if ns.time_budget_s and ns.time_budget_s > 0 else None
     given = list(sys.argv[1:] if argv is None else argv)
     values = {**vars(ns), "time_budget_s": budget, "argv": given}
@@ -994,6 +1042,15 @@ def _check(p: argparse.ArgumentParser, ns: argparse.Namespace) -> None:
         p.error(f"--resume {ns.resume}: no such report (a <target>.json of this script)")
     if ns.resume is not None and ns.redraw is not None:
         p.error("--resume continues a search and --redraw runs none: give one of them")
+    if ns.rescore is not None:
+        if not ns.rescore.is_file():
+            p.error(f"--rescore {ns.rescore}: no such report (a <target>.json of this script)")
+        if ns.resume is not None or ns.redraw is not None:
+            p.error("--rescore runs no search: give it without --resume and --redraw")
+    if ns.rescore_top < 1:
+        p.error(f"--rescore-top must be an integer >= 1, got {ns.rescore_top}")
+    if min(ns.rescore_seeds) < 0 or len(set(ns.rescore_seeds)) < len(ns.rescore_seeds):
+        p.error(f"--rescore-seeds must be distinct integers >= 0, got {ns.rescore_seeds}")
 
 
 def trial_settings(args: Args) -> dict:
@@ -1313,6 +1370,128 @@ def _objective() -> str:
     return OBJECTIVE
 
 
+# ---------------------------------------------------------------------- re-scoring
+def finalists(report: dict, top: int) -> list[dict]:
+    """The ``top`` best trials of an RL search report that trained to its full budget, best
+    first (trials that ASHA stopped or the search cut are not finalists: their scores are
+    from a shorter budget)."""
+    full = [t for t in report["trials"] if t.get("status") == FULL]
+    return sorted(full, key=lambda t: -t["score"])[:top]
+
+
+def rescore_trial(config: dict, target: str, settings: dict) -> dict:
+    """One setting trained as a search trial is (:func:`score_rl`, the full budget) with the
+    training seed ``settings["seed"]``, scored once at the end: its final tuning-score metrics.
+
+    Scoring along the way is skipped; it does not change the training (the scores only read
+    the policy), so on the search's own seed this reproduces the trial's score."""
+    import numba
+
+    numba.set_num_threads(1)  # one call per CPU, as a trial
+    quiet = {**settings, "target": target, "report_every": settings["timesteps"]}
+    return score_rl(config, quiet, lambda out: None)
+
+
+def rescore(report: dict, top: int, seeds: list[int], ray_address: str | None) -> dict:
+    """``report`` with its finalists trained again on ``seeds`` and the setting with the best
+    mean tuning score selected.
+
+    Every trial of an RL search trains on one seed (``trial_settings.seed``), so the search
+    ranks a setting together with that seed's luck; the re-scoring trains the best ``top``
+    full-budget trials (:func:`finalists`) on each seed of ``seeds`` exactly as the search
+    trained them and ranks them by their mean over all their seeds (the search's score
+    counts as its seed's). The returned report gains ``rescoring`` (the rule, the finalists'
+    scores per seed, their mean and minimum, the CPU and wall seconds) and its ``best`` is the
+    selected setting, with ``mean_score`` and ``seed_scores``; the search's own best stays in
+    ``trials`` and is named in ``rescoring.search_best``.
+
+    :param ray_address: None trains the calls one after the other here; a string runs them on
+        Ray (:func:`auv_bench.parallel.run_in_order`)
+    :raises ValueError: not an RL report, a seed that is the search's own, or no full-budget
+        trial
+    """
+    from auv_bench.parallel import run_in_order
+
+    target, settings = report.get("target"), report["trial_settings"]
+    if target not in RL_TARGETS:
+        raise ValueError(
+            f"--rescore: the report's target is {target!r}; re-scoring is for the RL targets "
+            f"{list(RL_TARGETS)}, whose score depends on the training seed"
+        )
+    own = int(settings["seed"])
+    if own in seeds:
+        raise ValueError(
+            f"--rescore-seeds {seeds}: seed {own} is the search's own (its trials' scores); "
+            "give other seeds"
+        )
+    chosen = finalists(report, top)
+    if not chosen:
+        raise ValueError(f"--rescore: no trial of the {target} search trained to its full budget")
+    calls = [
+        (rescore_trial, (t["config"], target, {**settings, "seed": seed}))
+        for t in chosen
+        for seed in seeds
+    ]
+    start = time.perf_counter()
+    outs = iter(list(run_in_order(calls, ray_address)))
+    rows = []
+    for trial in chosen:
+        runs = {str(seed): _metrics(next(outs)) for seed in seeds}
+        scores = {str(own): trial["score"], **{k: r["score"] for k, r in runs.items()}}
+        rows.append({
+            "trial_id": trial["trial_id"],
+            "finish_order": trial["finish_order"],
+            "config": trial["config"],
+            "seed_scores": scores,
+            "mean_score": float(np.mean(list(scores.values()))),
+            "min_score": float(min(scores.values())),
+            "runs": runs,
+            "cpu_s": round(sum(r["cpu_s"] for r in runs.values()), 1),
+        })  # fmt: skip
+    selected = max(rows, key=lambda r: r["mean_score"])  # the better search score on a tie
+    out = copy.deepcopy(report)
+    out["rescoring"] = {
+        "rule": (
+            f"the best {top} trials that trained to the full budget, trained again on seeds "
+            f"{seeds} as the search trained them (seed {own}); the setting with the best mean "
+            "tuning score over its seeds is the best"
+        ),
+        "top": top,
+        "seeds": [own, *seeds],
+        "finalists": rows,
+        "selected": selected["trial_id"],
+        "search_best": {k: _search_best(report)[k] for k in ("trial_id", "score")},
+        "cpu_s": round(sum(r["cpu_s"] for r in rows), 1),
+        "wall_time_s": round(time.perf_counter() - start, 1),
+        "concurrent": None if ray_address is None else _cluster_cpus(),
+    }
+    trial = next(t for t in report["trials"] if t["trial_id"] == selected["trial_id"])
+    n_envs = settings["n_envs"] or int(settings["base_entry"]["n_envs"])
+    out["best"] = {
+        **trial,
+        "mean_score": selected["mean_score"],
+        "seed_scores": selected["seed_scores"],
+        "hyperparams": rl_entry(
+            target, settings["base_entry"], trial["config"], n_envs, settings["timesteps"]
+        ),
+    }
+    return out
+
+
+def _search_best(report: dict) -> dict:
+    """The finished trial with the best score (the search's best before any re-scoring)."""
+    return max(
+        (t for t in report["trials"] if t.get("finish_order") is not None),
+        key=lambda t: t["score"],
+    )
+
+
+def _cluster_cpus() -> float | None:
+    import ray
+
+    return ray.cluster_resources().get("CPU")
+
+
 # ---------------------------------------------------------------------- outputs
 def train_best(target: str) -> str:
     """The command that trains the best setting of an RL search on five seeds."""
@@ -1350,13 +1529,27 @@ def write_best_yml(report: dict, path: Path) -> None:
     header = "\n".join([
         f"{target.upper()} for {ENV_ID}: the best trial of `python scripts/search.py --target {target}`, generated",
         f"from {report['target']}.json (rewrite with scripts/search.py --redraw); do not edit.",
-        f"Tuning score {best['score']:.4f} after {best['timesteps']} env steps{baseline}.",
+        f"Tuning score {best['score']:.4f} after {best['timesteps']} env steps{baseline}."
+        + _rescored_line(report),
         "n_timesteps is the budget the setting was scored at"
         + (" (the lin_ rate decays over it)." if str(best["hyperparams"]["learning_rate"]).startswith("lin_") else "."),
         f"Searched: {', '.join(report['space'])}; the rest is {report['trial_settings']['hyperparams']}.",
         f"Train it: {train_best(target)}",
     ])  # fmt: skip
     write_zoo_yml(best["hyperparams"], path, header)
+
+
+def _rescored_line(report: dict) -> str:
+    """The yml header's words on the re-scoring ('' when the report has none)."""
+    again = report.get("rescoring")
+    if not again:
+        return ""
+    best = report["best"]
+    seeds = ", ".join(f"{v:.4f} (seed {k})" for k, v in best["seed_scores"].items())
+    return (
+        f"\nSelected by re-scoring the best {again['top']} full-budget trials on seeds "
+        f"{again['seeds']}: mean {best['mean_score']:.4f} over {seeds}."
+    )
 
 
 def write_markdown(report: dict, path: Path) -> None:
@@ -1420,12 +1613,37 @@ def write_markdown(report: dict, path: Path) -> None:
             if first
             else ""
         )
+        mean = (
+            f" (selected by re-scoring: mean {best['mean_score']:.5f} over its training seeds)"
+            if "mean_score" in best
+            else ""
+        )
         lines += [
-            f"Best: {best['score']:.5f} after {best['timesteps']} env steps{versus}. The best "
+            f"Best: {best['score']:.5f} after {best['timesteps']} env steps{mean}{versus}. The best "
             f"setting as a zoo file: `{best_yml(report['target'])}`; train it with "
             f"`{train_best(report['target'])}`.",
             "",
         ]
+    again = report.get("rescoring")
+    if again:
+        seeds = again["seeds"]
+        lines += [
+            f"Re-scoring (`{again.get('command', 'scripts/search.py --rescore')}`): "
+            f"{again['rule']}. {again['cpu_s'] / 3600:.2f} CPU-h in "
+            f"{again['wall_time_s'] / 60:.0f} min. Selected: {again['selected']} (the search's "
+            f"best on its own seed: {again['search_best']['trial_id']}, "
+            f"{again['search_best']['score']:.5f}).",
+            "",
+            "| finalist | finished | " + " | ".join(f"seed {s}" for s in seeds) + " | mean | min |",
+            "|---" * (len(seeds) + 4) + "|",
+        ]
+        for row in again["finalists"]:
+            cells = " | ".join(f"{row['seed_scores'][str(s)]:.5f}" for s in seeds)
+            lines.append(
+                f"| {row['trial_id']} | {row['finish_order']} | {cells} | "
+                f"{row['mean_score']:.5f} | {row['min_score']:.5f} |"
+            )
+        lines.append("")
     lines += ["| parameter | space | best |", "|---|---|---|"]
     for name, spec in report["space"].items():
         lines.append(
@@ -1474,6 +1692,8 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{args.redraw} does not record the order of its trials: no curve drawn")
         return 0
     args.out.mkdir(parents=True, exist_ok=True)
+    if args.rescore is not None:
+        return _main_rescore(args)
     report = run_search(args)
     (args.out / f"{args.target}.json").write_text(json.dumps(report, indent=1) + "\n")
     written = write_outputs(report, args.out)
@@ -1483,6 +1703,33 @@ def main(argv: list[str] | None = None) -> int:
         f"({report['stopping_rule']['stopped_by']}); best score {best['score']:.5f}: "
         f"{best['config']}; wrote {args.out / args.target}.json, "
         f"{', '.join(p.name for p in written)}"
+    )
+    return 0
+
+
+def _main_rescore(args: Args) -> int:
+    """``--rescore``: the report with its finalists trained again, its .md, figure and yml."""
+    from auv_bench.parallel import connect
+
+    report = json.loads(args.rescore.read_text(encoding="utf-8"))
+    address = None
+    if args.ray or args.concurrent != 1:  # on Ray: one call per CPU (--concurrent of them)
+        connect(args.ray, num_cpus=args.concurrent)
+        address = args.ray
+    out = rescore(report, args.rescore_top, args.rescore_seeds, address)
+    out["rescoring"]["command"] = "python scripts/search.py " + " ".join(args.argv)
+    path = args.out / f"{out['target']}.json"
+    path.write_text(json.dumps(out, indent=1) + "\n")
+    written = write_outputs(out, args.out)
+    for row in out["rescoring"]["finalists"]:
+        print(
+            f"trial {row['trial_id']} (finished {row['finish_order']}): "
+            + ", ".join(f"seed {k} {v:.5f}" for k, v in row["seed_scores"].items())
+            + f"; mean {row['mean_score']:.5f}"
+        )
+    print(
+        f"selected {out['best']['trial_id']} (mean {out['best']['mean_score']:.5f}); wrote "
+        f"{path}, {', '.join(p.name for p in written)}"
     )
     return 0
 

@@ -10,6 +10,7 @@ import math
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from auv_bench import search
@@ -619,3 +620,69 @@ def test_searched_rate_step_never_outruns_the_benchmark_servo():
         kind, (low, high), _ = space["max_step"]
         assert kind == "uniform" and 0 < low < high, target
         assert 2 * high * fin_limit_deg / dt <= FIN_RATE_LIMIT_DPS + 1e-9, target
+
+
+@pytest.mark.slow
+def test_rescoring_trains_the_finalists_on_more_seeds_and_selects_by_their_mean(
+    local_ray, tmp_path, capsys
+):
+    """--rescore: the best full-budget trials of a tiny PPO search (2 trials, no rung, so both
+    train to the full budget) are trained again on another seed; the search's own seed
+    reproduces a trial's score exactly (the re-scoring trains as a trial does), the report
+    selects the finalist with the best mean over both seeds, its yml trains that setting, and
+    the .md and the benchmark's budget line show the re-scoring."""
+    pytest.importorskip("stable_baselines3")
+    from auv_bench.report import _search_budget
+
+    argv = ["--target", "ppo", "--trials", "2", "--time-budget-s", "0", "--out", str(tmp_path)]
+    argv += ["--timesteps", "512", "--grace-steps", "512", "--report-every", "256"]
+    argv += ["--n-envs", "2", "--tuning-duration-s", "10", "--concurrent", "1"]
+    assert search.main(argv) == 0
+    report = json.loads((tmp_path / "ppo.json").read_text())
+    assert [t["status"] for t in report["trials"]] == [search.FULL, search.FULL]
+    first = report["trials"][0]  # the best trial
+    again = search.rescore_trial(first["config"], "ppo", report["trial_settings"])
+    assert again["score"] == first["score"] and again["timesteps"] == first["timesteps"]
+
+    with pytest.raises(ValueError, match=r"seed 0 is the search's own"):
+        search.rescore(report, 2, [0, 1], None)
+    mrac = json.loads((ROOT / "auv_bench" / "data" / "search" / "mrac.json").read_text())
+    with pytest.raises(ValueError, match="the report's target is 'mrac'"):
+        search.rescore(mrac, 2, [1], None)
+
+    rescore = ["--rescore", str(tmp_path / "ppo.json"), "--rescore-top", "2"]
+    assert search.main([*rescore, "--rescore-seeds", "1", "--concurrent", "1"]) == 0
+    assert "selected" in capsys.readouterr().out
+    out = json.loads((tmp_path / "ppo.json").read_text())  # rewritten beside its search
+    block = out["rescoring"]
+    assert block["seeds"] == [0, 1] and block["top"] == 2 and len(block["finalists"]) == 2
+    for row in block["finalists"]:
+        trial = next(t for t in report["trials"] if t["trial_id"] == row["trial_id"])
+        assert row["seed_scores"]["0"] == trial["score"] and row["config"] == trial["config"]
+        assert math.isfinite(row["seed_scores"]["1"]) and row["cpu_s"] > 0
+        assert row["mean_score"] == pytest.approx(np.mean(list(row["seed_scores"].values())))
+        assert row["min_score"] == min(row["seed_scores"].values())
+        assert row["runs"]["1"]["timesteps"] >= 512  # the full budget
+    # another seed trains another policy
+    assert any(r["seed_scores"]["1"] != r["seed_scores"]["0"] for r in block["finalists"])
+    chosen = max(block["finalists"], key=lambda r: r["mean_score"])
+    assert block["selected"] == out["best"]["trial_id"] == chosen["trial_id"]
+    assert out["best"]["mean_score"] == chosen["mean_score"]
+    assert block["search_best"] == {"trial_id": first["trial_id"], "score": first["score"]}
+    assert out["trials"] == report["trials"]  # the search itself is unchanged
+    trained = zoo_to_sb3(load_hyperparams(tmp_path / search.best_yml("ppo")))
+    assert trained == zoo_to_sb3(
+        search.ppo_entry(load_hyperparams(PPO_YML), chosen["config"], 2, 512)
+    )
+    assert "Selected by re-scoring" in (tmp_path / search.best_yml("ppo")).read_text()
+    assert f"Selected: {chosen['trial_id']}" in (tmp_path / "ppo.md").read_text()
+    assert "then its best 2 re-scored on 1 more training seeds" in _search_budget(out)
+
+    for bad, message in [
+        (["--rescore-top", "0"], "--rescore-top must be an integer >= 1, got 0"),
+        (["--rescore-seeds", "1", "1"], "--rescore-seeds must be distinct integers >= 0"),
+        (["--resume", str(tmp_path / "ppo.json")], "--rescore runs no search"),
+    ]:
+        with pytest.raises(SystemExit):
+            search.parse_args([*rescore, *bad])
+        assert message in capsys.readouterr().err
