@@ -300,17 +300,8 @@ def train_one(settings: dict[str, Any]) -> dict[str, Any]:
         "plateau": plateau(evaluation.history, int(model.num_timesteps)),
         "final_eval": {"seeds": settings["report_seeds"], **final_eval},
         "hyperparameters": entry,
-        "hardware": hardware(),
-        "versions": versions(),
-        "command": settings["command"],
     }
-    (run_dir / "record.json").write_text(json.dumps(record, indent=2) + "\n", encoding="utf-8")
-    print(
-        f"[{agent} seed {seed}] done in {wall_time:.0f} s: held-out return "
-        f"{final_eval['mean_reward']:.1f}; record {run_dir / 'record.json'}",
-        flush=True,
-    )
-    return record
+    return _write_record(run_dir, record, settings, "")
 
 
 def make_train_env(config, n_envs: int, seed: int, vec: str):
@@ -604,15 +595,21 @@ def train_student(settings: dict[str, Any], entry: dict[str, Any]) -> dict[str, 
             "loss_curve": distillation.loss_curve,
             "heldout": {"seeds": settings["eval_seeds"], **heldout},
         },
-        "hardware": hardware(),
-        "versions": versions(),
-        "command": settings["command"],
     }
-    (run_dir / "record.json").write_text(json.dumps(record, indent=2) + "\n", encoding="utf-8")
+    return _write_record(
+        run_dir, record, settings, f", held-out latent error {heldout['latent_mse']:.5f}"
+    )
+
+
+def _write_record(run_dir: Path, record: dict, settings: dict, more: str) -> dict[str, Any]:
+    """``record`` with the machine, the versions and the command, written to
+    ``<run_dir>/record.json``; prints the run's last line (``more`` after its held-out return)."""
+    record.update(hardware=hardware(), versions=versions(), command=settings["command"])
+    path = run_dir / "record.json"
+    path.write_text(json.dumps(record, indent=2) + "\n", encoding="utf-8")
     print(
-        f"[{agent} seed {seed}] done in {wall_time:.0f} s: held-out return "
-        f"{final_eval['mean_reward']:.1f}, held-out latent error {heldout['latent_mse']:.5f}; "
-        f"record {run_dir / 'record.json'}",
+        f"[{record['agent']} seed {record['seed']}] done in {record['wall_time_s']:.0f} s: "
+        f"held-out return {record['final_eval']['mean_reward']:.1f}{more}; record {path}",
         flush=True,
     )
     return record
