@@ -1493,15 +1493,13 @@ def _cluster_cpus() -> float | None:
 
 
 # ---------------------------------------------------------------------- outputs
-def train_best(target: str) -> str:
-    """The command that trains the best setting of an RL search on five seeds."""
+def train_best(target: str, folder: str = "results/search") -> str:
+    """The command that trains the best setting of an RL search (its yml in ``folder``) on
+    five seeds."""
     return (
         f"python scripts/train_rl.py --train --agent {Path(best_yml(target)).stem} "
-        "--hyperparams results/search --seeds 0 1 2 3 4"
+        f"--hyperparams {folder} --seeds 0 1 2 3 4"
     )
-
-
-TRAIN_BEST = train_best("ppo")
 
 
 def write_outputs(report: dict, folder: Path) -> list[Path]:
@@ -1521,6 +1519,16 @@ def write_outputs(report: dict, folder: Path) -> list[Path]:
     return written
 
 
+def _folder(path: Path) -> str:
+    """Where a report's outputs are, as its yml's train command names them: the repository's
+    ``results/search`` for the committed searches (wherever the package keeps them)."""
+    from auv_bench.controllers import search_result_path
+
+    if Path(path).resolve() == search_result_path("mrac").parent.resolve():
+        return "results/search"
+    return _shown(path)
+
+
 def write_best_yml(report: dict, path: Path) -> None:
     """The best RL trial's zoo entry (``report["best"]["hyperparams"]``) as a zoo file."""
     best, first = report["best"], report["first_points_scores"]
@@ -1534,7 +1542,7 @@ def write_best_yml(report: dict, path: Path) -> None:
         "n_timesteps is the budget the setting was scored at"
         + (" (the lin_ rate decays over it)." if str(best["hyperparams"]["learning_rate"]).startswith("lin_") else "."),
         f"Searched: {', '.join(report['space'])}; the rest is {report['trial_settings']['hyperparams']}.",
-        f"Train it: {train_best(target)}",
+        f"Train it: {train_best(target, _folder(path.parent))}",
     ])  # fmt: skip
     write_zoo_yml(best["hyperparams"], path, header)
 
@@ -1621,7 +1629,7 @@ def write_markdown(report: dict, path: Path) -> None:
         lines += [
             f"Best: {best['score']:.5f} after {best['timesteps']} env steps{mean}{versus}. The best "
             f"setting as a zoo file: `{best_yml(report['target'])}`; train it with "
-            f"`{train_best(report['target'])}`.",
+            f"`{train_best(report['target'], _folder(path.parent))}`.",
             "",
         ]
     again = report.get("rescoring")

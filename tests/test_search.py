@@ -674,7 +674,9 @@ def test_rescoring_trains_the_finalists_on_more_seeds_and_selects_by_their_mean(
     assert trained == zoo_to_sb3(
         search.ppo_entry(load_hyperparams(PPO_YML), chosen["config"], 2, 512)
     )
-    assert "Selected by re-scoring" in (tmp_path / search.best_yml("ppo")).read_text()
+    yml = (tmp_path / search.best_yml("ppo")).read_text()
+    assert "Selected by re-scoring" in yml
+    assert f"--hyperparams {tmp_path} --seeds" in yml  # trains from where it was written
     assert f"Selected: {chosen['trial_id']}" in (tmp_path / "ppo.md").read_text()
     assert "then its best 2 re-scored on 1 more training seeds" in _search_budget(out)
 

@@ -3,7 +3,7 @@
 # Tuning score 0.5989 after 1204224 env steps; the file's own setting: 0.0159.
 # n_timesteps is the budget the setting was scored at (the lin_ rate decays over it).
 # Searched: learning_rate, n_steps, n_minibatches, net_width, log_std_init, coarse_weight, extra_effort, rate_weight, max_step; the rest is results/diagnostics/oracle_gated/ppo_oraclegate.yml.
-# Train it: python scripts/train_rl.py --train --agent ppo_oracle_searched --hyperparams results/search --seeds 0 1 2 3 4
+# Train it: python scripts/train_rl.py --train --agent ppo_oracle_searched --hyperparams results/diagnostics/oracle_gated/search --seeds 0 1 2 3 4
 AUVAttitude-v0:
   n_envs: 32
   n_timesteps: 1200000
