@@ -75,7 +75,8 @@ def read_rows(
 ) -> list[dict[str, Any]]:
     """Rows of a metrics.csv (or of a robustness.csv, with ``text=("stressor", "controller")``):
     the ``text`` columns as strings, ``seed`` and ``training_seed`` as int (or ""), the rest as
-    floats (NaN where empty)."""
+    numbers (NaN where empty): an integer as written (``4000``) back as an int, so that rows
+    read and written again (``--keep-rows``) keep their columns' form, anything else a float."""
     rows = []
     with open(path, newline="", encoding="utf-8") as handle:
         for raw in csv.DictReader(handle):
@@ -85,8 +86,10 @@ def read_rows(
                     row[key] = value
                 elif key in ("seed", "training_seed"):
                     row[key] = int(value) if value not in ("", None) else ""
+                elif value in ("", None):
+                    row[key] = float("nan")
                 else:
-                    row[key] = float(value) if value not in ("", None) else float("nan")
+                    row[key] = int(value) if value.lstrip("-").isdigit() else float(value)
             rows.append(row)
     return rows
 

@@ -207,6 +207,11 @@ def test_keep_rows_runs_one_controller_and_keeps_the_others_rows(tmp_path, capsy
                 isinstance(a[name], float) and math.isnan(a[name]) and math.isnan(b[name])
             )
             assert same, (key(a), name, a[name], b[name])
+
+    def kept_lines(path):  # the kept controller's rows as written (ints stay ints)
+        return sorted(x for x in path.read_text().splitlines() if ",fixed-gain," in x)
+
+    assert kept_lines(tmp_path / "merged" / "robustness.csv") == kept_lines(full / "robustness.csv")
     wall = [json.loads((d / "robustness.json").read_text())["run"]["wall_time_s"]
             for d in (full, tmp_path / "merged")]  # fmt: skip
     assert wall[1] > wall[0]
