@@ -215,6 +215,9 @@ def settings_of(args: argparse.Namespace, agent: str, seed: int) -> dict[str, An
 
 def command_line(args: argparse.Namespace, agent: str, seed: int) -> str:
     parts = ["python scripts/train_rl.py --train", f"--agent {agent}", f"--seeds {seed}"]
+    folder = Path(args.hyperparams).resolve()
+    if folder != (ROOT / "hyperparams").resolve():  # the file trained is not hyperparams/'s
+        parts.append(f"--hyperparams {_repo_path(folder)}")
     if args.timesteps:
         parts.append(f"--timesteps {args.timesteps}")
     if args.n_envs:
@@ -222,6 +225,14 @@ def command_line(args: argparse.Namespace, agent: str, seed: int) -> str:
     if args.vec:
         parts.append(f"--vec {args.vec}")
     return " ".join(parts)
+
+
+def _repo_path(path: Path) -> str:
+    """``path`` relative to the repository when inside it (records name no local paths)."""
+    try:
+        return str(path.relative_to(ROOT.resolve()))
+    except ValueError:
+        return str(path)
 
 
 def train_one(settings: dict[str, Any]) -> dict[str, Any]:

@@ -188,6 +188,10 @@ def test_a_searched_setting_round_trips_through_its_zoo_file_into_train_rl(tmp_p
         ["--train", "--agent", "ppo_searched", "--hyperparams", str(tmp_path), "--seeds", "0", "1"]
     )
     settings = train_rl.settings_of(args, "ppo_searched", 0)
+    # the record's command trains the same file again (hyperparams/'s needs no --hyperparams)
+    assert settings["command"].endswith(f"--seeds 0 --hyperparams {tmp_path}")
+    plain = train_rl.parse_args(["--train", "--agent", "ppo", "--seeds", "0"])
+    assert "--hyperparams" not in train_rl.settings_of(plain, "ppo", 0)["command"]
     assert train_rl.algo_of("ppo_searched") == "ppo"
     trained = zoo_to_sb3(load_hyperparams(settings["hyperparams"]))
     assert trained == zoo_to_sb3(entry)
