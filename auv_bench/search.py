@@ -976,14 +976,14 @@ def parse_args(argv: list[str] | None = None) -> Args:
     again.add_argument(
         "--rescore-top",
         type=int,
-        default=defaults.rescore_top,
+        default=None,
         help=f"finalists: the best full-budget trials ({defaults.rescore_top})",
     )
     again.add_argument(
         "--rescore-seeds",
         type=int,
         nargs="+",
-        default=list(defaults.rescore_seeds),
+        default=None,
         help=f"training seeds besides the search's own ({' '.join(map(str, defaults.rescore_seeds))})",
     )
     ns = p.parse_args(argv)
@@ -1047,6 +1047,17 @@ def _check(p: argparse.ArgumentParser, ns: argparse.Namespace) -> None:
             p.error(f"--rescore {ns.rescore}: no such report (a <target>.json of this script)")
         if ns.resume is not None or ns.redraw is not None:
             p.error("--rescore runs no search: give it without --resume and --redraw")
+    if ns.rescore is None:
+        for name in ("rescore_top", "rescore_seeds"):
+            if getattr(ns, name) is not None:
+                flag = "--" + name.replace("_", "-")
+                p.error(
+                    f"{flag} {getattr(ns, name)} is a setting of --rescore, which was not given"
+                )
+    if ns.rescore_top is None:
+        ns.rescore_top = Args.rescore_top
+    if ns.rescore_seeds is None:
+        ns.rescore_seeds = list(Args().rescore_seeds)
     if ns.rescore_top < 1:
         p.error(f"--rescore-top must be an integer >= 1, got {ns.rescore_top}")
     if min(ns.rescore_seeds) < 0 or len(set(ns.rescore_seeds)) < len(ns.rescore_seeds):
@@ -1137,6 +1148,14 @@ def run_search(args: Args) -> dict:
         )
     else:
         previous = resumable(args, settings)
+        if previous.get("rescoring"):
+            # new trials may change the finalists, so the re-scored selection is not carried on
+            print(
+                f"--resume {args.resume}: its re-scoring is not carried over (the new trials may "
+                "change the finalists); the resumed report's best is the search's own, run "
+                "--rescore on it again",
+                file=sys.stderr,
+            )
         points = previous["first_points"]
         done = sorted(
             (t for t in previous["trials"] if t.get("finish_order") is not None),

@@ -26,6 +26,8 @@ SAC_YML = ROOT / "hyperparams" / "sac.yml"
 def test_trials_run_the_protocols_tuning_episodes_and_none_of_its_test_episodes():
     from auv_bench.protocol import TUNING_EPISODES, purpose_of
 
+    assert search.parse_args([]).rescore_seeds == [1, 2]  # --rescore's defaults, unused here
+
     settings = search.trial_settings(search.parse_args([]))
     assert settings["episodes"] == TUNING_EPISODES.as_dict()
     seeds = [s for e in settings["episodes"] for s in e["seeds"]]
@@ -54,6 +56,10 @@ def test_trials_run_the_protocols_tuning_episodes_and_none_of_its_test_episodes(
          "got 6000, 6000, 5000"),
         (["--target", "ppo", "--hyperparams", "missing.yml"], "--hyperparams missing.yml: no such file"),
         (["--redraw", "missing.json"], "--redraw missing.json: no such report"),
+        # without --rescore they would be ignored
+        (["--target", "ppo", "--rescore-top", "2"],
+         "--rescore-top 2 is a setting of --rescore, which was not given"),
+        (["--rescore-seeds", "3"], "--rescore-seeds [3] is a setting of --rescore"),
     ],
 )  # fmt: skip
 def test_bad_arguments_are_errors_that_name_them(argv, message, capsys):
@@ -549,20 +555,26 @@ def test_asha_decides_as_ray_tunes_and_a_resume_compares_with_the_earlier_trials
         )
 
 
-def test_a_resumed_search_continues_the_same_trials_rule_and_curve(local_ray, tmp_path):
+def test_a_resumed_search_continues_the_same_trials_rule_and_curve(local_ray, tmp_path, capsys):
     """--resume: the earlier report's finished trials are not run again; they count for the
     stopping rule (a window of 2 over 2 earlier + 1 new trials), the curve keeps their order,
-    and the report lists both runs; a report of another target or objective is refused."""
+    and the report lists both runs; an earlier re-scoring is dropped, and said so; a report of
+    another target or objective is refused."""
     first = tmp_path / "first"
     argv = ["--trials", "2", "--time-budget-s", "0", "--tuning-duration-s", "10"]
     assert search.main([*argv, "--out", str(first)]) == 0
     earlier = json.loads((first / "mrac.json").read_text())
+    # as if re-scored: the new trials may change the finalists, so the selection is not kept
+    (first / "mrac.json").write_text(json.dumps({**earlier, "rescoring": {"finalists": []}}))
     second = tmp_path / "second"
     resume = ["--trials", "1", "--time-budget-s", "0", "--tuning-duration-s", "10"]
     resume += ["--resume", str(first / "mrac.json"), "--out", str(second)]
     resume += ["--plateau-trials", "2", "--plateau-delta", "0"]
+    capsys.readouterr()
     assert search.main(resume) == 0
+    assert "its re-scoring is not carried over" in capsys.readouterr().err
     report = json.loads((second / "mrac.json").read_text())
+    assert "rescoring" not in report
     assert report["trials_finished"] == 3 and report["trials_started"] == 3
     old = {t["trial_id"]: t for t in earlier["trials"]}
     by_order = sorted(report["trials"], key=lambda t: t["finish_order"])
