@@ -1,6 +1,7 @@
 # PPO_ORACLE for AUVAttitude-v0: the best trial of `python scripts/search.py --target ppo_oracle`, generated
 # from ppo_oracle.json (rewrite with scripts/search.py --redraw); do not edit.
 # Tuning score 0.5989 after 1204224 env steps; the file's own setting: 0.0159.
+# Selected by re-scoring the best 3 full-budget trials on seeds [0, 1, 2]: mean 0.5380 over 0.5989 (seed 0), 0.4752 (seed 1), 0.5400 (seed 2).
 # n_timesteps is the budget the setting was scored at (the lin_ rate decays over it).
 # Searched: learning_rate, n_steps, n_minibatches, net_width, log_std_init, coarse_weight, extra_effort, rate_weight, max_step; the rest is results/diagnostics/oracle_gated/ppo_oraclegate.yml.
 # Train it: python scripts/train_rl.py --train --agent ppo_oracle_searched --hyperparams results/diagnostics/oracle_gated/search --seeds 0 1 2 3 4
