@@ -1,0 +1,80 @@
+"""Diagnostic: how much of the shipped oracle's score comes from the true parameters.
+
+Every seed of ``agents/ppo_oracle`` is scored on its tuning episodes (the benchmark's tuning
+score, auv_bench.tuning.tuning_score) twice: as shipped, and with its 61 privileged entries
+replaced by those of the nominal vehicle (buoyancy fraction 0, every coefficient's relative
+change 0) before each ``predict``, so that the policy is told nothing about the episode's
+vehicle and acts on its 18 sensor entries alone. Run from the repository root:
+
+    python results/diagnostics/oracle_ablation/ablate.py
+
+It writes ``ablation.json`` beside itself.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from auv_bench.controllers import ControllerSpec, _Agent
+from auv_bench.protocol import tuning_episodes_for
+from auv_env.rl import agents_dir, load_metadata
+from auv_env.task.observation import PRIVILEGED_NAMES
+
+SENSOR_DIM = 18
+
+
+class NominalParameters:
+    """A policy told the nominal vehicle: its privileged entries are zeroed before predict."""
+
+    def __init__(self, policy):
+        self.policy = policy
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        obs = np.array(observation, copy=True)
+        assert obs.shape[-1] == SENSOR_DIM + len(PRIVILEGED_NAMES), obs.shape
+        obs[..., SENSOR_DIM:] = 0.0
+        return self.policy.predict(
+            obs, state=state, episode_start=episode_start, deterministic=deterministic
+        )
+
+    def __getattr__(self, name):
+        return getattr(self.policy, name)
+
+
+def main() -> None:
+    from auv_bench.tuning import tuning_score
+
+    folder = agents_dir() / "ppo_oracle"
+    meta = load_metadata(folder)
+    agent = _Agent("ppo_oracle", folder)
+    episodes = tuning_episodes_for(meta["hyperparameters"]["env_kwargs"])
+    kwargs = agent.env_kwargs()
+    told = ControllerSpec("ppo-oracle", agent, env_kwargs=kwargs)
+    blind = ControllerSpec(
+        "ppo-oracle (nominal parameters)",
+        lambda env, run: NominalParameters(agent(env, run)),
+        env_kwargs=kwargs,
+    )
+    out = {"what": __doc__.split("\n\n")[1].replace("\n", " "), "seeds": {}}
+    start = time.perf_counter()
+    for seed in agent.seeds():
+        row = {}
+        for key, spec in (("true", told), ("nominal", blind)):
+            result = tuning_score(spec, run=seed, episodes=episodes)
+            row[key] = {k: result[k] for k in ("score", "saturated_fraction", "terminated_fraction")}
+        row["recorded_true"] = meta["selection_scores"][str(seed)]
+        out["seeds"][str(seed)] = row
+        print(seed, row["true"]["score"], row["nominal"]["score"], row["recorded_true"], flush=True)
+    out["wall_s"] = round(time.perf_counter() - start, 1)
+    out["episodes"] = episodes.as_dict()
+    path = Path(__file__).with_name("ablation.json")
+    path.write_text(json.dumps(out, indent=2) + "\n", encoding="utf-8")
+    print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()
