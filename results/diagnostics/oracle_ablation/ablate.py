@@ -65,7 +65,9 @@ def main() -> None:
         row = {}
         for key, spec in (("true", told), ("nominal", blind)):
             result = tuning_score(spec, run=seed, episodes=episodes)
-            row[key] = {k: result[k] for k in ("score", "saturated_fraction", "terminated_fraction")}
+            row[key] = {
+                k: result[k] for k in ("score", "saturated_fraction", "terminated_fraction")
+            }
         row["recorded_true"] = meta["selection_scores"][str(seed)]
         out["seeds"][str(seed)] = row
         print(seed, row["true"]["score"], row["nominal"]["score"], row["recorded_true"], flush=True)
