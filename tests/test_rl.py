@@ -34,6 +34,8 @@ from stable_baselines3.common.env_util import make_vec_env  # noqa: E402
 from stable_baselines3.common.evaluation import evaluate_policy  # noqa: E402
 from stable_baselines3.common.vec_env import VecNormalize  # noqa: E402
 
+from auv_env.rl.encoder import PrivilegedEncoder  # noqa: E402
+
 torch.set_num_threads(1)
 ROOT = Path(__file__).resolve().parents[1]
 HYPERPARAMS = ROOT / "hyperparams"
@@ -77,8 +79,6 @@ def test_parse_zoo_expression_resolves_activations_only():
 def test_parse_zoo_expression_resolves_the_privileged_encoder():
     """The teacher's features extractor is the one class name a yml may give besides the
     activations; a neighbouring name of the package is still code, and refused."""
-    from auv_env.rl.encoder import PrivilegedEncoder
-
     value = parse_zoo_expression(
         "dict(features_extractor_class=auv_env.rl.PrivilegedEncoder, "
         "features_extractor_kwargs=dict(latent_dim=8, hidden=[64]))"
@@ -193,8 +193,17 @@ def test_yml_parses_and_builds_the_training_chain(name):
     assert model.gamma == pytest.approx(entry["gamma"])
     net_arch = config.algo_kwargs["policy_kwargs"]["net_arch"]
     hidden = net_arch["pi"] if isinstance(net_arch, dict) else net_arch
-    first = next(m for m in model.policy.modules() if isinstance(m, torch.nn.Linear))
     width = 18 + (len(PRIVILEGED_NAMES) if config.env_kwargs.get("privileged_obs") else 0)
+    extractor = model.policy.features_extractor or model.policy.actor.features_extractor  # SAC
+    if isinstance(extractor, PrivilegedEncoder):  # the privileged entries through the encoder
+        assert config.env_kwargs.get("privileged_obs") and config.frame_stack <= 1
+        encoder = next(m for m in extractor.modules() if isinstance(m, torch.nn.Linear))
+        assert encoder.in_features == len(PRIVILEGED_NAMES)
+        width = 18 + extractor.features_dim - extractor.sensor_dim  # sensors + latent
+    inside = {id(m) for m in extractor.modules()}
+    first = next(
+        m for m in model.policy.modules() if isinstance(m, torch.nn.Linear) and id(m) not in inside
+    )
     assert (first.in_features, first.out_features) == (
         width * max(config.frame_stack, 1),
         hidden[0],

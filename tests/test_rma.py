@@ -368,7 +368,8 @@ def test_the_format_checks_an_adaptation_module(tmp_path):
 
 def test_the_agents_shipped_before_version_2_still_load_and_act_alike(tmp_path):
     """Every shipped agent's files are version 1 and load; saved again by this package they stay
-    version 1 without the new entries, and give the same actions (state included) as loaded;
+    version 1 without the version-2 entry (and with a gate only where they had one), and give
+    the same actions (state included) as loaded;
     the earliest form of the file (no ``lstm`` or ``encoder`` entry) loads too."""
     folders = sorted(p.parent for p in agents_dir().glob("*/policy.json"))
     assert folders, "no shipped agents"
@@ -380,8 +381,9 @@ def test_the_agents_shipped_before_version_2_still_load_and_act_alike(tmp_path):
         again_dir = tmp_path / folder.name
         policy.save(again_dir)
         again_spec = json.loads((again_dir / "policy.json").read_text())
-        assert again_spec["format_version"] == 1
-        assert not {"adaptation", "encoder_gate"} & set(again_spec)
+        assert again_spec["format_version"] == 1 and "adaptation" not in again_spec
+        # a gate (the shipped oracle's encoder) is kept, and none is added where there was none
+        assert again_spec.get("encoder_gate") == spec.get("encoder_gate")
         again = load_policy_file(again_dir)
         obs = rng.normal(scale=0.5, size=(60, 4, policy.obs_dim))
         s1 = s2 = None

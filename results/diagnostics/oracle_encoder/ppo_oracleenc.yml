@@ -7,8 +7,8 @@
 #   --hyperparams results/diagnostics/oracle_encoder --seeds 0 --run-dir runs/diag
 # Its record (record.json, whose command omits --hyperparams): best tuning score -0.075 (at
 # 0.95M steps; flat, +0.9 % over the last 20 %), against -0.350 for the same setting with the
-# raw entries (results/search/ppo_oracle.json, its best trial), and a held-out return of 1096
-# against 779-967 for the shipped oracle's seeds. The heading axis is still not learned: mean
+# raw entries (results/diagnostics/ppo_oracle_raw/search/ppo_oracle.json, its best trial), and a held-out return of 1096
+# against 779-967 for the then shipped (raw-entries) oracle's seeds. The heading axis is still not learned: mean
 # |yaw error| 68.8 deg on its held-out evaluation (pitch 1.6 deg).
 AUVAttitude-v0:
   n_envs: 32
