@@ -4,7 +4,8 @@ Every seed of ``agents/ppo_oracle`` is scored on its tuning episodes (the benchm
 score, auv_bench.tuning.tuning_score) twice: as shipped, and with its 61 privileged entries
 replaced by those of the nominal vehicle (buoyancy fraction 0, every coefficient's relative
 change 0) before each ``predict``, so that the policy is told nothing about the episode's
-vehicle and acts on its 18 sensor entries alone. Run from the repository root:
+vehicle and acts on its 18 sensor entries alone; and with only the buoyancy fraction, or only
+the 60 hydrodynamic entries, made nominal. Run from the repository root:
 
     python results/diagnostics/oracle_ablation/ablate.py
 
@@ -27,16 +28,26 @@ from auv_env.task.observation import PRIVILEGED_NAMES
 SENSOR_DIM = 18
 
 
-class NominalParameters:
-    """A policy told the nominal vehicle: its privileged entries are zeroed before predict."""
+#: the privileged entries each condition zeroes (the buoyancy fraction is the first of them)
+HIDDEN = {
+    "nominal": slice(SENSOR_DIM, None),
+    "nominal_buoyancy": slice(SENSOR_DIM, SENSOR_DIM + 1),
+    "nominal_hydro": slice(SENSOR_DIM + 1, None),
+}
 
-    def __init__(self, policy):
-        self.policy = policy
+
+class NominalParameters:
+    """A policy told the nominal vehicle: some of its privileged entries (``hidden``, all by
+    default) are zeroed before predict."""
+
+    def __init__(self, policy, hidden: slice = HIDDEN["nominal"]):
+        self.policy, self.hidden = policy, hidden
 
     def predict(self, observation, state=None, episode_start=None, deterministic=True):
         obs = np.array(observation, copy=True)
         assert obs.shape[-1] == SENSOR_DIM + len(PRIVILEGED_NAMES), obs.shape
-        obs[..., SENSOR_DIM:] = 0.0
+        assert PRIVILEGED_NAMES[0].startswith("buoyancy"), PRIVILEGED_NAMES[0]
+        obs[..., self.hidden] = 0.0
         return self.policy.predict(
             obs, state=state, episode_start=episode_start, deterministic=deterministic
         )
@@ -54,23 +65,25 @@ def main() -> None:
     episodes = tuning_episodes_for(meta["hyperparameters"]["env_kwargs"])
     kwargs = agent.env_kwargs()
     told = ControllerSpec("ppo-oracle", agent, env_kwargs=kwargs)
-    blind = ControllerSpec(
-        "ppo-oracle (nominal parameters)",
-        lambda env, run: NominalParameters(agent(env, run)),
-        env_kwargs=kwargs,
-    )
+    specs = {"true": told}
+    for key, hidden in HIDDEN.items():
+        specs[key] = ControllerSpec(
+            f"ppo-oracle ({key})",
+            lambda env, run, hidden=hidden: NominalParameters(agent(env, run), hidden),
+            env_kwargs=kwargs,
+        )
     out = {"what": __doc__.split("\n\n")[1].replace("\n", " "), "seeds": {}}
     start = time.perf_counter()
     for seed in agent.seeds():
         row = {}
-        for key, spec in (("true", told), ("nominal", blind)):
+        for key, spec in specs.items():
             result = tuning_score(spec, run=seed, episodes=episodes)
             row[key] = {
                 k: result[k] for k in ("score", "saturated_fraction", "terminated_fraction")
             }
         row["recorded_true"] = meta["selection_scores"][str(seed)]
         out["seeds"][str(seed)] = row
-        print(seed, row["true"]["score"], row["nominal"]["score"], row["recorded_true"], flush=True)
+        print(seed, {k: round(v["score"], 4) for k, v in row.items() if k in specs}, flush=True)
     out["wall_s"] = round(time.perf_counter() - start, 1)
     out["episodes"] = episodes.as_dict()
     path = Path(__file__).with_name("ablation.json")
