@@ -9,12 +9,15 @@ the 60 hydrodynamic entries, made nominal. Run from the repository root:
 
     python results/diagnostics/oracle_ablation/ablate.py
 
-It writes ``ablation.json`` beside itself.
+It writes ``ablation.json`` beside itself. Another agent folder (one written by
+``train_rl.py --ship-to``) is scored with ``ablate.py FOLDER --out JSON``.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
+import os
 import time
 from pathlib import Path
 
@@ -59,7 +62,11 @@ class NominalParameters:
 def main() -> None:
     from auv_bench.tuning import tuning_score
 
-    folder = agents_dir() / "ppo_oracle"
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("folder", nargs="?", type=Path, default=agents_dir() / "ppo_oracle")
+    parser.add_argument("--out", type=Path, default=Path(__file__).with_name("ablation.json"))
+    args = parser.parse_args()
+    folder = args.folder
     meta = load_metadata(folder)
     agent = _Agent("ppo_oracle", folder)
     episodes = tuning_episodes_for(meta["hyperparameters"]["env_kwargs"])
@@ -72,7 +79,8 @@ def main() -> None:
             lambda env, run, hidden=hidden: NominalParameters(agent(env, run), hidden),
             env_kwargs=kwargs,
         )
-    out = {"what": __doc__.split("\n\n")[1].replace("\n", " "), "seeds": {}}
+    out = {"what": __doc__.split("\n\n")[1].replace("\n", " "), "agent": os.path.relpath(folder)}
+    out["seeds"] = {}
     start = time.perf_counter()
     for seed in agent.seeds():
         row = {}
@@ -86,7 +94,7 @@ def main() -> None:
         print(seed, {k: round(v["score"], 4) for k, v in row.items() if k in specs}, flush=True)
     out["wall_s"] = round(time.perf_counter() - start, 1)
     out["episodes"] = episodes.as_dict()
-    path = Path(__file__).with_name("ablation.json")
+    path = args.out
     path.write_text(json.dumps(out, indent=2) + "\n", encoding="utf-8")
     print(f"wrote {path}")
 
