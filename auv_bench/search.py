@@ -1047,17 +1047,13 @@ def _check(p: argparse.ArgumentParser, ns: argparse.Namespace) -> None:
             p.error(f"--rescore {ns.rescore}: no such report (a <target>.json of this script)")
         if ns.resume is not None or ns.redraw is not None:
             p.error("--rescore runs no search: give it without --resume and --redraw")
-    if ns.rescore is None:
-        for name in ("rescore_top", "rescore_seeds"):
-            if getattr(ns, name) is not None:
-                flag = "--" + name.replace("_", "-")
-                p.error(
-                    f"{flag} {getattr(ns, name)} is a setting of --rescore, which was not given"
-                )
-    if ns.rescore_top is None:
-        ns.rescore_top = Args.rescore_top
-    if ns.rescore_seeds is None:
-        ns.rescore_seeds = list(Args().rescore_seeds)
+    for name in ("rescore_top", "rescore_seeds"):  # given only with --rescore, else defaults
+        value = getattr(ns, name)
+        if value is not None and ns.rescore is None:
+            flag = "--" + name.replace("_", "-")
+            p.error(f"{flag} {value} is a setting of --rescore, which was not given")
+        if value is None:
+            setattr(ns, name, getattr(Args(), name))
     if ns.rescore_top < 1:
         p.error(f"--rescore-top must be an integer >= 1, got {ns.rescore_top}")
     if min(ns.rescore_seeds) < 0 or len(set(ns.rescore_seeds)) < len(ns.rescore_seeds):

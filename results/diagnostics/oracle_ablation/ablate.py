@@ -26,9 +26,9 @@ import numpy as np
 from auv_bench.controllers import ControllerSpec, _Agent
 from auv_bench.protocol import tuning_episodes_for
 from auv_env.rl import agents_dir, load_metadata
-from auv_env.task.observation import PRIVILEGED_NAMES
+from auv_env.task.observation import OBS_DIM, PRIVILEGED_NAMES
 
-SENSOR_DIM = 18
+SENSOR_DIM = OBS_DIM  # the sensor entries, before the privileged ones
 
 
 #: the privileged entries each condition zeroes (the buoyancy fraction is the first of them)
