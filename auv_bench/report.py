@@ -412,6 +412,45 @@ def _search_budget(report: dict[str, Any]) -> str:
     )
 
 
+def _setting_from(meta: dict[str, Any], own: dict[str, Any] | None) -> str:
+    """The tuning cell's tail for an agent shipped with another search's setting (its
+    metadata's ``setting_from``): whose setting, and, when the agent's own search was re-scored,
+    how the two compare on the re-scoring's seeds, each scored as the re-scoring scores its
+    finalists (the final model's tuning score, the last evaluation of each seed's run)."""
+    from auv_bench.controllers import search_result_path
+
+    source = meta.get("setting_from")
+    if not source:
+        return ""
+    label = next((c for c, a in RL_AGENTS.items() if a == source), source)
+    found = search_result_path(source)
+    text = f"; ships {label}'s searched setting and budget instead"
+    if found.is_file():
+        text += f" (its search: {json.loads(found.read_text())['trials_finished']} trials)"
+    again = (own or {}).get("rescoring")
+    if not again:
+        return text
+    final = {
+        int(s["seed"]): s["eval_history"][-1].get("tuning_score")
+        for s in meta["training_seeds"]
+        if s.get("eval_history")
+    }
+    seeds = [int(k) for k in again["seeds"]]
+    if any(final.get(k) is None for k in seeds):
+        return text
+    selected = max(again["finalists"], key=lambda f: f["mean_score"])
+    mean = float(np.mean([final[k] for k in seeds]))
+    span = (
+        f"{seeds[0]}-{seeds[-1]}"
+        if seeds == list(range(seeds[0], seeds[-1] + 1))
+        else ", ".join(map(str, seeds))
+    )
+    return (
+        f"{text}, whose seeds {span} score {mean:.3f} on average against "
+        f"{selected['mean_score']:.3f} for the re-scored best"
+    )
+
+
 def budget_table(summary: dict[str, Any]) -> list[str]:
     """What was spent on each controller before the test, from the committed files: the
     searches (``data/search/<target>.json``: the MRAC's and each RL agent's), the RL agents'
@@ -451,6 +490,8 @@ def budget_table(summary: dict[str, Any]) -> list[str]:
             meta_path = agents_dir() / RL_AGENTS[ctrl] / "metadata.json"
             if meta_path.is_file():
                 meta = json.loads(meta_path.read_text())
+                own = json.loads(found.read_text()) if found.is_file() else None
+                tuning += _setting_from(meta, own)
                 seeds = meta["training_seeds"]
                 steps = np.mean([s["timesteps"] for s in seeds])
                 hours = sum(s["wall_time_s"] for s in seeds) / 3600

@@ -103,6 +103,14 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         default=None,
         help="ship from an existing <run-dir>/<agent> without training",
     )
+    add(
+        "--setting-from",
+        default=None,
+        metavar="TARGET",
+        help="with --ship-to: the agent trained with another search target's searched setting "
+        "(results/search/TARGET.json) rather than its own search's; recorded in metadata.json "
+        "and said in the benchmark's budgets table",
+    )
     add("--agents", type=Path, default=ROOT / "agents", help="shipped agents to check")
     add(
         "--table",
@@ -146,6 +154,17 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     for flag, value in (("--ship-to", args.ship_to), ("--add-to", args.add_to)):
         if value is not None and not (args.train or args.ship_from):
             parser.error(f"{flag} needs --train or --ship-from")
+    if args.setting_from is not None:
+        from auv_bench.controllers import search_result_path
+
+        if args.ship_to is None:
+            parser.error("--setting-from is recorded when an agent is shipped: give --ship-to")
+        if not search_result_path(args.setting_from).is_file():
+            known = sorted(p.stem for p in search_result_path().parent.glob("*.json"))
+            parser.error(
+                f"--setting-from {args.setting_from!r}: no committed search of that target; "
+                f"known: {known}"
+            )
     if args.add_to is not None and args.agent and len(args.agent) > 1:
         parser.error(f"--add-to names one folder, but --agent lists {args.agent}")
     if args.ship_to is not None and args.agent and len(args.agent) > 1:
@@ -719,13 +738,18 @@ def train_seeds(args: argparse.Namespace, agent: str) -> list[dict[str, Any]]:
     return ray.get([task.remote(s) for s in settings])
 
 
-def ship(agent: str, source: Path, target: Path, add: bool = False) -> dict[str, Any]:
+def ship(
+    agent: str, source: Path, target: Path, add: bool = False, setting_from: str | None = None
+) -> dict[str, Any]:
     """Copy the best seed's selected policy from ``source`` (<run-dir>/<agent>) to ``target``.
 
     :param add: keep the seeds already shipped in ``target`` and add those of ``source`` (more
         seeds of the same setting, trained in another session or on another machine): the
         hyperparameters must be the same and no seed may be in both; the shipped seed is then
         chosen again among all of them
+    :param setting_from: the search target whose searched setting the seeds trained with, when
+        it is not the agent's own (``metadata.json``'s ``setting_from``; the budgets table of
+        :mod:`auv_bench.report` names it beside the agent's own search)
     """
     records = []
     for path in sorted(source.glob("seed*/record.json")):
@@ -756,6 +780,7 @@ def ship(agent: str, source: Path, target: Path, add: bool = False) -> dict[str,
         "seeds/seed<k>/ holds every training seed's policy",
         "training_seeds": [_seed_summary(r) for r in records],
         "hyperparameters": best["hyperparameters"],
+        **({"setting_from": setting_from} if setting_from else {}),
         "command": best["command"],
         "commands": [r["command"] for r in records],
         "hardware": best["hardware"],
@@ -990,7 +1015,13 @@ def main(argv: list[str] | None = None) -> int:
                 )
         if args.ship_to is not None or args.add_to is not None:
             folder = args.add_to if args.add_to is not None else args.ship_to
-            ship(agent, args.ship_from or args.run_dir / agent, folder, add=args.add_to is not None)
+            ship(
+                agent,
+                args.ship_from or args.run_dir / agent,
+                folder,
+                add=args.add_to is not None,
+                setting_from=args.setting_from,
+            )
         print(f"[{agent}] runs: {(args.ship_from or args.run_dir / agent).resolve()}")
     return 0
 

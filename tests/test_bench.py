@@ -285,6 +285,32 @@ def test_search_budget_names_the_episodes_each_search_ran_on():
     assert "(60 min on 1 CPU)" in report._search_budget(alone)
 
 
+def test_budgets_say_when_an_agent_ships_another_searchs_setting():
+    """An agent shipped with another target's searched setting (``setting_from``) says so in its
+    tuning cell, and, when its own search was re-scored, compares the two on the re-scoring's
+    seeds as the re-scoring scores its finalists: each seed's final tuning score."""
+    from auv_bench import report
+    from auv_bench.controllers import search_result_path
+
+    def seed(k, final):
+        return {"seed": k, "eval_history": [{"tuning_score": -1.0}, {"tuning_score": final}]}
+
+    meta = {"training_seeds": [seed(0, 0.5), seed(1, 0.7), seed(2, 0.3), seed(3, -2.0)]}
+    finalists = [{"mean_score": 0.40}, {"mean_score": 0.45}, {"mean_score": 0.20}]
+    own = {"rescoring": {"seeds": [0, 1, 2], "finalists": finalists}}
+    assert report._setting_from(meta, own) == ""  # its own search's setting: nothing to add
+    meta["setting_from"] = "ppo"
+    ppo = json.loads(search_result_path("ppo").read_text())["trials_finished"]
+    head = f"; ships ppo's searched setting and budget instead (its search: {ppo} trials)"
+    # seeds 0-2 average 0.5 (seed 3 is not a re-scoring seed); the re-scored best is 0.45
+    assert report._setting_from(meta, own) == (
+        f"{head}, whose seeds 0-2 score 0.500 on average against 0.450 for the re-scored best"
+    )
+    assert report._setting_from(meta, None) == head  # no re-scoring: no comparison
+    own["rescoring"]["seeds"] = [0, 4]  # a re-scoring seed the agent was not trained on
+    assert report._setting_from(meta, own) == head
+
+
 def test_readme_block_is_the_generated_headline(tmp_path):
     """``auv-bench --readme`` splices the headline (the aggregate table over the test scenarios
     with its caption) and the budgets table into the README, and ``table.md`` keeps every

@@ -482,6 +482,8 @@ def test_script_trains_seeds_ships_the_best_and_checks(tmp_path, vec, capsys):
             "ppo",
             "--ship-to",
             str(agents / "ppo"),
+            "--setting-from",
+            "sac",
             "--report-seeds",
             "10000",
             "10001",
@@ -489,6 +491,7 @@ def test_script_trains_seeds_ships_the_best_and_checks(tmp_path, vec, capsys):
     )
     assert code == 0
     meta = json.loads((agents / "ppo" / "metadata.json").read_text())
+    assert meta["setting_from"] == "sac"  # recorded for the budgets table
     # shipped: the seed with the best benchmark score on the tuning episodes
     scores = {int(k): v for k, v in meta["selection_scores"].items()}
     assert set(scores) == {0, 1} and meta["shipped_seed"] == max(scores, key=scores.get)
@@ -543,6 +546,11 @@ def test_script_trains_seeds_ships_the_best_and_checks(tmp_path, vec, capsys):
         (["--report-seeds", "100000"], "seed 100000 is not a selection seed.*'test'"),
         (["--train", "--agent", "ppo", "--eval-seeds", "30000"], "not a selection seed"),
         (["--train", "--agent", "ppo", "--seeds", "9999"], "not a training seed"),
+        (["--ship-from", "r", "--agent", "ppo", "--setting-from", "sac"], "give --ship-to"),
+        (
+            ["--ship-from", "r", "--agent", "ppo", "--ship-to", "x", "--setting-from", "td3"],
+            "--setting-from 'td3': no committed search.*known: .*'sac'",
+        ),
     ],
 )
 def test_script_rejects_flags_that_do_not_apply(argv, message, capsys):
