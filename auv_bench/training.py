@@ -284,6 +284,7 @@ def train_one(settings: dict[str, Any]) -> dict[str, Any]:
         verbose=settings["verbose"],
         **config.algo_kwargs,
     )
+    started = _warm_start(model, vec_normalize, config, seed)
     evaluation = PeriodicEvaluation(
         model,
         vec_normalize,
@@ -294,6 +295,12 @@ def train_one(settings: dict[str, Any]) -> dict[str, Any]:
         settings.get("tuning_duration_s"),
     )
     callbacks = make_callbacks(evaluation, run_dir, n_envs, settings["checkpoint_freq"])
+    if started is not None:
+        from stable_baselines3.common.callbacks import CallbackList
+
+        from auv_env.rl.warm_start import freeze_actor
+
+        callbacks = CallbackList([freeze_actor(config.warm_start.critic_steps), callbacks])
     print(
         f"[{agent} seed {seed}] training {timesteps} env steps on {n_envs} envs "
         f"({settings['vec']}); writing {run_dir}",
@@ -331,7 +338,36 @@ def train_one(settings: dict[str, Any]) -> dict[str, Any]:
         "final_eval": {"seeds": settings["report_seeds"], **final_eval},
         "hyperparameters": entry,
     }
+    if started is not None:
+        record["warm_start"] = started
     return _write_record(run_dir, record, settings, "")
+
+
+def _warm_start(model, vec_normalize, config, seed: int) -> dict[str, Any] | None:
+    """Start ``model`` from the policy its file's ``warm_start`` names (training seed ``seed``
+    from that agent's seed of the same number; :mod:`auv_env.rl.warm_start`), and return what
+    the record keeps of it (None without one)."""
+    spec = config.warm_start
+    if spec is None:
+        return None
+    from auv_env.rl.rma import resolve_agent_path
+    from auv_env.rl.warm_start import source_for_seed, warm_start
+
+    source = source_for_seed(spec.policy, seed)
+    stats = None if spec.privileged_stats is None else resolve_agent_path(spec.privileged_stats)
+    warm_start(
+        model,
+        vec_normalize,
+        source,
+        privileged_stats=stats,
+        stats_count=spec.stats_count,
+        max_step=max_step_of(config),
+    )
+    return {
+        "policy": _repo_path(source.resolve()),
+        "critic_steps": spec.critic_steps,
+        "privileged_stats": None if stats is None else _repo_path(stats.resolve()),
+    }
 
 
 def make_train_env(config, n_envs: int, seed: int, vec: str):

@@ -84,6 +84,7 @@ _ZOO_EXPERIMENT_KEYS = (
     "callback",
     "frame_stack",
     "vec_env_wrapper",
+    "warm_start",
 )
 #: VecEnv wrappers a zoo entry may name in ``vec_env_wrapper``, by import path.
 #: the zoo files' name of the rate-command wrapper (``auv_env.sb3_wrappers`` is the module's
@@ -135,6 +136,7 @@ class ZooConfig:
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     vec_env_wrapper: Any = None  # the zoo's vec_env_wrapper spec (see make_vec_env_wrapper)
     frame_stack: int = 0  # VecFrameStack(n_stack) outside VecNormalize; 0: none
+    warm_start: Any = None  # auv_env.rl.warm_start.WarmStart: the actor starts from a policy
 
 
 def parse_zoo_expression(text: str) -> Any:
@@ -250,6 +252,8 @@ def zoo_to_sb3(entry: dict[str, Any]) -> ZooConfig:
     frame_stack = entry.get("frame_stack") or 0
     if isinstance(frame_stack, bool) or not isinstance(frame_stack, int) or frame_stack < 0:
         raise ValueError(f"frame_stack must be an integer >= 0, got {frame_stack!r}")
+    from auv_env.rl.warm_start import parse_warm_start
+
     return ZooConfig(
         n_envs,
         n_timesteps,
@@ -260,6 +264,7 @@ def zoo_to_sb3(entry: dict[str, Any]) -> ZooConfig:
         dict(entry.get("env_kwargs") or {}),
         entry.get("vec_env_wrapper"),
         int(frame_stack),
+        parse_warm_start(entry.get("warm_start")),
     )
 
 
