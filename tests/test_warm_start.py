@@ -150,3 +150,40 @@ def test_a_source_that_does_not_fit_is_refused():
         warm_start(model, vec_normalize, resolve_agent_path("agents/ppo_oracle"), max_step=0.1)
     with pytest.raises(FileNotFoundError, match="no policy.json"):
         source_for_seed(ROOT / "no-such-agent", 0)
+
+
+@pytest.mark.filterwarnings("ignore:You have specified a mini-batch size")
+def test_train_rl_starts_each_seed_from_the_source_seed_of_its_number(tmp_path):
+    """``train_rl.py --train`` with a ``warm_start`` file: seed k's record names the source's
+    seed k, and its first evaluation (inside the critic's phase) is the source seed's held-out
+    return on the same episodes."""
+    import yaml
+
+    from auv_env.rl import evaluate_tracking
+
+    entry = _entry(env_kwargs=PRIVILEGED, policy_kwargs=ENCODER)
+    entry["warm_start"] = {
+        "policy": "agents/ppo",
+        "critic_steps": 10_000,
+        "privileged_stats": "agents/ppo_oracle",
+    }
+    folder = tmp_path / "hp"
+    folder.mkdir()
+    (folder / "ppo_oracle.yml").write_text(yaml.safe_dump({ENV_ID: entry}), encoding="utf-8")
+    runs = tmp_path / "runs"
+    code = training.main(
+        ["--train", "--agent", "ppo_oracle", "--hyperparams", str(folder), "--seeds", "1",
+         "--run-dir", str(runs), "--timesteps", "256", "--n-envs", "2", "--eval-freq", "256",
+         "--eval-seeds", "20000", "--report-seeds", "10000", "--tuning-duration-s", "20"]
+    )  # fmt: skip
+    assert code == 0
+    record = yaml.safe_load((runs / "ppo_oracle" / "seed1" / "record.json").read_text())
+    assert record["warm_start"]["policy"].endswith("ppo/seeds/seed1")
+    assert record["hyperparameters"]["warm_start"] == entry["warm_start"]
+    source = load_policy_file(source_for_seed("agents/ppo", 1))
+    expected = evaluate_tracking(source, [20000], env_kwargs=None).returns
+    first = record["eval_history"][0]
+    assert first["timesteps"] == 256
+    # the running statistics took in 512 samples against the copied 1e6 (a 5e-4 weight), so the
+    # return moves a little; an untrained actor scores hundreds lower
+    assert first["mean_reward"] == pytest.approx(float(np.mean(expected)), rel=1e-4)
