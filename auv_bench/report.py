@@ -451,6 +451,29 @@ def _setting_from(meta: dict[str, Any], own: dict[str, Any] | None) -> str:
     )
 
 
+def _started_from(meta: dict[str, Any]) -> str:
+    """The training cell's tail for a warm-started agent (its file's ``warm_start``): whose
+    seeds it started from, and their own training, which its budget adds to."""
+    from auv_env.rl import load_metadata
+    from auv_env.rl.rma import resolve_agent_path
+
+    spec = (meta.get("hyperparameters") or {}).get("warm_start")
+    if not spec:
+        return ""
+    source = str(spec["policy"])
+    name = Path(source).name
+    label = next((c for c, a in RL_AGENTS.items() if a == name), name)
+    try:
+        seeds = load_metadata(resolve_agent_path(source))["training_seeds"]
+    except FileNotFoundError:
+        return f", each started from {label}'s seed of its number"
+    steps = np.mean([s["timesteps"] for s in seeds])
+    return (
+        f", each started from {label}'s seed of its number (trained {steps / 1e6:.1f}M env "
+        "steps before)"
+    )
+
+
 def budget_table(summary: dict[str, Any]) -> list[str]:
     """What was spent on each controller before the test, from the committed files: the
     searches (``data/search/<target>.json``: the MRAC's and each RL agent's), the RL agents'
@@ -500,7 +523,7 @@ def budget_table(summary: dict[str, Any]) -> list[str]:
                     f"{len(seeds)} seeds × {steps / 1e6:.1f}M env steps, {hours:.1f} h of "
                     f"wall time in all (runs sharing 2 cores); {flat} of {len(seeds)} flat "
                     "both ways"
-                )
+                ) + _started_from(meta)
         us = compute.get(ctrl)
         lines.append(
             f"| {ctrl} | {tuning} | {training} | {np.mean(us):.0f} |"

@@ -311,6 +311,23 @@ def test_budgets_say_when_an_agent_ships_another_searchs_setting():
     assert report._setting_from(meta, own) == head
 
 
+def test_budgets_add_the_training_a_warm_started_agent_started_from():
+    """A warm-started agent's training cell names the agent whose seeds it started from and
+    what those seeds were trained on before, from that agent's metadata."""
+    from auv_bench import report
+    from auv_env.rl import agents_dir, load_metadata
+
+    assert report._started_from({"hyperparameters": {}}) == ""
+    steps = np.mean([s["timesteps"] for s in load_metadata(agents_dir() / "ppo")["training_seeds"]])
+    meta = {"hyperparameters": {"warm_start": {"policy": "agents/ppo"}}}
+    assert report._started_from(meta) == (
+        f", each started from ppo's seed of its number (trained {steps / 1e6:.1f}M env steps "
+        "before)"
+    )
+    gone = {"hyperparameters": {"warm_start": {"policy": "agents/no-such-agent"}}}
+    assert report._started_from(gone) == ", each started from no-such-agent's seed of its number"
+
+
 def test_readme_block_is_the_generated_headline(tmp_path):
     """``auv-bench --readme`` splices the headline (the aggregate table over the test scenarios
     with its caption) and the budgets table into the README, and ``table.md`` keeps every
