@@ -413,10 +413,11 @@ def _search_budget(report: dict[str, Any]) -> str:
 
 
 def _setting_from(meta: dict[str, Any], own: dict[str, Any] | None) -> str:
-    """The tuning cell's tail for an agent shipped with another search's setting (its
-    metadata's ``setting_from``): whose setting, and, when the agent's own search was re-scored,
-    how the two compare on the re-scoring's seeds, each scored as the re-scoring scores its
-    finalists (the final model's tuning score, the last evaluation of each seed's run)."""
+    """The tuning cell's tail for an agent shipped with a setting built on another search's
+    (its metadata's ``setting_from``; its file says what changed): whose setting, and, when the
+    agent's own search was re-scored, how the two compare on the re-scoring's seeds, each scored
+    as the re-scoring scores its finalists (the final model's tuning score, the last evaluation
+    of each seed's run)."""
     from auv_bench.controllers import search_result_path
 
     source = meta.get("setting_from")
@@ -424,7 +425,7 @@ def _setting_from(meta: dict[str, Any], own: dict[str, Any] | None) -> str:
         return ""
     label = next((c for c, a in RL_AGENTS.items() if a == source), source)
     found = search_result_path(source)
-    text = f"; ships {label}'s searched setting and budget instead"
+    text = f"; ships instead a setting built on {label}'s searched one"
     if found.is_file():
         text += f" (its search: {json.loads(found.read_text())['trials_finished']} trials)"
     again = (own or {}).get("rescoring")

@@ -107,9 +107,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         "--setting-from",
         default=None,
         metavar="TARGET",
-        help="with --ship-to: the agent trained with another search target's searched setting "
-        "(results/search/TARGET.json) rather than its own search's; recorded in metadata.json "
-        "and said in the benchmark's budgets table",
+        help="with --ship-to: the agent trained with a setting built on another search "
+        "target's searched one (results/search/TARGET.json) rather than its own search's; "
+        "recorded in metadata.json and said in the benchmark's budgets table",
     )
     add("--agents", type=Path, default=ROOT / "agents", help="shipped agents to check")
     add(
@@ -783,8 +783,8 @@ def ship(
         seeds of the same setting, trained in another session or on another machine): the
         hyperparameters must be the same and no seed may be in both; the shipped seed is then
         chosen again among all of them
-    :param setting_from: the search target whose searched setting the seeds trained with, when
-        it is not the agent's own (``metadata.json``'s ``setting_from``; the budgets table of
+    :param setting_from: the search target whose searched setting the seeds' setting is built
+        on, when it is not the agent's own (``metadata.json``'s ``setting_from``; the budgets table of
         :mod:`auv_bench.report` names it beside the agent's own search)
     """
     records = []

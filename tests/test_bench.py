@@ -301,7 +301,7 @@ def test_budgets_say_when_an_agent_ships_another_searchs_setting():
     assert report._setting_from(meta, own) == ""  # its own search's setting: nothing to add
     meta["setting_from"] = "ppo"
     ppo = json.loads(search_result_path("ppo").read_text())["trials_finished"]
-    head = f"; ships ppo's searched setting and budget instead (its search: {ppo} trials)"
+    head = f"; ships instead a setting built on ppo's searched one (its search: {ppo} trials)"
     # seeds 0-2 average 0.5 (seed 3 is not a re-scoring seed); the re-scored best is 0.45
     assert report._setting_from(meta, own) == (
         f"{head}, whose seeds 0-2 score 0.500 on average against 0.450 for the re-scored best"
