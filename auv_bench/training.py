@@ -905,6 +905,16 @@ AGENT_LABELS = {
 }
 
 
+def _warm_started(meta: dict[str, Any]) -> str:
+    """`` after <agent>'s seed`` for an agent whose file starts each seed from another agent's
+    (``warm_start``; :mod:`auv_env.rl.warm_start`), else nothing."""
+    spec = (meta.get("hyperparameters") or {}).get("warm_start")
+    if not spec:
+        return ""
+    name = Path(str(spec["policy"])).name
+    return f" after {AGENT_LABELS.get(name, name)}'s seed of its number"
+
+
 def agents_table(folder: Path, names: list[str] | None = None) -> str:
     """The shipped agents as a Markdown table, from their ``metadata.json``: seeds, env steps
     and wall time per seed, each seed's held-out return (``final_eval``), the shipped seed and
@@ -935,7 +945,7 @@ def agents_table(folder: Path, names: list[str] | None = None) -> str:
                 [
                     AGENT_LABELS.get(name, name),
                     f"{len(seeds)} ({', '.join(str(s['seed']) for s in seeds)})",
-                    ", ".join(f"{t / 1e6:.2f}M" for t in steps),
+                    ", ".join(f"{t / 1e6:.2f}M" for t in steps) + _warm_started(meta),
                     f"{min(walls):.0f}-{max(walls):.0f} min"
                     if round(min(walls)) != round(max(walls))
                     else f"{walls[0]:.0f} min",

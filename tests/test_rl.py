@@ -623,6 +623,11 @@ def test_the_agents_table_is_the_metadata_of_every_shipped_seed(tmp_path):
         assert cells[1].startswith(f"{len(seeds)} (")
         assert cells[4] == ", ".join(f"{s['final_eval']['mean_reward']:.0f}" for s in seeds)
         assert cells[5] == f"seed {meta['shipped_seed']}"
+        # a warm-started agent's env steps are its own, after the seed it started from
+        warm = (meta["hyperparameters"].get("warm_start") or {}).get("policy")
+        assert cells[2].endswith("of its number") == bool(warm), cells[2]
+        if warm:
+            assert f"after {script.AGENT_LABELS[Path(warm).name]}'s seed" in cells[2]
         flat = sum(abs(s["plateau"]["relative_improvement"]) < 0.02 for s in seeds)
         assert cells[7] == f"{flat} of {len(seeds)}"
 
