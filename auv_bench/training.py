@@ -353,8 +353,12 @@ def _warm_start(model, vec_normalize, config, seed: int) -> dict[str, Any] | Non
     from auv_env.rl.rma import resolve_agent_path
     from auv_env.rl.warm_start import source_for_seed, warm_start
 
-    source = source_for_seed(spec.policy, seed)
-    stats = None if spec.privileged_stats is None else resolve_agent_path(spec.privileged_stats)
+    def found(path: str) -> Path:  # a checkout's relative path, from anywhere
+        given = resolve_agent_path(path)
+        return given if given.is_absolute() or given.exists() else ROOT / given
+
+    source = source_for_seed(found(spec.policy), seed)
+    stats = None if spec.privileged_stats is None else found(spec.privileged_stats)
     warm_start(
         model,
         vec_normalize,
