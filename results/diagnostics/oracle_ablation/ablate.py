@@ -10,7 +10,9 @@ the 60 hydrodynamic entries, made nominal. Run from the repository root:
     python results/diagnostics/oracle_ablation/ablate.py
 
 It writes ``ablation.json`` beside itself. Another agent folder (one written by
-``train_rl.py --ship-to``) is scored with ``ablate.py FOLDER --out JSON``.
+``train_rl.py --ship-to``) is scored with ``ablate.py FOLDER --out JSON``; ``--baseline NAME``
+scores a shipped agent without privileged entries (``ppo``) on the same episodes too, each
+of its seeds as its own run.
 """
 
 from __future__ import annotations
@@ -65,6 +67,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("folder", nargs="?", type=Path, default=agents_dir() / "ppo_oracle")
     parser.add_argument("--out", type=Path, default=Path(__file__).with_name("ablation.json"))
+    parser.add_argument("--baseline", default=None, help="a shipped agent told nothing (ppo)")
     args = parser.parse_args()
     folder = args.folder
     meta = load_metadata(folder)
@@ -92,6 +95,17 @@ def main() -> None:
         row["recorded_true"] = meta["selection_scores"][str(seed)]
         out["seeds"][str(seed)] = row
         print(seed, {k: round(v["score"], 4) for k, v in row.items() if k in specs}, flush=True)
+    if args.baseline:
+        plain = _Agent(args.baseline, agents_dir() / args.baseline)
+        spec = ControllerSpec(args.baseline, plain, env_kwargs=plain.env_kwargs())
+        out["baseline"] = {
+            "agent": args.baseline,
+            "seeds": {
+                str(seed): tuning_score(spec, run=seed, episodes=episodes)["score"]
+                for seed in plain.seeds()
+            },
+        }
+        print(args.baseline, out["baseline"]["seeds"], flush=True)
     out["wall_s"] = round(time.perf_counter() - start, 1)
     out["episodes"] = episodes.as_dict()
     path = args.out
