@@ -3,9 +3,9 @@
 An adaptive agent (50 frames of history, or the true parameters through the gated encoder)
 trained from scratch on the randomised distribution must learn the heading axis again, and on
 this task it often does not: seeds of the oracle and of the history agent that never turn are
-the usual failure. Starting it from a shipped plain-PPO seed keeps what that seed learned and
-trains only what the wider observation adds (kickstarting an agent from another's policy is
-old practice; Schmitt et al. 2018, "Kickstarting Deep Reinforcement Learning").
+the usual failure. Starting it from a shipped plain-PPO seed's weights (fine-tuning; not
+kickstarting, Schmitt et al. 2018, which guides a student by a distillation loss) keeps what
+that seed learned and leaves training to add what the wider observation allows.
 
 :func:`warm_start` copies the source's actor (its hidden layers and action layer exactly, its
 first layer onto the columns of the entries the source saw) and its observation statistics
@@ -21,9 +21,8 @@ into a fresh PPO model, so that the model's deterministic action equals the sour
 
 The critic is new (the safe files hold no critic), so :func:`freeze_actor` trains it alone for
 the first ``critic_steps`` env steps: a random critic's advantages would move the copied actor
-away from what it learned before the critic knows anything. The observation statistics are
-then fixed for the sensor entries only as far as their count weighs (``stats_count``): the
-running update goes on, as VecNormalize's does.
+away from what it learned before the critic knows anything. The copied observation statistics
+weigh as ``stats_count`` samples in VecNormalize's running update, which goes on.
 
 This module imports torch and stable-baselines3; ``import auv_env`` never imports it.
 """
