@@ -455,8 +455,7 @@ def _setting_from(meta: dict[str, Any], own: dict[str, Any] | None) -> str:
 def _started_from(meta: dict[str, Any]) -> str:
     """The training cell's tail for a warm-started agent (its file's ``warm_start``): whose
     seeds it started from, and their own training, which its budget adds to."""
-    from auv_env.rl import load_metadata
-    from auv_env.rl.rma import resolve_agent_path
+    from auv_env.rl import load_metadata, resolve_agent_path
 
     spec = (meta.get("hyperparameters") or {}).get("warm_start")
     if not spec:

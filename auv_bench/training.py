@@ -350,7 +350,7 @@ def _warm_start(model, vec_normalize, config, seed: int) -> dict[str, Any] | Non
     spec = config.warm_start
     if spec is None:
         return None
-    from auv_env.rl.rma import resolve_agent_path
+    from auv_env.rl import resolve_agent_path
     from auv_env.rl.warm_start import source_for_seed, warm_start
 
     def found(path: str) -> Path:  # a checkout's relative path, from anywhere

@@ -328,6 +328,30 @@ def test_budgets_add_the_training_a_warm_started_agent_started_from():
     assert report._started_from(gone) == ", each started from no-such-agent's seed of its number"
 
 
+def test_the_budgets_table_needs_no_torch():
+    """The main job runs without torch (it is an extra): the budgets table, warm-started and
+    setting_from agents included, is built with ``import torch`` failing."""
+    code = (
+        "import importlib.abc, json, sys\n"
+        "class Block(importlib.abc.MetaPathFinder):\n"
+        "    def find_spec(self, name, path, target=None):\n"
+        "        if name.split('.')[0] == 'torch':\n"
+        "            raise ImportError('torch is not installed here')\n"
+        "sys.meta_path.insert(0, Block())\n"
+        "from auv_bench import report\n"
+        "summary = json.load(open(sys.argv[1], encoding='utf-8'))\n"
+        "lines = report.budget_table(summary)\n"
+        "assert any('started from' in line for line in lines), lines\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", code, str(ROOT / "results" / "summary.json")],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert done.returncode == 0, done.stderr
+
+
 def test_readme_block_is_the_generated_headline(tmp_path):
     """``auv-bench --readme`` splices the headline (the aggregate table over the test scenarios
     with its caption) and the budgets table into the README, and ``table.md`` keeps every

@@ -15,9 +15,8 @@ import stable_baselines3 as sb3  # noqa: E402
 import torch  # noqa: E402
 
 from auv_bench import training  # noqa: E402
-from auv_env.rl import load_hyperparams, zoo_to_sb3  # noqa: E402
+from auv_env.rl import load_hyperparams, resolve_agent_path, zoo_to_sb3  # noqa: E402
 from auv_env.rl.policy_file import load_policy_file  # noqa: E402
-from auv_env.rl.rma import resolve_agent_path  # noqa: E402
 from auv_env.rl.warm_start import (  # noqa: E402
     _actor_parameters,
     freeze_actor,

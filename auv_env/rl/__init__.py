@@ -64,6 +64,7 @@ __all__ = [
     "make_env_wrapper",
     "make_vec_env_wrapper",
     "parse_zoo_expression",
+    "resolve_agent_path",
     "zoo_to_sb3",
 ]
 
@@ -544,6 +545,16 @@ def agents_dir() -> Path:
     from importlib import resources
 
     return Path(str(resources.files("auv_env") / "agents"))
+
+
+def resolve_agent_path(path: str | Path) -> Path:
+    """``agents/<name>`` is the package's shipped agent ``<name>`` (in
+    :func:`auv_env.rl.agents_dir`, which a checkout's ``agents/`` links to); any other path is
+    taken as given (a relative one from the current directory)."""
+    given = Path(path)
+    if not given.is_absolute() and len(given.parts) > 1 and given.parts[0] == "agents":
+        return agents_dir().joinpath(*given.parts[1:])
+    return given
 
 
 def load_metadata(directory: str | Path) -> dict[str, Any]:

@@ -49,6 +49,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from auv_env.rl import resolve_agent_path  # re-exported: its home before auv_env.rl
 from auv_env.rl.encoder import ENCODER_ACTIVATIONS
 from auv_env.rl.policy_file import (
     Adaptation,
@@ -219,18 +220,6 @@ class AdaptationModule(nn.Module):
 
 
 # ---------------------------------------------------------------------- the teacher
-def resolve_agent_path(path: str | Path) -> Path:
-    """``agents/<name>`` is the package's shipped agent ``<name>`` (in
-    :func:`auv_env.rl.agents_dir`, which a checkout's ``agents/`` links to); any other path is
-    taken as given (a relative one from the current directory)."""
-    from auv_env.rl import agents_dir
-
-    given = Path(path)
-    if not given.is_absolute() and len(given.parts) > 1 and given.parts[0] == "agents":
-        return agents_dir().joinpath(*given.parts[1:])
-    return given
-
-
 @dataclass(frozen=True)
 class Teacher:
     """A privileged teacher as its safe policy files hold it: frozen observation statistics,
