@@ -41,6 +41,7 @@ from auv_env.rl.action_transform import (  # noqa: F401  (kept importable from a
     PREV_ACTION_SLICE,
     incremental_action,
 )
+from auv_env.rl.paths import agents_dir, resolve_agent_path
 from auv_env.rl.policy_file import ChainTransforms, NumpyPolicy, load_policy_file
 
 __all__ = [
@@ -537,24 +538,6 @@ def load_sb3_files_unsafe(
     vec_normalize = VecNormalize.load(str(stats_path), DummyVecEnv([lambda: gym.make(env_id)]))
     vec_normalize.training, vec_normalize.norm_reward = False, False
     return model, vec_normalize
-
-
-def agents_dir() -> Path:
-    """The folder of the shipped agents, package data of ``auv_env`` (``auv_env/agents``; in a
-    checkout ``agents/`` links to it): ``agents_dir() / "ppo"`` holds the shipped PPO."""
-    from importlib import resources
-
-    return Path(str(resources.files("auv_env") / "agents"))
-
-
-def resolve_agent_path(path: str | Path) -> Path:
-    """``agents/<name>`` is the package's shipped agent ``<name>`` (in
-    :func:`auv_env.rl.agents_dir`, which a checkout's ``agents/`` links to); any other path is
-    taken as given (a relative one from the current directory)."""
-    given = Path(path)
-    if not given.is_absolute() and len(given.parts) > 1 and given.parts[0] == "agents":
-        return agents_dir().joinpath(*given.parts[1:])
-    return given
 
 
 def load_metadata(directory: str | Path) -> dict[str, Any]:

@@ -49,8 +49,8 @@ import numpy as np
 import torch
 from torch import nn
 
-from auv_env.rl import resolve_agent_path  # re-exported: its home before auv_env.rl
 from auv_env.rl.encoder import ENCODER_ACTIVATIONS
+from auv_env.rl.paths import resolve_agent_path  # re-exported (its earlier home)
 from auv_env.rl.policy_file import (
     Adaptation,
     ChainTransforms,

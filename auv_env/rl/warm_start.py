@@ -86,7 +86,7 @@ def parse_warm_start(value: Any) -> WarmStart | None:
 def source_for_seed(folder: str | Path, seed: int) -> Path:
     """The policy folder training seed ``seed`` starts from: ``seeds/seed<seed>/`` of a shipped
     agent when there is one, else the agent's shipped policy."""
-    from auv_env.rl import resolve_agent_path
+    from auv_env.rl.paths import resolve_agent_path
 
     path = resolve_agent_path(folder)
     own = path / "seeds" / f"seed{seed}"
