@@ -412,6 +412,11 @@ def _search_budget(report: dict[str, Any]) -> str:
     )
 
 
+def _row_of(agent: str) -> str:
+    """The benchmark row of a shipped agent's folder name (``ppo_oracle`` -> ``ppo-oracle``)."""
+    return next((row for row, name in RL_AGENTS.items() if name == agent), agent)
+
+
 def _setting_from(meta: dict[str, Any], own: dict[str, Any] | None) -> str:
     """The tuning cell's tail for an agent shipped with a setting built on another search's
     (its metadata's ``setting_from``; its file says what changed): whose setting, and, when the
@@ -423,7 +428,7 @@ def _setting_from(meta: dict[str, Any], own: dict[str, Any] | None) -> str:
     source = meta.get("setting_from")
     if not source:
         return ""
-    label = next((c for c, a in RL_AGENTS.items() if a == source), source)
+    label = _row_of(source)
     found = search_result_path(source)
     text = f"; ships instead a setting built on {label}'s searched one"
     if found.is_file():
@@ -462,7 +467,7 @@ def _started_from(meta: dict[str, Any]) -> str:
         return ""
     source = str(spec["policy"])
     name = Path(source).name
-    label = next((c for c, a in RL_AGENTS.items() if a == name), name)
+    label = _row_of(name)
     try:
         seeds = load_metadata(resolve_agent_path(source))["training_seeds"]
     except FileNotFoundError:

@@ -4,6 +4,7 @@ whatever it observes beyond it, and its actor stays frozen while the new critic 
 from __future__ import annotations
 
 import copy
+import json
 from pathlib import Path
 
 import gymnasium as gym
@@ -147,6 +148,10 @@ def test_a_source_that_does_not_fit_is_refused():
         warm_start(model, vec_normalize, source, max_step=0.1)
     with pytest.raises(ValueError, match="must be a plain PPO actor"):
         warm_start(model, vec_normalize, resolve_agent_path("agents/ppo_oracle"), max_step=0.1)
+    narrow = _entry(env_kwargs=PRIVILEGED, policy_kwargs=ENCODER.replace("[128, 128]", "[64, 64]"))
+    small, small_stats, _ = _model(narrow)
+    with pytest.raises(ValueError, match=r"layer 0 is \(64, 26\) in the model"):
+        warm_start(small, small_stats, source, max_step=0.1)
     with pytest.raises(FileNotFoundError, match="no policy.json"):
         source_for_seed(ROOT / "no-such-agent", 0)
 
@@ -176,7 +181,7 @@ def test_train_rl_starts_each_seed_from_the_source_seed_of_its_number(tmp_path):
          "--eval-seeds", "20000", "--report-seeds", "10000", "--tuning-duration-s", "20"]
     )  # fmt: skip
     assert code == 0
-    record = yaml.safe_load((runs / "ppo_oracle" / "seed1" / "record.json").read_text())
+    record = json.loads((runs / "ppo_oracle" / "seed1" / "record.json").read_text())
     assert record["warm_start"]["policy"].endswith("ppo/seeds/seed1")
     assert record["hyperparameters"]["warm_start"] == entry["warm_start"]
     source = load_policy_file(source_for_seed("agents/ppo", 1))

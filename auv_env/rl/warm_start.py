@@ -166,7 +166,9 @@ def warm_start(
             f"warm_start: the model's activations {hidden} are not the source's {want}"
         )
     for k, (linear, layer) in enumerate(zip(linears, src.layers, strict=True)):
-        if k and tuple(linear.weight.shape) != layer.weight.shape:
+        # the first layer's inputs may be wider than the source's (checked below), not its outputs
+        compared = 1 if k == 0 else 2
+        if tuple(linear.weight.shape)[:compared] != layer.weight.shape[:compared]:
             raise ValueError(
                 f"warm_start: layer {k} is {tuple(linear.weight.shape)} in the model and "
                 f"{layer.weight.shape} in {source}"
