@@ -293,6 +293,99 @@ def test_gated_encoder_starts_closed_and_can_open():
         PrivilegedEncoder(venv.observation_space, gated=1)
 
 
+def _history_model(chain, gated=True, seed=5):
+    from auv_env.rl import HistoryEncoder
+
+    model = sb3.PPO(
+        "MlpPolicy",
+        chain,
+        device="cpu",
+        seed=seed,
+        use_sde=True,
+        policy_kwargs=dict(
+            squash_output=True,
+            features_extractor_class=HistoryEncoder,
+            features_extractor_kwargs=dict(latent_dim=4, embed=[6], hidden=[16], gated=gated),
+            net_arch=dict(pi=[32, 32], vf=[32]),
+        ),
+    )
+    return model
+
+
+def test_history_encoder_agent_matches_sb3_predict_along_an_episode(tmp_path):
+    """PPO with HistoryEncoder ([newest frame, g * phi(50 frames)]) in the training chain
+    VecIncrementalAction -> VecNormalize -> VecFrameStack(50): the safe file holds phi as its
+    adaptation module with the open gate folded into the first layer, and acts as SB3's predict
+    within 1e-5 over an episode with a reset; the older frames reach the action."""
+    from auv_env.rl.sb3_wrappers import VecIncrementalAction
+
+    venv = VecIncrementalAction(make_vec_env(ENV_ID, n_envs=1, seed=6), max_step=0.1)
+    norm = VecNormalize(venv)
+    chain = VecFrameStack(norm, 50)
+    model = _history_model(chain)
+    _randomise(model, 6)
+    with torch.no_grad():  # a trained gate's scale, each entry of its own size and sign
+        model.policy.features_extractor.gate.copy_(torch.tensor([0.8, -1.2, 0.3, 1.0]))
+    norm.obs_rms.mean = np.linspace(-0.1, 0.1, 18)
+    norm.obs_rms.var = np.linspace(0.05, 1.5, 18)
+    norm.training = False
+    export_sb3(model, norm, frame_stack=50, action_transform="incremental", max_step=0.1).save(
+        tmp_path
+    )
+    policy = load_policy_file(tmp_path)
+    assert policy.adaptation is not None and policy.adaptation.latent_dim == 4
+    assert policy.layers[0].weight.shape[1] == 18 + 4
+    stacked = chain.reset()
+    raw, state, start = venv._obs, None, np.array([True])
+    actions = []
+    for step in range(70):
+        if step == 55:  # a new episode: the history restarts
+            chain.env_method("reset", seed=9)
+            stacked = chain.reset()
+            raw, start = venv._obs, np.array([True])
+        agent_action, _ = model.predict(stacked, deterministic=True)
+        applied = incremental_action(raw, agent_action, 0.1)
+        ours, state = policy.predict(raw, state, start)
+        np.testing.assert_allclose(ours, applied, atol=1e-5, rtol=0)
+        np.testing.assert_allclose(state, stacked, atol=1e-5, rtol=0)
+        actions.append(agent_action)
+        stacked, _, _, _ = chain.step(agent_action)
+        raw, start = venv._obs, np.array([False])
+    assert np.std(actions) > 0.05
+    older = state.copy()
+    older[:, :-18] = 0.0  # the same newest frame, no history
+    x = torch.as_tensor(np.concatenate([state, older]), dtype=torch.float32)
+    with torch.no_grad():
+        mean = model.policy.get_distribution(x).distribution.mean.numpy()
+    assert np.abs(mean[0] - mean[1]).max() > 1e-3
+
+
+def test_history_encoder_starts_closed_and_checks_its_input():
+    """gated=True: the untrained agent is a function of the newest frame alone, and the gate
+    gets a gradient; a stack shorter than 5 s, or a width that is not whole frames, is refused."""
+    from auv_env.rl import HistoryEncoder
+
+    chain = VecFrameStack(VecNormalize(make_vec_env(ENV_ID, n_envs=1, seed=7)), 50)
+    model = _history_model(chain, seed=7)
+    extractor = model.policy.features_extractor
+    assert extractor.history == 50 and torch.count_nonzero(extractor.gate) == 0
+    obs = torch.randn(8, 900)
+    changed = obs.clone()
+    changed[:, :-18] = torch.randn(8, 882) * 3.0
+    actions = model.policy.get_distribution(obs).distribution.mean
+    assert torch.equal(actions, model.policy.get_distribution(changed).distribution.mean)
+    actions.square().sum().backward()
+    assert extractor.gate.grad is not None and extractor.gate.grad.abs().max() > 1e-6
+    assert HistoryEncoder(chain.observation_space, gated=False).gate is None
+    short = VecFrameStack(make_vec_env(ENV_ID, n_envs=1, seed=7), 4).observation_space
+    with pytest.raises(ValueError, match="a frame stack of at least 50 observations"):
+        HistoryEncoder(short)
+    with pytest.raises(ValueError, match="gated must be True or False, got 0"):
+        HistoryEncoder(chain.observation_space, gated=0)
+    with pytest.raises(ValueError, match="the history encoder reads 50 stacked observations"):
+        export_sb3(model, None, frame_stack=4)
+
+
 def test_privileged_encoder_rejects_what_it_cannot_encode(tmp_path):
     from auv_env.rl import PrivilegedEncoder
     from auv_env.rl.policy_file import Layer, NumpyPolicy

@@ -99,6 +99,33 @@ def test_a_history_agent_started_from_ppo_acts_as_that_ppo_seed():
     assert gap < 1e-6
 
 
+HISTORY_ENCODER = (
+    "dict(features_extractor_class=auv_env.rl.HistoryEncoder, features_extractor_kwargs="
+    "dict(latent_dim=8, embed=[16], hidden=[128, 64], gated=True), log_std_init=-2.0, "
+    "squash_output=True, net_arch=dict(pi=[128, 128], vf=[128, 128]))"
+)
+
+
+def test_a_gated_history_agent_started_from_ppo_acts_as_that_ppo_seed():
+    """Through the gated history encoder ([newest frame, g * phi(50 frames)], g = 0) the
+    started model acts as the PPO seed; its first layer's newest-frame columns are the seed's,
+    and its sensor statistics are the seed's (no privileged entries to take from elsewhere)."""
+    kwargs = {"scenario": "random-2pct", "hydro_perturbation": 0.3}
+    entry = _entry(env_kwargs=kwargs, frame_stack=50, policy_kwargs=HISTORY_ENCODER)
+    model, vec_normalize, config = _model(entry)
+    source = source_for_seed("agents/ppo", 1)
+    seed = load_policy_file(source)
+    before = _max_action_gap(training.sb3_policy(model, vec_normalize, config), seed, kwargs)
+    assert before > 0.01
+    warm_start(model, vec_normalize, source, max_step=0.1)
+    first = model.policy.mlp_extractor.policy_net[0].weight.detach().numpy()
+    np.testing.assert_array_equal(first[:, :18], seed.layers[0].weight.astype(np.float32))
+    assert np.abs(first[:, 18:]).max() > 0  # the latent's columns keep their initialisation
+    np.testing.assert_array_equal(vec_normalize.obs_rms.var, seed.chain.obs_var)
+    policy = training.sb3_policy(model, vec_normalize, config)
+    assert _max_action_gap(policy, seed, kwargs) < 1e-6
+
+
 def test_the_actor_is_frozen_while_the_critic_learns_then_trains():
     entry = _entry(env_kwargs=PRIVILEGED, policy_kwargs=ENCODER)
     model, vec_normalize, _ = _model(entry)

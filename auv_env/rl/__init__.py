@@ -107,8 +107,17 @@ def _privileged_encoder() -> type:
     return PrivilegedEncoder
 
 
+def _history_encoder() -> type:
+    from auv_env.rl.adaptation import HistoryEncoder
+
+    return HistoryEncoder
+
+
 #: features extractors a zoo string may name (dotted name -> loader; they import torch)
-_EXTRACTORS = {"auv_env.rl.PrivilegedEncoder": _privileged_encoder}
+_EXTRACTORS = {
+    "auv_env.rl.PrivilegedEncoder": _privileged_encoder,
+    "auv_env.rl.HistoryEncoder": _history_encoder,
+}
 
 
 # ---------------------------------------------------------------------- zoo hyperparameters
@@ -146,9 +155,9 @@ def parse_zoo_expression(text: str) -> Any:
 
     Accepted: literals (numbers, strings, True/False/None), lists, tuples, dict displays,
     ``dict(key=value, ...)``, unary minus, and the activation classes ``nn.ReLU`` /
-    ``th.nn.Tanh`` / ... (resolved to ``torch.nn`` classes), and the features extractor
-    ``auv_env.rl.PrivilegedEncoder`` (:mod:`auv_env.rl.encoder`). Anything else raises
-    ValueError.
+    ``th.nn.Tanh`` / ... (resolved to ``torch.nn`` classes), and the features extractors
+    ``auv_env.rl.PrivilegedEncoder`` (:mod:`auv_env.rl.encoder`) and ``auv_env.rl.HistoryEncoder``
+    (:mod:`auv_env.rl.rma`). Anything else raises ValueError.
 
     :param text: e.g. ``"dict(net_arch=[64, 64], activation_fn=nn.Tanh)"``
     """
@@ -788,7 +797,10 @@ class RandomPolicy:
 
 
 def __getattr__(name: str) -> Any:
-    """``auv_env.rl.PrivilegedEncoder``, imported on first use (it needs torch)."""
+    """``auv_env.rl.PrivilegedEncoder`` and ``auv_env.rl.HistoryEncoder``, imported on first
+    use (they need torch)."""
     if name == "PrivilegedEncoder":
         return _privileged_encoder()
+    if name == "HistoryEncoder":
+        return _history_encoder()
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -697,7 +697,9 @@ def export_sb3(
     of the mean); RecurrentPPO's ``MlpLstmPolicy`` (its actor LSTM, unidirectional, with biases);
     PPO with the privileged teacher's :class:`auv_env.rl.encoder.PrivilegedEncoder`, gated or
     not (the gate is folded into the first layer, and recorded as ``encoder_gate`` for an RMA
-    student's targets). Needs torch.
+    student's targets); PPO with the history agent's :class:`auv_env.rl.adaptation.HistoryEncoder`
+    (its module as the file's adaptation module, the student layout; a gate folded into the
+    first layer). Needs torch.
 
     :param model: a stable-baselines3 PPO or SAC, or an sb3-contrib RecurrentPPO
     :param vec_normalize: the VecNormalize the model trained with (statistics are copied)
@@ -730,23 +732,33 @@ def export_sb3(
     encoder: list[Layer] = []
     from auv_env.rl.encoder import PrivilegedEncoder
 
-    gate = None
+    gate = fold = None
+    adaptation = None
     if isinstance(extractor, PrivilegedEncoder) and name == "ppo":
         encoder = _layers(list(extractor.encoder), nn)
         if extractor.gate is not None:
-            gate = extractor.gate.detach().cpu().numpy().astype(np.float64)
+            gate = fold = extractor.gate.detach().cpu().numpy().astype(np.float64)
+    # auv_env.rl.adaptation.HistoryEncoder, known by its export method (that module imports
+    # this one)
+    elif hasattr(extractor, "to_adaptation") and name == "ppo":
+        if frame_stack != extractor.history:
+            raise ValueError(
+                f"frame_stack={frame_stack}: the history encoder reads {extractor.history} "
+                "stacked observations"
+            )
+        adaptation, fold = extractor.to_adaptation()
     elif not isinstance(extractor, FlattenExtractor):
         raise ValueError(
             f"feature extractor {type(extractor).__name__} is not supported; use MlpPolicy "
-            "(or, for PPO, auv_env.rl.PrivilegedEncoder)"
+            "(or, for PPO, auv_env.rl.PrivilegedEncoder or auv_env.rl.HistoryEncoder)"
         )
     layers = _layers(modules, nn)
-    if gate is not None:
+    if fold is not None:
         # the gate scales the latent, the last entries of the first layer's input: fold it into
         # that layer's columns (W [x, g * z] = [W_x, W_z diag(g)] [x, z]), so the file needs
         # no field for it
         weight = layers[0].weight.copy()
-        weight[:, weight.shape[1] - gate.size :] *= gate
+        weight[:, weight.shape[1] - fold.size :] *= fold
         layers[0] = replace(layers[0], weight=weight)
     mean = var = None
     clip_obs, epsilon = 10.0, 1e-8
@@ -768,6 +780,7 @@ def export_sb3(
         lstm=lstm,
         encoder=encoder,
         encoder_gate=gate,
+        adaptation=adaptation,
     )
 
 

@@ -17,7 +17,10 @@ into a fresh PPO model, so that the model's deterministic action equals the sour
   statistics of the privileged entries come from another shipped agent that trained on the same
   distribution (``privileged_stats``): the source never saw those entries;
 - **history** (``VecFrameStack``, the newest frame last): the newest frame's columns are the
-  source's and the older frames' are zero.
+  source's and the older frames' are zero;
+- **history through a gated encoder** (:class:`auv_env.rl.adaptation.HistoryEncoder`, the first
+  layer's input [newest frame, g * phi(history)]): the newest frame's columns are the source's,
+  the latent's keep their initialisation, and the gate is zero, as for privileged entries.
 
 The critic is new (the safe files hold no critic), so :func:`freeze_actor` trains it alone for
 the first ``critic_steps`` env steps: a random critic's advantages would move the copied actor
@@ -109,8 +112,9 @@ def warm_start(
     """Copy the safe policy in ``source`` into ``model``'s actor and ``vec_normalize``'s
     observation statistics (module docstring).
 
-    :param model: a fresh stable-baselines3 PPO with ``MlpPolicy`` (a flatten extractor or the
-        :class:`~auv_env.rl.encoder.PrivilegedEncoder`), the source's hidden widths and
+    :param model: a fresh stable-baselines3 PPO with ``MlpPolicy`` (a flatten extractor, the
+        :class:`~auv_env.rl.encoder.PrivilegedEncoder` or the
+        :class:`~auv_env.rl.adaptation.HistoryEncoder`), the source's hidden widths and
         activations, and its squashing
     :param vec_normalize: the model's VecNormalize (observations normalised, as the source's)
     :param source: a policy folder (``policy.json``/``policy.npz``) of a plain PPO
@@ -125,6 +129,7 @@ def warm_start(
     import torch
     from torch import nn
 
+    from auv_env.rl.adaptation import HistoryEncoder
     from auv_env.rl.encoder import PrivilegedEncoder
     from auv_env.rl.policy_file import load_policy_file
 
@@ -178,7 +183,15 @@ def warm_start(
     width = int(rms.mean.shape[0])
     extractor = policy.features_extractor
     first = linears[0].weight
-    if isinstance(extractor, PrivilegedEncoder):
+    history_encoder = isinstance(extractor, HistoryEncoder)  # features [newest frame, latent]
+    if history_encoder:
+        if extractor.obs_dim != sensor:
+            raise ValueError(
+                f"warm_start: the history encoder's observations have {extractor.obs_dim} "
+                f"entries, the source's {sensor}"
+            )
+        columns = slice(0, sensor)  # [newest frame, latent]: the latent's keep their init
+    elif isinstance(extractor, PrivilegedEncoder):
         if extractor.sensor_dim != sensor:
             raise ValueError(
                 f"warm_start: the encoder's {extractor.sensor_dim} sensor entries are not the "
@@ -211,7 +224,7 @@ def warm_start(
         for k, (linear, layer) in enumerate(zip(linears, src.layers, strict=True)):
             weight = torch.as_tensor(layer.weight, dtype=linear.weight.dtype)
             if k == 0:
-                if not isinstance(extractor, PrivilegedEncoder):
+                if not (history_encoder or isinstance(extractor, PrivilegedEncoder)):
                     linear.weight.zero_()  # older frames start unused
                 linear.weight[:, columns] = weight
             else:
