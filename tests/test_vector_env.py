@@ -583,13 +583,16 @@ def test_the_step_breakdown_of_bench_env_runs_and_its_rows_add_up():
     )
     results: dict[str, float] = {}
     lines = env_speed.breakdown_table(settings, results)
-    assert lines[0].startswith("| batched step, 32 envs, 1 thread |") and len(lines) == 7
+    assert lines[0].startswith("| batched step, 32 envs, 1 thread |") and len(lines) == 8
     us = [float(line.split("|")[2]) for line in lines[2:]]
-    step, python, call, rk4, rest = us
-    assert all(x > 0 for x in (step, call, rk4))
+    limit, step, python, call, rk4, rest = us
+    assert all(x > 0 for x in (limit, step, call, rk4))
     assert python == pytest.approx(step - call, abs=2e-3)
     assert rest == pytest.approx(call - rk4, abs=2e-3)
-    assert set(results) == {"step_us", "call_us", "rk4_us"}
+    # the limit's row gives its share of the step (the printed figures are rounded)
+    share = float(lines[2].split("|")[3].strip(" %"))
+    assert share == pytest.approx(100 * limit / step, abs=1.0)
+    assert set(results) == {"step_us", "call_us", "rk4_us", "limit_us"}
 
 
 def test_bench_env_runs_table_gives_every_runs_ratios_and_their_median():
@@ -598,11 +601,13 @@ def test_bench_env_runs_table_gives_every_runs_ratios_and_their_median():
     from auv_bench.analysis import env_speed
 
     runs = [
-        {"single_ratio": r, "block_us": 1.5, "batched_1_1024": one, "batched_many_1024": many}
-        for r, one, many in ((1.5, 400_000, 700_000), (1.7, 460_000, 800_000), (1.6, 300_000, 600_000))
+        {"single_ratio": r, "limit_us": 1.5, "step_us": step, "batched_1_1024": one,
+         "batched_many_1024": many}
+        for r, step, one, many in ((1.5, 2.5, 400_000, 700_000), (1.7, 2.0, 460_000, 800_000),
+                                   (1.6, 3.0, 300_000, 600_000))
     ]  # fmt: skip
     lines = env_speed.runs_table(runs)
     assert lines[0] == "| same-run ratio (target) | run 1 | run 2 | run 3 | median |"
     assert lines[2].endswith("| 1.50x | 1.70x | 1.60x | 1.60x |")
-    assert lines[3].endswith("| 60% | 69% | 45% | 60% |")  # 400k * 1.5 us = 60 %
+    assert lines[3].endswith("| 60% | 75% | 50% | 60% |")  # 1.5 us / 2.5 us = 60 %
     assert lines[4].endswith("| 1.75x | 1.74x | 2.00x | 1.75x |")

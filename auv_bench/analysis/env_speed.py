@@ -8,7 +8,10 @@
 3b. where a batched step's time goes at the largest size, one thread: the whole ``step``, its
    compiled call alone (so the rest is the step's Python), and the RK4 substeps of the same
    blocks alone (so the rest of the compiled call is the measurement, checks, reward,
-   observation and diagnostics);
+   observation and diagnostics), timed in alternating windows with the full-block limit of 2.
+   (so the target's share of that limit compares two figures taken under the same load; the
+   env-steps per second of 3 are timed in windows of their own, minutes apart on a shared
+   machine);
 4. stable-baselines3 PPO training throughput with ``DummyVecEnv`` of single envs and with the
    batched adapter (``auv_env.rl.sb3_vec``), one torch thread, CPU.
 
@@ -197,9 +200,13 @@ def _rk4_block_driver():
     return periods
 
 
-def simd_table(settings: Settings, results: dict[str, float]) -> list[str]:
-    """Microseconds of one control period (the env's RK4 substeps) per vehicle: lanes 0..15 of
-    a block at once against the same block one lane at a time (n = 1 is the scalar path)."""
+#: RK4 control periods per call of the full-block driver (:func:`_full_block`)
+_BLOCK_REPEATS = 50
+
+
+def _full_block():
+    """``(periods(n), vehicles)``: ``periods(n)`` runs :data:`_BLOCK_REPEATS` control periods of
+    lanes 0..n-1 of one block of 16 randomised vehicles (the full-block limit when n = 16)."""
     from auv_env.dynamics.model import LANES, new_block, pack_lane
 
     env = gym.make(ENV_ID, hydro_perturbation=0.2).unwrapped
@@ -210,15 +217,27 @@ def simd_table(settings: Settings, results: dict[str, float]) -> list[str]:
         fins = rng.uniform(-0.3, 0.3, 4)
         pack_lane(lane, env._state, env._pv, env._beta, env._thrust, fins, 0.0, sb, pb, ab)
     start = sb.copy()
-    periods = _rk4_block_driver()
-    dt, n_sub, repeats = env.physics_dt, env.n_substeps, 50
-    periods(start, sb, pb, ab, work, LANES, dt, n_sub, 1)  # compile
-    block = best_rate(
-        lambda k: periods(start, sb, pb, ab, work, LANES, dt, n_sub, repeats), settings
-    )
-    single = best_rate(lambda k: periods(start, sb, pb, ab, work, 1, dt, n_sub, repeats), settings)
-    block_us = 1e6 / (block * repeats * LANES)
-    single_us = 1e6 / (single * repeats)
+    driver = _rk4_block_driver()
+    dt, n_sub = env.physics_dt, env.n_substeps
+    driver(start, sb, pb, ab, work, LANES, dt, n_sub, 1)  # compile
+
+    def periods(n: int) -> None:
+        driver(start, sb, pb, ab, work, n, dt, n_sub, _BLOCK_REPEATS)
+
+    return periods, LANES * _BLOCK_REPEATS
+
+
+def simd_table(settings: Settings, results: dict[str, float]) -> list[str]:
+    """Microseconds of one control period (the env's RK4 substeps) per vehicle: lanes 0..15 of
+    a block at once against the same block one lane at a time (n = 1 is the scalar path)."""
+    from auv_env.dynamics.model import LANES
+
+    periods, per_call = _full_block()
+    n_sub = gym.make(ENV_ID).unwrapped.n_substeps
+    block = best_rate(lambda k: periods(LANES), settings)
+    single = best_rate(lambda k: periods(1), settings)
+    block_us = 1e6 / (block * per_call)
+    single_us = 1e6 / (single * _BLOCK_REPEATS)
     results["block_us"] = block_us
     return [
         f"| one control period ({n_sub} RK4 substeps), 1 thread | us per vehicle | speed-up |",
@@ -357,29 +376,33 @@ def breakdown_table(settings: Settings, results: dict[str, float]) -> list[str]:
             env._step_constants,
             tuple(np.array(a) for a in env._step_outputs),
         )
+        full_block, per_call = _full_block()
         rates = interleaved_rates(
             [
                 lambda k: envs.step(actions[k % 16]),
                 lambda k: control_step_batch_serial(*args),
                 lambda k: periods(starts, sbs, pbs, abs_, work, counts, dt, n_sub),
+                lambda k: full_block(LANES),
             ],
             settings,
         )
     finally:
         envs.close()
         numba.set_num_threads(previous)
-    step_us, call_us, rk4_us = (1e6 / (rate * n) for rate in rates)
-    results.update(step_us=step_us, call_us=call_us, rk4_us=rk4_us)
-    limit = results.get("block_us")
-    share = f" ({rk4_us / limit:.2f}x the full-block limit)" if limit else ""
+    step_us, call_us, rk4_us = (1e6 / (rate * n) for rate in rates[:3])
+    limit = 1e6 / (rates[3] * per_call)
+    results.update(step_us=step_us, call_us=call_us, rk4_us=rk4_us, limit_us=limit)
     return [
         f"| batched step, {n} envs, 1 thread | us per vehicle | share of the step |",
         "|---|---:|---:|",
+        f"| the full-block limit (the RK4 substeps of a block of {LANES}, as above) | "
+        f"{limit:.3f} | {limit / step_us:.0%} |",
         f"| `step` | {step_us:.3f} | 100% |",
         f"| its Python (`step` minus the compiled call) | {step_us - call_us:.3f} | "
         f"{1 - call_us / step_us:.0%} |",
         f"| the compiled call | {call_us:.3f} | {call_us / step_us:.0%} |",
-        f"| of which the RK4 substeps of its blocks alone{share} | {rk4_us:.3f} | "
+        f"| of which the RK4 substeps of its blocks alone ({rk4_us / limit:.2f}x the full-block "
+        f"limit) | {rk4_us:.3f} | "
         f"{rk4_us / step_us:.0%} |",
         f"| of which the rest (measurement, checks, reward, observation, diagnostics) | "
         f"{call_us - rk4_us:.3f} | {(call_us - rk4_us) / step_us:.0%} |",
@@ -396,10 +419,11 @@ def target_lines(results: dict[str, float]) -> list[str]:
     ]
     n = max(int(key.rsplit("_", 1)[1]) for key in results if key.startswith("batched_1_"))
     one, many = results[f"batched_1_{n}"], results[f"batched_many_{n}"]
-    limit = 1e6 / results["block_us"]
+    step, limit = 1e6 / results["step_us"], 1e6 / results["limit_us"]
     lines.append(
-        f"batched, {n} envs, 1 thread: {one:,.0f} env-steps/s = {one / limit:.0%} of the "
-        f"full-block limit {limit:,.0f}/s (1 / {results['block_us']:.2f} us) (target >= 80%)"
+        f"batched, {n} envs, 1 thread: {step:,.0f} env-steps/s = {step / limit:.0%} of the "
+        f"full-block limit {limit:,.0f}/s (1 / {results['limit_us']:.2f} us), the two timed in "
+        "alternating windows (target >= 80%)"
     )
     lines.append(
         f"batched, {n} envs, {cores} threads / 1 thread: {many / one:.2f}x "
@@ -539,7 +563,7 @@ def runs_table(runs: list[dict[str, float]]) -> list[str]:
         ("single env / CartPole-v1 time per step (<= 2x)", "{:.2f}x",
          [r["single_ratio"] for r in runs]),
         (f"batched, {n} envs, 1 thread, share of the full-block limit (>= 80 %)", "{:.0%}",
-         [r[f"batched_1_{n}"] * r["block_us"] / 1e6 for r in runs]),
+         [r["limit_us"] / r["step_us"] for r in runs]),
         (f"batched, {n} envs, {cores} threads / 1 thread (>= 1.7x)", "{:.2f}x",
          [r[f"batched_many_{n}"] / r[f"batched_1_{n}"] for r in runs]),
     ]  # fmt: skip
