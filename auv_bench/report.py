@@ -479,6 +479,36 @@ def _started_from(meta: dict[str, Any]) -> str:
     )
 
 
+def _distilled_from(meta: dict[str, Any]) -> str:
+    """The training cell's tail for a distilled agent (an RMA student, ``distill`` in its
+    file): whose seed taught it, and that teacher's own training, which its budget adds to."""
+    from auv_env.rl import load_metadata, resolve_agent_path
+
+    spec = meta.get("hyperparameters") or {}
+    source = str(spec.get("teacher", ""))
+    label = _row_of(Path(source).name)
+    taught = {
+        (s.get("distillation") or {}).get("teacher", {}).get("seed") for s in meta["training_seeds"]
+    }
+    which = f"seed {taught.pop()}" if len(taught) == 1 and None not in taught else "seeds"
+    try:
+        teacher = load_metadata(resolve_agent_path(source))
+    except FileNotFoundError:
+        return f", each distilled from {label}'s {which}"
+    steps = np.mean([s["timesteps"] for s in teacher["training_seeds"]])
+    after = ""
+    start = (teacher.get("hyperparameters") or {}).get("warm_start")
+    if start:
+        first = Path(str(start["policy"]))
+        try:
+            before = load_metadata(resolve_agent_path(first))["training_seeds"]
+            prior = f", itself {np.mean([s['timesteps'] for s in before]) / 1e6:.1f}M"
+        except FileNotFoundError:
+            prior = ""
+        after = f" after {_row_of(first.name)}'s seed of its number{prior}"
+    return f", each distilled from {label}'s {which} (trained {steps / 1e6:.1f}M env steps{after})"
+
+
 def budget_table(summary: dict[str, Any]) -> list[str]:
     """What was spent on each controller before the test, from the committed files: the
     searches (``data/search/<target>.json``: the MRAC's and each RL agent's), the RL agents'
@@ -524,11 +554,15 @@ def budget_table(summary: dict[str, Any]) -> list[str]:
                 steps = np.mean([s["timesteps"] for s in seeds])
                 hours = sum(s["wall_time_s"] for s in seeds) / 3600
                 flat = sum(bool(s["plateau"].get("flat")) for s in seeds)
+                distilled = bool((meta.get("hyperparameters") or {}).get("distill"))
+                if distilled:
+                    tuning = "none: a distillation, its settings set by hand (not searched)"
                 training = (
-                    f"{len(seeds)} seeds × {steps / 1e6:.1f}M env steps, {hours:.1f} h of "
+                    f"{len(seeds)} seeds × {steps / 1e6:.1f}M env steps"
+                    f"{' of distillation' if distilled else ''}, {hours:.1f} h of "
                     f"wall time in all (runs sharing 2 cores); {flat} of {len(seeds)} flat "
                     "both ways"
-                ) + _started_from(meta)
+                ) + (_distilled_from(meta) if distilled else _started_from(meta))
         us = compute.get(ctrl)
         lines.append(
             f"| {ctrl} | {tuning} | {training} | {np.mean(us):.0f} |"

@@ -328,6 +328,37 @@ def test_budgets_add_the_training_a_warm_started_agent_started_from():
     assert report._started_from(gone) == ", each started from no-such-agent's seed of its number"
 
 
+def test_budgets_name_the_teacher_a_distilled_agent_learned_from():
+    """A distilled agent's (an RMA student's) training cell names its teacher's seed and the
+    teacher's own training, itself after the seeds the teacher started from."""
+    from auv_bench import report
+    from auv_env.rl import agents_dir, load_metadata
+
+    def seeds_of(name):
+        return load_metadata(agents_dir() / name)["training_seeds"]
+
+    def steps(name):
+        return np.mean([s["timesteps"] for s in seeds_of(name)]) / 1e6
+
+    def student(*taught):
+        return {
+            "hyperparameters": {"distill": "rma", "teacher": "agents/ppo_oracle"},
+            "training_seeds": [{"distillation": {"teacher": {"seed": k}}} for k in taught],
+        }
+
+    assert "warm_start" in load_metadata(agents_dir() / "ppo_oracle")["hyperparameters"]
+    assert report._distilled_from(student(3, 3)) == (
+        f", each distilled from ppo-oracle's seed 3 (trained {steps('ppo_oracle'):.1f}M env "
+        f"steps after ppo's seed of its number, itself {steps('ppo'):.1f}M)"
+    )
+    assert report._distilled_from(student(1, 2)).startswith(
+        ", each distilled from ppo-oracle's seeds (trained"
+    )
+    gone = student(0)
+    gone["hyperparameters"]["teacher"] = "agents/no-such-agent"
+    assert report._distilled_from(gone) == ", each distilled from no-such-agent's seed 0"
+
+
 def test_the_budgets_table_needs_no_torch():
     """The main job runs without torch (it is an extra): the budgets table, warm-started and
     setting_from agents included, is built with ``import torch`` failing."""
