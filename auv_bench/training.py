@@ -911,8 +911,18 @@ AGENT_LABELS = {
 
 def _warm_started(meta: dict[str, Any]) -> str:
     """`` after <agent>'s seed`` for an agent whose file starts each seed from another agent's
-    (``warm_start``; :mod:`auv_env.rl.warm_start`), else nothing."""
-    spec = (meta.get("hyperparameters") or {}).get("warm_start")
+    (``warm_start``; :mod:`auv_env.rl.warm_start`), `` of distillation from <agent>'s seed k``
+    for an RMA student, else nothing."""
+    params = meta.get("hyperparameters") or {}
+    if params.get("distill"):
+        name = Path(str(params.get("teacher", ""))).name
+        taught = {
+            (s.get("distillation") or {}).get("teacher", {}).get("seed")
+            for s in meta["training_seeds"]
+        }
+        which = f"seed {taught.pop()}" if len(taught) == 1 and None not in taught else "seeds"
+        return f" of distillation from {AGENT_LABELS.get(name, name).split(' (')[0]}'s {which}"
+    spec = params.get("warm_start")
     if not spec:
         return ""
     name = Path(str(spec["policy"])).name

@@ -11,7 +11,12 @@
 # privileged entries giving the targets through the teacher's frozen encoder and gate.
 # The settings were chosen by hand, not searched: RMA's learning rate (5e-4, here decaying
 # linearly to 0 as every PPO file's rate), one rollout of PPO's shape per iteration
-# (32 envs x 256 steps) as on-policy data, the teacher's budget.
+# (32 envs x 256 steps) as on-policy data, and 600k env steps, half the teacher's fine-tuning:
+# in a first run of this file with 1.2M (seeds 0 and 1, stopped at 172k), the students' tuning
+# score was within 0.002 of the teacher's seed from the first evaluation (57k env steps) on.
+# The teacher is the shipped oracle, which ignores its privileged entries (told the nominal
+# vehicle it scores the same: results/diagnostics/oracle_ablation/): its head is then nearly
+# a function of the sensor entries alone, and so is the student, whatever latent it infers.
 AUVAttitude-v0:
   distill: rma
   # the shipped oracle (auv_env.rl.agents_dir() / "ppo_oracle"); a path names another, e.g. a
@@ -26,7 +31,7 @@ AUVAttitude-v0:
   learning_rate: lin_0.0005
   n_envs: 32
   n_steps: 256
-  n_timesteps: !!float 2.4e6
+  n_timesteps: !!float 6.0e5
   n_epochs: 4
   batch_size: 1024
   keep_rollouts: 1  # on-policy data, as RMA; more keeps DAgger's aggregate of recent rollouts

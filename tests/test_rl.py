@@ -43,6 +43,9 @@ AGENTS = ROOT / "agents"
 ALGOS = ("ppo", "sac")
 #: shipped agents: name -> algorithm (hyperparams/<name>.yml)
 AGENT_NAMES = {"ppo": "ppo", "sac": "sac", "ppo_history": "ppo", "ppo_oracle": "ppo"}
+#: every shipped agent and its algorithm: the zoo-file agents and the RMA student (a
+#: distillation whose file is not a zoo entry, with its teacher's algorithm)
+SHIPPED = {**AGENT_NAMES, "ppo_rma": "ppo"}
 ENV_ID = auv_env.ENV_ID
 
 
@@ -314,13 +317,13 @@ def test_tiny_training_runs(algo):
 
 
 # ---------------------------------------------------------------------- shipped agents
-@pytest.mark.parametrize("name", list(AGENT_NAMES))
+@pytest.mark.parametrize("name", list(SHIPPED))
 def test_shipped_agent_files_and_metadata(name):
     """Safe files only, at least 3 training seeds each with its final held-out evaluation, the
     shipped seed the best of them, and a command that reproduces it."""
     directory = _shipped(name)
     meta = load_metadata(directory)
-    assert meta["algo"] == AGENT_NAMES[name] and meta["env_id"] == ENV_ID
+    assert meta["algo"] == SHIPPED[name] and meta["env_id"] == ENV_ID
     assert {p.name for p in directory.iterdir()} == {
         "policy.json",
         "policy.npz",
@@ -344,7 +347,7 @@ def test_shipped_agent_files_and_metadata(name):
     assert sum(p.stat().st_size for p in directory.rglob("*") if p.is_file()) < 5e6
 
 
-@pytest.mark.parametrize("name", list(AGENT_NAMES))
+@pytest.mark.parametrize("name", list(SHIPPED))
 def test_shipped_agent_reproduces_its_recorded_evaluation(name):
     """The held-out mean return in metadata.json is that of the shipped files on all of its
     recorded seeds, raw obs in: the batched evaluation runs every recorded seed at once (about
@@ -363,7 +366,7 @@ def test_shipped_agent_reproduces_its_recorded_evaluation(name):
     assert np.asarray(single) == pytest.approx(returns[:3], rel=1e-6)
 
 
-@pytest.mark.parametrize("name", list(AGENT_NAMES))
+@pytest.mark.parametrize("name", list(SHIPPED))
 def test_rl_policy_plugs_into_evaluate_policy_on_raw_obs(name):
     directory = _shipped(name)
     meta = load_metadata(directory)
@@ -628,6 +631,10 @@ def test_the_agents_table_is_the_metadata_of_every_shipped_seed(tmp_path):
         assert cells[2].endswith("of its number") == bool(warm), cells[2]
         if warm:
             assert f"after {script.AGENT_LABELS[Path(warm).name]}'s seed" in cells[2]
+        # a distilled agent's are its distillation's, from its teacher's seed
+        if meta["hyperparameters"].get("distill"):
+            taught = meta["training_seeds"][0]["distillation"]["teacher"]["seed"]
+            assert cells[2].endswith(f" of distillation from PPO oracle's seed {taught}")
         flat = sum(abs(s["plateau"]["relative_improvement"]) < 0.02 for s in seeds)
         assert cells[7] == f"{flat} of {len(seeds)}"
 
