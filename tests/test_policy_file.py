@@ -168,24 +168,34 @@ def test_frame_stack_and_incremental_action_match_the_training_chain(tmp_path):
     )
     policy = load_policy_file(tmp_path)
     reference = SB3Policy(model, norm, frame_stack=3, max_step=0.1)
+    _drive_training_chain(venv, chain, model, [policy, reference], steps=60, reset_at=40)
+
+
+def _drive_training_chain(venv, chain, model, policies, steps, reset_at):
+    """Step the training chain (VecIncrementalAction -> VecNormalize -> VecFrameStack) with
+    ``model``'s deterministic actions, a new episode at step ``reset_at``, and check that each
+    of ``policies``, fed the raw observations, applies the same fin commands within 1e-5 and
+    (the first) keeps the chain's frame stack as its state. Returns (agent actions, the first
+    policy's last state)."""
     stacked = chain.reset()
-    raw = venv._obs
-    state = ref_state = None
-    start = np.array([True])
-    for step in range(60):
-        if step == 40:  # a new episode: the stack restarts
+    raw, start = venv._obs, np.array([True])
+    states = [None] * len(policies)
+    actions = []
+    for step in range(steps):
+        if step == reset_at:  # a new episode: the stack restarts
             chain.env_method("reset", seed=9)
             stacked = chain.reset()
             raw, start = venv._obs, np.array([True])
         agent_action, _ = model.predict(stacked, deterministic=True)
         applied = incremental_action(raw, agent_action, 0.1)
-        ours, state = policy.predict(raw, state, start)
-        theirs, ref_state = reference.predict(raw, ref_state, start)
-        np.testing.assert_allclose(ours, applied, atol=1e-5, rtol=0)
-        np.testing.assert_allclose(theirs, applied, atol=1e-5, rtol=0)
-        np.testing.assert_allclose(state, stacked, atol=1e-5, rtol=0)
+        for k, policy in enumerate(policies):
+            ours, states[k] = policy.predict(raw, states[k], start)
+            np.testing.assert_allclose(ours, applied, atol=1e-5, rtol=0)
+        np.testing.assert_allclose(states[0], stacked, atol=1e-5, rtol=0)
+        actions.append(agent_action)
         stacked, _, _, _ = chain.step(agent_action)
         raw, start = venv._obs, np.array([False])
+    return actions, states[0]
 
 
 def _privileged_observations(n: int = 64) -> np.ndarray:
@@ -335,22 +345,7 @@ def test_history_encoder_agent_matches_sb3_predict_along_an_episode(tmp_path):
     policy = load_policy_file(tmp_path)
     assert policy.adaptation is not None and policy.adaptation.latent_dim == 4
     assert policy.layers[0].weight.shape[1] == 18 + 4
-    stacked = chain.reset()
-    raw, state, start = venv._obs, None, np.array([True])
-    actions = []
-    for step in range(70):
-        if step == 55:  # a new episode: the history restarts
-            chain.env_method("reset", seed=9)
-            stacked = chain.reset()
-            raw, start = venv._obs, np.array([True])
-        agent_action, _ = model.predict(stacked, deterministic=True)
-        applied = incremental_action(raw, agent_action, 0.1)
-        ours, state = policy.predict(raw, state, start)
-        np.testing.assert_allclose(ours, applied, atol=1e-5, rtol=0)
-        np.testing.assert_allclose(state, stacked, atol=1e-5, rtol=0)
-        actions.append(agent_action)
-        stacked, _, _, _ = chain.step(agent_action)
-        raw, start = venv._obs, np.array([False])
+    actions, state = _drive_training_chain(venv, chain, model, [policy], steps=70, reset_at=55)
     assert np.std(actions) > 0.05
     older = state.copy()
     older[:, :-18] = 0.0  # the same newest frame, no history
