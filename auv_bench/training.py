@@ -548,6 +548,21 @@ class StudentEvaluation(PeriodicEvaluation):
         return {"latent_mse": round(self.heldout[steps]["latent_mse"], 8)}
 
 
+def _teacher_checksums(config: Any, teacher: Any) -> str | dict[str, str]:
+    """The checksum of the teacher's weights; with ``teacher_seed: own``, those of every seed
+    of the teacher's folder (seed -> checksum), which every student seed shares."""
+    from auv_env.rl.rma import OWN_SEED, load_teacher
+
+    if config.teacher_seed != OWN_SEED:
+        return teacher.weights_sha256
+    from auv_env.rl import load_metadata, resolve_agent_path
+
+    seeds = sorted(
+        int(s["seed"]) for s in load_metadata(resolve_agent_path(config.teacher))["training_seeds"]
+    )
+    return {str(k): load_teacher(config.teacher, k).weights_sha256 for k in seeds}
+
+
 def train_student(settings: dict[str, Any], entry: dict[str, Any]) -> dict[str, Any]:
     """Distil one seed of an RMA student (an entry with ``distill: rma``,
     ``hyperparams/ppo_rma.yml``; :class:`auv_env.rl.rma.Distillation`) and return its record,
@@ -580,7 +595,7 @@ def train_student(settings: dict[str, Any], entry: dict[str, Any]) -> dict[str, 
             "--vec batched (the default)"
         )
     config = DistillSettings.from_entry(entry)
-    teacher = load_teacher(config.teacher, config.teacher_seed)
+    teacher = load_teacher(config.teacher, config.teacher_seed_for(seed))
     n_envs = settings["n_envs"] or config.n_envs
     timesteps = settings["timesteps"] or config.n_timesteps
     run_dir = Path(settings["run_dir"])
@@ -653,11 +668,12 @@ def train_student(settings: dict[str, Any], entry: dict[str, Any]) -> dict[str, 
         "plateau": plateau(evaluation.history, int(distillation.num_timesteps)),
         "final_eval": {"seeds": settings["report_seeds"], **final_eval},
         # the student observes its teacher's distribution less the privileged entries; the
-        # teacher's checksum makes --add-to refuse seeds distilled from another teacher
+        # teacher's checksum (every teacher seed's, when each student seed has its own teacher
+        # seed) makes --add-to refuse seeds distilled from another teacher
         "hyperparameters": {
             **entry,
             "env_kwargs": teacher.student_env_kwargs,
-            "teacher_weights_sha256": teacher.weights_sha256,
+            "teacher_weights_sha256": _teacher_checksums(config, teacher),
         },
         "distillation": {
             "method": "rma",

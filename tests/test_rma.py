@@ -180,6 +180,7 @@ def test_distill_settings_reject_what_they_cannot_run():
         ({"n_timesteps": 2.5}, "n_timesteps must be an integer >= 1, got 2.5"),
         ({"hidden": []}, "hidden must be a non-empty list"),
         ({"teacher_seed": -1}, "teacher_seed must be an integer >= 0"),
+        ({"teacher_seed": "mine"}, "teacher_seed must be an integer >= 0, null or 'own'"),
         ({"gamma": 0.99}, r"distillation settings \['gamma'\] are not known; allowed: \['teacher'"),
     ]
     for entry, message in cases:
@@ -367,21 +368,28 @@ def test_the_format_checks_an_adaptation_module(tmp_path):
 
 
 def test_the_agents_shipped_before_version_2_still_load_and_act_alike(tmp_path):
-    """Every shipped agent's files are version 1 and load; saved again by this package they stay
-    version 1 without the version-2 entry (and with a gate only where they had one), and give
-    the same actions (state included) as loaded;
-    the earliest form of the file (no ``lstm`` or ``encoder`` entry) loads too."""
+    """Every shipped agent's files load: those without an adaptation module are version 1 and,
+    saved again by this package, stay version 1 without the version-2 entry (and with a gate
+    only where they had one); the RMA student's are version 2 and stay so; each gives the same
+    actions (state included) as loaded; the earliest form of the file (no ``lstm`` or
+    ``encoder`` entry) loads too."""
     folders = sorted(p.parent for p in agents_dir().glob("*/policy.json"))
     assert folders, "no shipped agents"
+    students = [
+        f.name for f in folders if "adaptation" in json.loads((f / "policy.json").read_text())
+    ]
+    assert students == ["ppo_rma"]
     rng = np.random.default_rng(0)
     for folder in folders:
         spec = json.loads((folder / "policy.json").read_text())
-        assert spec["format_version"] == 1 and "adaptation" not in spec
+        version = 2 if folder.name in students else 1
+        assert spec["format_version"] == version
         policy = load_policy_file(folder)
         again_dir = tmp_path / folder.name
         policy.save(again_dir)
         again_spec = json.loads((again_dir / "policy.json").read_text())
-        assert again_spec["format_version"] == 1 and "adaptation" not in again_spec
+        assert again_spec["format_version"] == version
+        assert ("adaptation" in again_spec) == (version == 2)
         # a gate (the shipped oracle's encoder) is kept, and none is added where there was none
         assert again_spec.get("encoder_gate") == spec.get("encoder_gate")
         again = load_policy_file(again_dir)
@@ -498,3 +506,49 @@ def test_train_rl_distils_a_student_and_ships_it(teacher_dir, tmp_path):
     assert RLPolicy.load("ppo", folder).policy.adaptation is not None
     with pytest.raises(ValueError, match="--vec batched"):
         training.main([*argv[:-2], "--vec", "dummy"])
+
+
+@pytest.mark.filterwarnings("ignore:You have specified a mini-batch size")
+def test_with_teacher_seed_own_each_student_seed_learns_from_the_teacher_seed_of_its_number(
+    tmp_path,
+):
+    """``teacher_seed: own``: student seed k is distilled from the teacher's seed k (so that the
+    student's seeds are as independent as the teacher's, not students of one teacher seed), and
+    its record keeps every teacher seed's checksum (the same for all its seeds, as --add-to
+    compares)."""
+    import shutil
+
+    from auv_bench import training
+
+    assert DistillSettings(teacher_seed="own").teacher_seed_for(3) == 3
+    assert DistillSettings(teacher_seed=2).teacher_seed_for(3) == 2
+    assert DistillSettings().teacher_seed_for(3) is None
+    teacher = tmp_path / "agents" / "ppo_oracle"
+    for k, gate in ((0, GATE), (1, [-g for g in GATE])):  # two teacher seeds that differ
+        _write_teacher(tmp_path / f"teacher{k}", gate=gate)
+        shutil.copytree(tmp_path / f"teacher{k}", teacher / "seeds" / f"seed{k}")
+    for name in ("policy.json", "policy.npz", "metadata.json"):
+        shutil.copyfile(tmp_path / "teacher0" / name, teacher / name)
+    meta = json.loads((teacher / "metadata.json").read_text())
+    meta["training_seeds"] = [{"seed": 0}, {"seed": 1}]
+    (teacher / "metadata.json").write_text(json.dumps(meta))
+    sha = {
+        str(k): json.loads((tmp_path / f"teacher{k}" / "policy.json").read_text())["weights_sha256"]
+        for k in (0, 1)
+    }
+    assert sha["0"] != sha["1"]
+    hyperparams = tmp_path / "hyperparams"
+    hyperparams.mkdir()
+    entry = yaml.safe_load((ROOT / "hyperparams" / "ppo_rma.yml").read_text())
+    entry[ENV_ID].update(teacher=str(teacher), teacher_seed="own")
+    (hyperparams / "ppo_rma.yml").write_text(yaml.safe_dump(entry))
+    runs = tmp_path / "runs"
+    argv = ["--train", "--agent", "ppo_rma", "--seeds", "1", "--timesteps", "512"]
+    argv += ["--n-envs", "2", "--eval-freq", "512", "--checkpoint-freq", "512"]
+    argv += ["--eval-seeds", "20000", "--report-seeds", "10000", "--tuning-duration-s", "10"]
+    argv += ["--run-dir", str(runs), "--hyperparams", str(hyperparams)]
+    assert training.main(argv) == 0
+    record = json.loads((runs / "ppo_rma" / "seed1" / "record.json").read_text())
+    assert record["distillation"]["teacher"]["seed"] == 1
+    assert record["distillation"]["teacher"]["weights_sha256"] == sha["1"]
+    assert record["hyperparameters"]["teacher_weights_sha256"] == sha

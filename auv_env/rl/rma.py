@@ -358,12 +358,18 @@ class RMAStudent(nn.Module):
 
 
 # ---------------------------------------------------------------------- distillation
+#: ``teacher_seed`` for "the student's own training seed"
+OWN_SEED = "own"
+
+
 @dataclass(frozen=True)
 class DistillSettings:
     """The settings of a distillation run (the entry of ``hyperparams/ppo_rma.yml``).
 
     :param teacher: the teacher's folder (:func:`load_teacher`; default the shipped oracle)
-    :param teacher_seed: which of its training seeds (None: its shipped seed)
+    :param teacher_seed: which of its training seeds (None: its shipped seed; ``"own"``: the
+        student's own training seed, so that student seed k learns from teacher seed k and the
+        student's seeds are as independent as the teacher's)
     :param history: observations in the student's history, >= :data:`MIN_HISTORY` (5 s)
     :param embed: widths of the module's per-step embedding (:class:`AdaptationModule`)
     :param hidden: widths of its hidden layers
@@ -381,7 +387,7 @@ class DistillSettings:
     """
 
     teacher: str = "agents/ppo_oracle"
-    teacher_seed: int | None = None
+    teacher_seed: int | str | None = None
     history: int = DEFAULT_HISTORY
     embed: tuple[int, ...] = (16,)
     hidden: tuple[int, ...] = (128, 64)
@@ -398,7 +404,12 @@ class DistillSettings:
     def __post_init__(self) -> None:
         if not isinstance(self.teacher, (str, Path)) or not str(self.teacher):
             raise ValueError(f"teacher must be a folder, got {self.teacher!r}")
-        if self.teacher_seed is not None:
+        if self.teacher_seed is not None and self.teacher_seed != OWN_SEED:
+            if isinstance(self.teacher_seed, str):
+                raise ValueError(
+                    f"teacher_seed must be an integer >= 0, null or {OWN_SEED!r}, got "
+                    f"{self.teacher_seed!r}"
+                )
             _positive_int("teacher_seed", self.teacher_seed, minimum=0)
         if (
             isinstance(self.history, bool)
@@ -434,6 +445,11 @@ class DistillSettings:
             if isinstance(entry.get(key), list):
                 entry[key] = tuple(entry[key])
         return cls(**entry)
+
+    def teacher_seed_for(self, seed: int) -> int | None:
+        """The teacher's training seed that student seed ``seed`` learns from (None: the
+        teacher's shipped seed)."""
+        return seed if self.teacher_seed == OWN_SEED else self.teacher_seed
 
     def learning_rate_at(self, progress_remaining: float) -> float:
         """Adam's step size when ``progress_remaining`` (1 at the start, 0 at the end) is left."""
