@@ -479,6 +479,20 @@ def _started_from(meta: dict[str, Any]) -> str:
     )
 
 
+def _teacher_seeds(meta: dict[str, Any]) -> str:
+    """Which of its teacher's seeds a distilled agent's seeds learned from: ``seed of its
+    number`` (each student seed from the teacher seed of the same number), ``seed k`` (all from
+    one) or ``seeds``."""
+    pairs = [
+        (s.get("seed"), (s.get("distillation") or {}).get("teacher", {}).get("seed"))
+        for s in meta["training_seeds"]
+    ]
+    taught = {teacher for _, teacher in pairs}
+    if None not in taught and len(pairs) > 1 and all(a == b for a, b in pairs):
+        return "seed of its number"
+    return f"seed {taught.pop()}" if len(taught) == 1 and None not in taught else "seeds"
+
+
 def _distilled_from(meta: dict[str, Any]) -> str:
     """The training cell's tail for a distilled agent (an RMA student, ``distill`` in its
     file): whose seed taught it, and that teacher's own training, which its budget adds to."""
@@ -487,10 +501,7 @@ def _distilled_from(meta: dict[str, Any]) -> str:
     spec = meta.get("hyperparameters") or {}
     source = str(spec.get("teacher", ""))
     label = _row_of(Path(source).name)
-    taught = {
-        (s.get("distillation") or {}).get("teacher", {}).get("seed") for s in meta["training_seeds"]
-    }
-    which = f"seed {taught.pop()}" if len(taught) == 1 and None not in taught else "seeds"
+    which = _teacher_seeds(meta)
     try:
         teacher = load_metadata(resolve_agent_path(source))
     except FileNotFoundError:

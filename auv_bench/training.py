@@ -931,13 +931,11 @@ def _warm_started(meta: dict[str, Any]) -> str:
     for an RMA student, else nothing."""
     params = meta.get("hyperparameters") or {}
     if params.get("distill"):
+        from auv_bench.report import _teacher_seeds  # report imports nothing of training
+
         name = Path(str(params.get("teacher", ""))).name
-        taught = {
-            (s.get("distillation") or {}).get("teacher", {}).get("seed")
-            for s in meta["training_seeds"]
-        }
-        which = f"seed {taught.pop()}" if len(taught) == 1 and None not in taught else "seeds"
-        return f" of distillation from {AGENT_LABELS.get(name, name).split(' (')[0]}'s {which}"
+        label = AGENT_LABELS.get(name, name).split(" (")[0]
+        return f" of distillation from {label}'s {_teacher_seeds(meta)}"
     spec = params.get("warm_start")
     if not spec:
         return ""

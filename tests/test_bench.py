@@ -343,7 +343,10 @@ def test_budgets_name_the_teacher_a_distilled_agent_learned_from():
     def student(*taught):
         return {
             "hyperparameters": {"distill": "rma", "teacher": "agents/ppo_oracle"},
-            "training_seeds": [{"distillation": {"teacher": {"seed": k}}} for k in taught],
+            "training_seeds": [
+                {"seed": 5 + i, "distillation": {"teacher": {"seed": k}}}
+                for i, k in enumerate(taught)
+            ],
         }
 
     assert "warm_start" in load_metadata(agents_dir() / "ppo_oracle")["hyperparameters"]
@@ -353,6 +356,12 @@ def test_budgets_name_the_teacher_a_distilled_agent_learned_from():
     )
     assert report._distilled_from(student(1, 2)).startswith(
         ", each distilled from ppo-oracle's seeds (trained"
+    )
+    own = student(0, 1)
+    for entry, k in zip(own["training_seeds"], (0, 1), strict=True):
+        entry["seed"] = k  # student seed k from teacher seed k (teacher_seed: own)
+    assert report._distilled_from(own).startswith(
+        ", each distilled from ppo-oracle's seed of its number (trained"
     )
     gone = student(0)
     gone["hyperparameters"]["teacher"] = "agents/no-such-agent"

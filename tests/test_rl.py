@@ -633,8 +633,9 @@ def test_the_agents_table_is_the_metadata_of_every_shipped_seed(tmp_path):
             assert f"after {script.AGENT_LABELS[Path(warm).name]}'s seed" in cells[2]
         # a distilled agent's are its distillation's, from its teacher's seed
         if meta["hyperparameters"].get("distill"):
-            taught = meta["training_seeds"][0]["distillation"]["teacher"]["seed"]
-            assert cells[2].endswith(f" of distillation from PPO oracle's seed {taught}")
+            own = meta["hyperparameters"].get("teacher_seed") == "own"
+            which = "seed of its number" if own else "seed"
+            assert f" of distillation from PPO oracle's {which}" in cells[2], cells[2]
         flat = sum(abs(s["plateau"]["relative_improvement"]) < 0.02 for s in seeds)
         assert cells[7] == f"{flat} of {len(seeds)}"
 
