@@ -12,8 +12,9 @@
 # The settings were chosen by hand, not searched: RMA's learning rate (5e-4, here decaying
 # linearly to 0 as every PPO file's rate), one rollout of PPO's shape per iteration
 # (32 envs x 256 steps) as on-policy data, and 600k env steps, half the teacher's fine-tuning:
-# in a first run of this file with 1.2M (seeds 0 and 1, stopped at 172k), the students' tuning
-# score was within 0.002 of the teacher's seed from the first evaluation (57k env steps) on.
+# in a first run of this file with 1.2M (seeds 0 and 1, stopped at 172k, both from the
+# teacher's shipped seed 3), the students' tuning score was within 0.002 of that teacher seed's
+# from the first evaluation (57k env steps) on.
 # The teacher is the shipped oracle, which ignores its privileged entries (told the nominal
 # vehicle it scores the same: results/diagnostics/oracle_ablation/): its head is then nearly
 # a function of the sensor entries alone, and so is the student, whatever latent it infers.
@@ -22,7 +23,10 @@ AUVAttitude-v0:
   # the shipped oracle (auv_env.rl.agents_dir() / "ppo_oracle"); a path names another, e.g. a
   # training run's seed folder runs/ppo_oracle/seed0
   teacher: agents/ppo_oracle
-  teacher_seed: null  # null: the teacher's shipped seed
+  # own: student seed k learns from the teacher's seed k, so that the five student seeds are
+  # as independent as the teacher's five (students of one teacher seed would be near-copies of
+  # that seed); null: every student from the teacher's shipped seed
+  teacher_seed: own
   history: 50  # observations, >= 50 (5 s)
   embed: [16]  # per-step embedding widths (shared by the 50 steps)
   hidden: [128, 64]  # dense layers on the 50 concatenated embeddings (800 inputs)
