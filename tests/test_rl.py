@@ -628,12 +628,12 @@ def test_the_agents_table_is_the_metadata_of_every_shipped_seed(tmp_path):
         assert cells[5] == f"seed {meta['shipped_seed']}"
         # a warm-started agent's env steps are its own, after the seed it started from
         warm = (meta["hyperparameters"].get("warm_start") or {}).get("policy")
-        assert cells[2].endswith("of its number") == bool(warm), cells[2]
+        own = meta["hyperparameters"].get("teacher_seed") == "own"  # an RMA student's
+        assert cells[2].endswith("of its number") == bool(warm or own), cells[2]
         if warm:
             assert f"after {script.AGENT_LABELS[Path(warm).name]}'s seed" in cells[2]
         # a distilled agent's are its distillation's, from its teacher's seed
         if meta["hyperparameters"].get("distill"):
-            own = meta["hyperparameters"].get("teacher_seed") == "own"
             which = "seed of its number" if own else "seed"
             assert f" of distillation from PPO oracle's {which}" in cells[2], cells[2]
         flat = sum(abs(s["plateau"]["relative_improvement"]) < 0.02 for s in seeds)
