@@ -469,7 +469,8 @@ def test_train_rl_distils_a_student_and_ships_it(teacher_dir, tmp_path):
     hyperparams = tmp_path / "hyperparams"
     hyperparams.mkdir()
     entry = yaml.safe_load((ROOT / "hyperparams" / "ppo_rma.yml").read_text())
-    entry[ENV_ID]["teacher"] = str(teacher_dir)
+    # the tiny teacher is one shipped policy, without seeds/ (teacher_seed: own is tested below)
+    entry[ENV_ID].update(teacher=str(teacher_dir), teacher_seed=None)
     (hyperparams / "ppo_rma.yml").write_text(yaml.safe_dump(entry))
     runs, folder = tmp_path / "runs", tmp_path / "agents" / "ppo_rma"
     argv = ["--train", "--agent", "ppo_rma", "--seeds", "0", "--timesteps", "512"]
