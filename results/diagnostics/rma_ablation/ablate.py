@@ -8,8 +8,9 @@ Run from the repository root:
 
     python results/diagnostics/rma_ablation/ablate.py
 
-It writes ``ablation.json`` beside itself; ``--teacher`` scores the teacher's shipped seed on
-the same episodes, as shipped (it sees the true parameters).
+It writes ``ablation.json`` beside itself; ``--teacher`` also scores, on the same episodes,
+the teacher's seed each student seed learned from (its record's), as shipped: told the true
+parameters.
 """
 
 from __future__ import annotations
@@ -44,7 +45,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("folder", nargs="?", type=Path, default=agents_dir() / "ppo_rma")
     parser.add_argument("--out", type=Path, default=Path(__file__).with_name("ablation.json"))
-    parser.add_argument("--teacher", action="store_true", help="score the teacher's seed too")
+    parser.add_argument(
+        "--teacher", action="store_true", help="score each student's teacher seed too"
+    )
     args = parser.parse_args()
     meta = load_metadata(args.folder)
     agent = _Agent("ppo_rma", args.folder)
@@ -54,6 +57,11 @@ def main() -> None:
         "memoryless": ControllerSpec(
             "ppo-rma (memoryless)", lambda env, run: memoryless(agent(env, run))
         ),
+    }
+    teacher = _Agent("ppo_oracle", agents_dir() / "ppo_oracle")
+    told = ControllerSpec("ppo-oracle", teacher, env_kwargs=teacher.env_kwargs())
+    taught_by = {
+        int(s["seed"]): s["distillation"]["teacher"]["seed"] for s in meta["training_seeds"]
     }
     out = {
         "what": __doc__.split("\n\n")[1].replace("\n", " "),
@@ -69,18 +77,14 @@ def main() -> None:
                 k: result[k] for k in ("score", "saturated_fraction", "terminated_fraction")
             }
         row["recorded_shipped"] = meta["selection_scores"][str(seed)]
+        if args.teacher:
+            taught = taught_by[seed]
+            row["teacher"] = {
+                "seed": taught,
+                "score": tuning_score(told, run=taught, episodes=episodes)["score"],
+            }
         out["seeds"][str(seed)] = row
-        print(seed, {k: round(v["score"], 4) for k, v in row.items() if k in specs}, flush=True)
-    if args.teacher:
-        teacher = _Agent("ppo_oracle", agents_dir() / "ppo_oracle")
-        shipped = load_metadata(teacher.root())["shipped_seed"]
-        spec = ControllerSpec("ppo-oracle", teacher, env_kwargs=teacher.env_kwargs())
-        out["teacher"] = {
-            "agent": "ppo_oracle",
-            "seed": shipped,
-            "score": tuning_score(spec, run=shipped, episodes=episodes)["score"],
-        }
-        print("teacher", out["teacher"], flush=True)
+        print(seed, {k: round(v["score"], 4) for k, v in row.items() if isinstance(v, dict)})
     out["wall_s"] = round(time.perf_counter() - start, 1)
     out["episodes"] = episodes.as_dict()
     args.out.write_text(json.dumps(out, indent=2) + "\n", encoding="utf-8")
