@@ -46,6 +46,7 @@ RL_AGENTS = {
     "sac": "sac",
     "ppo-history": "ppo_history",
     "ppo-oracle": "ppo_oracle",
+    "ppo-rma": "ppo_rma",
 }
 
 

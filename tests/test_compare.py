@@ -33,7 +33,7 @@ def test_quick_benchmark_writes_every_output(tmp_path):
         for name, entry in controllers.items():
             assert entry["episodes"] == len(episode_seeds(scen, quick=True)), (scen, name)
             assert entry["score"]["mean"] is not None
-        for name in ("ppo", "sac", "ppo-history", "ppo-oracle"):
+        for name in ("ppo", "sac", "ppo-history", "ppo-oracle", "ppo-rma"):
             meta = json.loads(
                 (ROOT / "auv_env" / "agents" / name.replace("-", "_") / "metadata.json").read_text()
             )
@@ -46,7 +46,7 @@ def test_quick_benchmark_writes_every_output(tmp_path):
     for name, agg in summary["aggregate"].items():
         assert agg["iqm"]["n_tasks"] == len([s for s in SUITE.values() if not s.reproduction])
         assert agg["iqm"]["low"] <= agg["iqm"]["high"], name
-    assert set(summary["improvement"]) == {"ppo", "sac", "ppo-history", "ppo-oracle"}
+    assert set(summary["improvement"]) == {"ppo", "sac", "ppo-history", "ppo-oracle", "ppo-rma"}
     table = (out / "table.md").read_text()
     ppo_seeds = len(
         json.loads((ROOT / "agents" / "ppo" / "metadata.json").read_text())["training_seeds"]
