@@ -457,22 +457,29 @@ def _setting_from(meta: dict[str, Any], own: dict[str, Any] | None) -> str:
     )
 
 
+def _mean_steps(source: str | Path) -> float | None:
+    """The mean env steps of the training seeds of the shipped agent ``source`` (an
+    ``agents/<name>`` path or a folder), None when it is not there."""
+    from auv_env.rl import load_metadata, resolve_agent_path
+
+    try:
+        seeds = load_metadata(resolve_agent_path(source))["training_seeds"]
+    except FileNotFoundError:
+        return None
+    return float(np.mean([s["timesteps"] for s in seeds]))
+
+
 def _started_from(meta: dict[str, Any]) -> str:
     """The training cell's tail for a warm-started agent (its file's ``warm_start``): whose
     seeds it started from, and their own training, which its budget adds to."""
-    from auv_env.rl import load_metadata, resolve_agent_path
-
     spec = (meta.get("hyperparameters") or {}).get("warm_start")
     if not spec:
         return ""
     source = str(spec["policy"])
-    name = Path(source).name
-    label = _row_of(name)
-    try:
-        seeds = load_metadata(resolve_agent_path(source))["training_seeds"]
-    except FileNotFoundError:
+    label = _row_of(Path(source).name)
+    steps = _mean_steps(source)
+    if steps is None:
         return f", each started from {label}'s seed of its number"
-    steps = np.mean([s["timesteps"] for s in seeds])
     return (
         f", each started from {label}'s seed of its number (trained {steps / 1e6:.1f}M env "
         "steps before)"
@@ -502,20 +509,17 @@ def _distilled_from(meta: dict[str, Any]) -> str:
     source = str(spec.get("teacher", ""))
     label = _row_of(Path(source).name)
     which = _teacher_seeds(meta)
-    try:
-        teacher = load_metadata(resolve_agent_path(source))
-    except FileNotFoundError:
+    steps = _mean_steps(source)
+    if steps is None:
         return f", each distilled from {label}'s {which}"
-    steps = np.mean([s["timesteps"] for s in teacher["training_seeds"]])
     after = ""
-    start = (teacher.get("hyperparameters") or {}).get("warm_start")
+    start = (load_metadata(resolve_agent_path(source)).get("hyperparameters") or {}).get(
+        "warm_start"
+    )
     if start:
         first = Path(str(start["policy"]))
-        try:
-            before = load_metadata(resolve_agent_path(first))["training_seeds"]
-            prior = f", itself {np.mean([s['timesteps'] for s in before]) / 1e6:.1f}M"
-        except FileNotFoundError:
-            prior = ""
+        before = _mean_steps(first)
+        prior = "" if before is None else f", itself {before / 1e6:.1f}M"
         after = f" after {_row_of(first.name)}'s seed of its number{prior}"
     return f", each distilled from {label}'s {which} (trained {steps / 1e6:.1f}M env steps{after})"
 

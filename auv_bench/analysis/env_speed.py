@@ -8,9 +8,9 @@
 3b. where a batched step's time goes at the largest size, one thread: the whole ``step``, its
    compiled call alone (so the rest is the step's Python), and the RK4 substeps of the same
    blocks alone (so the rest of the compiled call is the measurement, checks, reward,
-   observation and diagnostics), timed in alternating windows with the full-block limit of 2.
-   (so the target's share of that limit compares two figures taken under the same load; the
-   env-steps per second of 3 are timed in windows of their own, minutes apart on a shared
+   observation and diagnostics), timed in windows alternating with those of 2's full-block
+   limit, so that the target's share of that limit compares two figures taken under the same
+   load (3's env-steps per second are timed in windows of their own, minutes apart on a shared
    machine);
 4. stable-baselines3 PPO training throughput with ``DummyVecEnv`` of single envs and with the
    batched adapter (``auv_env.rl.sb3_vec``), one torch thread, CPU.
@@ -205,8 +205,9 @@ _BLOCK_REPEATS = 50
 
 
 def _full_block():
-    """``(periods(n), vehicles)``: ``periods(n)`` runs :data:`_BLOCK_REPEATS` control periods of
-    lanes 0..n-1 of one block of 16 randomised vehicles (the full-block limit when n = 16)."""
+    """``(periods, per_call)``: ``periods(n)`` runs :data:`_BLOCK_REPEATS` control periods of
+    lanes 0..n-1 of one block of 16 randomised vehicles (the full-block limit when n = 16), and
+    ``per_call`` is the vehicle-periods of a full-block call."""
     from auv_env.dynamics.model import LANES, new_block, pack_lane
 
     env = gym.make(ENV_ID, hydro_perturbation=0.2).unwrapped

@@ -157,7 +157,7 @@ def parse_zoo_expression(text: str) -> Any:
     ``dict(key=value, ...)``, unary minus, and the activation classes ``nn.ReLU`` /
     ``th.nn.Tanh`` / ... (resolved to ``torch.nn`` classes), and the features extractors
     ``auv_env.rl.PrivilegedEncoder`` (:mod:`auv_env.rl.encoder`) and ``auv_env.rl.HistoryEncoder``
-    (:mod:`auv_env.rl.rma`). Anything else raises ValueError.
+    (:mod:`auv_env.rl.adaptation`). Anything else raises ValueError.
 
     :param text: e.g. ``"dict(net_arch=[64, 64], activation_fn=nn.Tanh)"``
     """
