@@ -124,6 +124,15 @@ def test_a_gated_history_agent_started_from_ppo_acts_as_that_ppo_seed():
     np.testing.assert_array_equal(vec_normalize.obs_rms.var, seed.chain.obs_var)
     policy = training.sb3_policy(model, vec_normalize, config)
     assert _max_action_gap(policy, seed, kwargs) < 1e-6
+    # an encoder that splits the stack into observations of another size is refused by name
+    halves = _entry(
+        env_kwargs=kwargs,
+        frame_stack=50,
+        policy_kwargs=HISTORY_ENCODER.replace("latent_dim=8,", "latent_dim=8, obs_dim=9,"),
+    )
+    other, other_stats, _ = _model(halves)
+    with pytest.raises(ValueError, match="history encoder's observations have 9 entries"):
+        warm_start(other, other_stats, source, max_step=0.1)
 
 
 def test_the_actor_is_frozen_while_the_critic_learns_then_trains():
