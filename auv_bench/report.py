@@ -570,7 +570,7 @@ def budget_table(summary: dict[str, Any]) -> list[str]:
                 hours = sum(s["wall_time_s"] for s in seeds) / 3600
                 flat = sum(bool(s["plateau"].get("flat")) for s in seeds)
                 distilled = bool((meta.get("hyperparameters") or {}).get("distill"))
-                if distilled:
+                if distilled and not found.is_file():
                     tuning = "none: a distillation, its settings set by hand (not searched)"
                 training = (
                     f"{len(seeds)} seeds × {steps / 1e6:.1f}M env steps"

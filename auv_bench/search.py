@@ -168,6 +168,25 @@ RECURRENT_PPO_SPACE: dict[str, tuple[str, tuple, str]] = {
 }
 #: the searched shaping keys (TrackingRewardShaping's keyword arguments of the same names)
 SHAPING_KEYS = ("coarse_weight", "extra_effort", "rate_weight")
+#: The RMA student's keys (``auv_env.rl.rma.DistillSettings``) on top of
+#: ``hyperparams/ppo_rma.yml`` (its teacher, teacher seed, activations, rollout shape and
+#: schedule as the file says). A distillation is a regression, not a reward maximisation: its
+#: step size, epochs, minibatch and data (on-policy or an aggregate) are its optimiser's keys,
+#: the history length and the module's widths its capacity. The widths scale the file's layers
+#: so that the first is this wide (the file's hidden [128, 64] -> [w, w/2]).
+RMA_SPACE: dict[str, tuple[str, tuple, str]] = {
+    "learning_rate": ("loguniform", (1e-4, 3e-3),
+                      "initial Adam step size of the regression (the file's lin_ schedule)"),
+    "n_epochs": ("choice", ([2, 4, 8],), "passes over the kept data per iteration"),
+    "batch_size": ("choice", ([256, 1024, 4096],), "minibatch of the regression"),
+    "keep_rollouts": ("choice", ([1, 2, 4],),
+                      "rollouts the data hold (1: the last, RMA's on-policy data; more: "
+                      "DAgger's aggregate)"),
+    "history": ("choice", ([50, 100],), "observations in the history (5 s or 10 s)"),
+    "embed_width": ("choice", ([8, 16, 32],), "width of the per-step embedding"),
+    "hidden_width": ("choice", ([64, 128, 256],),
+                     "width of the first dense layer (the others scaled with it)"),
+}  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -182,6 +201,8 @@ class RLTarget:
     timesteps: int
     grace_steps: int
     report_every: int
+    #: a distillation (``distill: rma`` in its file; :func:`score_student`), not an SB3 algorithm
+    distill: bool = False
 
 
 #: The RL targets. PPO: 100k steps already separate a learning setting from one that is not
@@ -190,7 +211,9 @@ class RLTarget:
 #: and 98-107 % after 900k (``agents/sac/metadata.json``), so its first rung is 150k.
 #: The adaptive agents (frame-stacked PPO, RecurrentPPO) train on a randomised distribution and
 #: are searched on it too (``auv_bench.protocol.tuning_episodes_for``); their budgets follow
-#: PPO's, scaled to their 4M-step files.
+#: PPO's, scaled to their 4M-step files. The RMA student (a distillation of the shipped oracle,
+#: each trial from the teacher seed of the search's ``--seed``) is searched on its teacher's
+#: distribution at its file's 600k steps; its first rung is the oracle's.
 RL_TARGETS: dict[str, RLTarget] = {
     "ppo": RLTarget("ppo", "ppo.yml", PPO_SPACE, 900_000, 100_000, 50_000),
     "sac": RLTarget("sac", "sac.yml", SAC_SPACE, 900_000, 150_000, 50_000),
@@ -200,6 +223,7 @@ RL_TARGETS: dict[str, RLTarget] = {
     "recurrent_ppo": RLTarget(
         "recurrent_ppo", "recurrent_ppo.yml", RECURRENT_PPO_SPACE, 1_200_000, 150_000, 50_000
     ),
+    "ppo_rma": RLTarget("rma", "ppo_rma.yml", RMA_SPACE, 600_000, 150_000, 50_000, distill=True),
 }
 
 
@@ -272,6 +296,8 @@ def rl_point(target: str, base: dict) -> dict:
 
     :raises ValueError: the file's setting lies outside the space (naming key, value, space)
     """
+    if RL_TARGETS[target].distill:
+        return _inside(target, _student_point(base))
     entry = copy.deepcopy(base)
     space = RL_TARGETS[target].space
     kwargs = _policy_kwargs(entry)
@@ -297,6 +323,12 @@ def rl_point(target: str, base: dict) -> dict:
         point["tau"] = float(entry["tau"])
     if "lstm_hidden_size" in space:
         point["lstm_hidden_size"] = int(kwargs.get("lstm_hidden_size", 256))  # sb3-contrib's
+    return _inside(target, point)
+
+
+def _inside(target: str, point: dict) -> dict:
+    """``point`` in the order of the target's space, checked to lie inside it."""
+    space = RL_TARGETS[target].space
     point = {name: point[name] for name in space}  # the space's order
     for name, value in point.items():
         kind, arguments, _ = space[name]
@@ -311,6 +343,54 @@ def rl_point(target: str, base: dict) -> dict:
     return point
 
 
+def _student_point(base: dict) -> dict:
+    """The RMA file's setting as a point of :data:`RMA_SPACE` (the file's omitted keys take
+    ``DistillSettings``' defaults, as the trainer does)."""
+    from auv_env.rl.rma import DistillSettings
+
+    settings = DistillSettings.from_entry(base)
+    if not settings.embed:
+        raise ValueError("the RMA file's embed is empty: the search scales its first width")
+    return {
+        "learning_rate": settings.learning_rate_at(1.0),
+        "n_epochs": settings.n_epochs,
+        "batch_size": settings.batch_size,
+        "keep_rollouts": settings.keep_rollouts,
+        "history": settings.history,
+        "embed_width": settings.embed[0],
+        "hidden_width": settings.hidden[0],
+    }
+
+
+def _scaled(widths: tuple[int, ...], first: int) -> list[int]:
+    """Layer ``widths`` scaled so that the first is ``first`` (each at least 1)."""
+    return [max(1, round(w * first / widths[0])) for w in widths]
+
+
+def _student_entry(base: dict, config: dict, n_envs: int, timesteps: int) -> dict:
+    """:func:`rl_entry` of the RMA student: the file's entry with the keys of
+    :data:`RMA_SPACE` set from ``config``."""
+    from auv_env.rl.rma import DistillSettings
+
+    settings = DistillSettings.from_entry(base)
+    linear = str(settings.learning_rate).startswith("lin_")
+    rate = float(config["learning_rate"])
+    entry = copy.deepcopy(base)
+    entry.update(
+        learning_rate=f"lin_{rate!r}" if linear else rate,
+        n_envs=int(n_envs),
+        n_timesteps=int(timesteps),
+        n_epochs=int(config["n_epochs"]),
+        batch_size=int(config["batch_size"]),
+        keep_rollouts=int(config["keep_rollouts"]),
+        history=int(config["history"]),
+        embed=_scaled(settings.embed, int(config["embed_width"])),
+        hidden=_scaled(settings.hidden, int(config["hidden_width"])),
+    )
+    DistillSettings.from_entry(entry)  # a setting the trainer accepts
+    return entry
+
+
 def rl_entry(target: str, base: dict, config: dict, n_envs: int, timesteps: int) -> dict:
     """The zoo entry an RL trial trains with: ``base`` (as :func:`auv_env.rl.load_hyperparams`
     returns it) with the keys of the target's space set from ``config``, ``n_envs`` envs and a
@@ -319,6 +399,8 @@ def rl_entry(target: str, base: dict, config: dict, n_envs: int, timesteps: int)
 
     :raises ValueError: ``base`` lacks the shaping wrapper or the rate-command wrapper
     """
+    if RL_TARGETS[target].distill:
+        return _student_entry(base, config, n_envs, timesteps)
     entry = copy.deepcopy(base)
     space = RL_TARGETS[target].space
     rate = float(config["learning_rate"])
@@ -487,6 +569,66 @@ def score_ppo(config: dict, settings: dict, report: Callable[[dict], None]) -> d
     return score_rl(config, {**settings, "target": "ppo"}, report)
 
 
+def score_student(config: dict, settings: dict, report: Callable[[dict], None]) -> dict:
+    """Distil the RMA student of ``settings["target"]`` (a distill target: its file's
+    ``teacher``, the teacher seed that the file's ``teacher_seed`` gives the training seed
+    ``settings["seed"]``) with ``config`` on top of its file, and score it as
+    :func:`score_rl` scores an agent: the tuning score of its safe policy (what ships: the
+    sensor entries alone) every ``report_every`` env steps, after the iteration that passes
+    each multiple (the module is then fitted on every step counted), and at the end.
+
+    The distillation is ``scripts/train_rl.py``'s (:class:`auv_env.rl.rma.Distillation` on
+    the batched env of the teacher's distribution, CPU, one torch thread).
+
+    :param config: a point of :data:`RMA_SPACE`
+    :param settings: as :func:`score_rl`'s (but ``vec``: a distillation steps the batched env)
+    :return: the last report
+    """
+    import torch
+
+    from auv_bench.controllers import ControllerSpec
+    from auv_bench.tuning import tuning_score
+    from auv_env.rl.rma import Distillation, DistillSettings, load_teacher
+
+    torch.set_num_threads(1)
+    cpu, wall = time.process_time(), time.perf_counter()
+    target = settings["target"]
+    n_envs = settings["n_envs"] or int(settings["base_entry"].get("n_envs", 32))
+    entry = rl_entry(target, settings["base_entry"], config, n_envs, settings["timesteps"])
+    distill = DistillSettings.from_entry(entry)
+    teacher = load_teacher(distill.teacher, distill.teacher_seed_for(int(settings["seed"])))
+    run = Distillation(teacher, distill, int(settings["seed"]), n_envs)
+    episodes = _episodes(settings)
+    every, last = int(settings["report_every"]), {"steps": -1, "out": None}
+
+    def evaluate() -> dict:
+        policy = run.student.to_numpy()
+        spec = ControllerSpec("trial", lambda env, r: policy)  # the sensor entries only
+        out = tuning_score(spec, episodes=episodes)
+        out.pop("episodes")
+        out["timesteps"] = int(run.num_timesteps)
+        out["cpu_s"] = time.process_time() - cpu
+        out["wall_s"] = time.perf_counter() - wall
+        report(out)
+        last.update(steps=run.num_timesteps, out=out)
+        return out
+
+    def after_iteration(r: Distillation) -> None:
+        if r.num_timesteps // every > max(last["steps"], 0) // every:
+            evaluate()
+
+    run.learn(callback=after_iteration)
+    run.close()
+    return last["out"] if last["steps"] == run.num_timesteps else evaluate()
+
+
+def score_trial(config: dict, settings: dict, report: Callable[[dict], None]) -> dict:
+    """:func:`score_student` for a distill target, else :func:`score_rl`."""
+    if RL_TARGETS[settings["target"]].distill:
+        return score_student(config, settings, report)
+    return score_rl(config, settings, report)
+
+
 def _every_callback(steps: int, action: Callable[[], Any]):
     """An SB3 callback that calls ``action`` at the start of the first rollout after the env
     steps pass each multiple of ``steps``: the policy then has been updated on every step
@@ -519,7 +661,7 @@ def _trial(config: dict, target: str, settings: dict) -> None:
     # environment variable of an importing process, which its own subprocesses would inherit)
     numba.set_num_threads(1)
     if target in RL_TARGETS:
-        score_rl(config, {**settings, "target": target}, tune.report)
+        score_trial(config, {**settings, "target": target}, tune.report)
         return
     cpu, wall = time.process_time(), time.perf_counter()
     out = score_mrac(config, settings)
@@ -1067,8 +1209,9 @@ def trial_settings(args: Args) -> dict:
     from auv_env.rl import load_hyperparams
 
     base = None if args.target == "mrac" else load_hyperparams(args.hyperparams, ENV_ID)
-    # an agent that trains on randomised buoyancy or hydrodynamics is searched on that too
-    chosen = TUNING_EPISODES if base is None else tuning_episodes_for(base.get("env_kwargs"))
+    # an agent that trains on randomised buoyancy or hydrodynamics is searched on that too (a
+    # student on its teacher's distribution, which it observes without the privileged entries)
+    chosen = TUNING_EPISODES if base is None else tuning_episodes_for(_trains_on(args, base))
     episodes = chosen.as_dict()
     if args.tuning_duration_s is not None:
         for entry in episodes:
@@ -1087,6 +1230,16 @@ def trial_settings(args: Args) -> dict:
         "vec": "batched",  # train_rl's default training env
         "seed": args.seed,
     }
+
+
+def _trains_on(args: Args, base: dict) -> dict | None:
+    """The env keyword arguments an RL target trains on: its file's, or a student's
+    teacher's (less the privileged entries)."""
+    if not RL_TARGETS[args.target].distill:
+        return base.get("env_kwargs")
+    from auv_env.rl.rma import DistillSettings, load_teacher
+
+    return load_teacher(DistillSettings.from_entry(base).teacher).student_env_kwargs
 
 
 def _shown(path: Path) -> str:
@@ -1404,7 +1557,7 @@ def rescore_trial(config: dict, target: str, settings: dict) -> dict:
 
     numba.set_num_threads(1)  # one call per CPU, as a trial
     quiet = {**settings, "target": target, "report_every": settings["timesteps"]}
-    return score_rl(config, quiet, lambda out: None)
+    return score_trial(config, quiet, lambda out: None)
 
 
 def rescore(report: dict, top: int, seeds: list[int], ray_address: str | None) -> dict:
