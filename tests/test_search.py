@@ -111,6 +111,89 @@ def test_adaptive_targets_search_on_their_randomised_distribution_too(target):
         assert zoo_to_sb3(wider).algo_kwargs["policy_kwargs"]["lstm_hidden_size"] == 128
 
 
+def test_the_rma_student_is_searched_on_its_teachers_distribution_around_its_file(tmp_path):
+    """The RMA student (a distillation, no SB3 algorithm) scores on the episodes of its
+    teacher's randomised distribution, none a test episode; its first point is its file's
+    setting and gives back the file's distillation settings; a searched point scales the
+    module's layers and lands in a yml that train_rl reads as the same distillation."""
+    pytest.importorskip("torch")
+    from auv_bench.protocol import ADAPTIVE_TUNING_EPISODES, purpose_of
+    from auv_env.rl.rma import DistillSettings
+
+    args = search.parse_args(["--target", "ppo_rma"])
+    assert args.hyperparams == ROOT / "hyperparams" / "ppo_rma.yml"
+    assert (args.timesteps, args.grace_steps, args.plateau_trials) == (600_000, 150_000, 20)
+    settings = search.trial_settings(args)
+    assert settings["episodes"] == ADAPTIVE_TUNING_EPISODES.as_dict()
+    assert all(purpose_of(s) == "tuning" for e in settings["episodes"] for s in e["seeds"])
+    base = settings["base_entry"]
+    assert base["distill"] == "rma" and "env_kwargs" not in base  # the teacher's distribution
+    point = search.rl_point("ppo_rma", base)
+    assert point == {"learning_rate": 5e-4, "n_epochs": 4, "batch_size": 1024,
+                     "keep_rollouts": 1, "history": 50, "embed_width": 16,
+                     "hidden_width": 128}  # fmt: skip
+    same = search.rl_entry("ppo_rma", base, point, 32, 600_000)
+    assert DistillSettings.from_entry(same) == DistillSettings.from_entry(base)
+
+    config = {"learning_rate": 2e-3, "n_epochs": 8, "batch_size": 256, "keep_rollouts": 4,
+              "history": 100, "embed_width": 32, "hidden_width": 256}  # fmt: skip
+    entry = search.rl_entry("ppo_rma", base, config, 16, 300_000)
+    search.write_zoo_yml(entry, tmp_path / "ppo_rma_searched.yml", "searched")
+    train = train_rl.parse_args(
+        ["--train", "--agent", "ppo_rma_searched", "--hyperparams", str(tmp_path)]
+    )
+    read = load_hyperparams(train_rl.settings_of(train, "ppo_rma_searched", 0)["hyperparams"])
+    got = DistillSettings.from_entry(read)
+    assert got.learning_rate == "lin_0.002" and got.learning_rate_at(0.5) == 1e-3
+    assert (got.n_epochs, got.batch_size, got.keep_rollouts, got.history) == (8, 256, 4, 100)
+    assert (got.embed, got.hidden) == ((32,), (256, 128))  # the file's [128, 64], scaled
+    assert (got.n_envs, got.n_timesteps, got.teacher_seed) == (16, 300_000, "own")
+    assert search.rl_point("ppo_rma", read) == config
+    with pytest.raises(ValueError, match=r"keep_rollouts=3 is outside the ppo_rma search space"):
+        search.rl_point("ppo_rma", {**base, "keep_rollouts": 3})
+
+
+@pytest.mark.slow
+def test_an_rma_search_distils_and_reports_under_asha(local_ray, tmp_path):
+    """Two tiny RMA trials (4 envs, one 1024-step iteration each time, a report every 1024,
+    budget 2048): each distils from the teacher seed of --seed and reports at every
+    iteration; the file's setting is the first trial, whose score at the end is the score of
+    its own student distilled again outside the search (the trial distils as train_rl does);
+    the report's best yml reads back as that trial's distillation."""
+    pytest.importorskip("torch")
+    from auv_bench.controllers import ControllerSpec
+    from auv_bench.tuning import tuning_score
+    from auv_env.rl.rma import Distillation, DistillSettings, load_teacher
+
+    argv = ["--target", "ppo_rma", "--trials", "2", "--time-budget-s", "0", "--out", str(tmp_path)]
+    argv += ["--timesteps", "2048", "--grace-steps", "2048", "--report-every", "1024"]
+    argv += ["--n-envs", "4", "--tuning-duration-s", "10", "--concurrent", "1", "--seed", "1"]
+    assert search.main(argv) == 0
+    report = json.loads((tmp_path / "ppo_rma.json").read_text())
+    assert set(report["space"]) == set(search.RMA_SPACE)
+    assert report["trials_finished"] == 2
+    base = load_hyperparams(ROOT / "hyperparams" / "ppo_rma.yml")
+    first = next(t for t in report["trials"] if t["finish_order"] == 1)
+    assert first["config"] == search.rl_point("ppo_rma", base)
+    for trial in report["trials"]:
+        assert [r["timesteps"] for r in trial["curve"]] == [1024, 2048]
+        assert trial["status"] == search.FULL and trial["cpu_s"] > 0
+
+    entry = search.rl_entry("ppo_rma", base, first["config"], 4, 2048)
+    distill = DistillSettings.from_entry(entry)
+    teacher = load_teacher(distill.teacher, 1)  # teacher_seed: own, --seed 1
+    run = Distillation(teacher, distill, 1, 4).learn()
+    policy = run.student.to_numpy()
+    run.close()
+    episodes = search._episodes(report["trial_settings"])
+    again = tuning_score(ControllerSpec("again", lambda env, r: policy), episodes=episodes)
+    assert again["score"] == pytest.approx(first["score"], abs=1e-12)
+    best = report["best"]
+    read = load_hyperparams(tmp_path / "ppo_rma_searched.yml")
+    assert DistillSettings.from_entry(read) == DistillSettings.from_entry(best["hyperparams"])
+    assert search.rl_point("ppo_rma", read) == best["config"]
+
+
 def test_the_first_sac_point_is_the_zoo_file_and_trains_as_the_file_does():
     base = load_hyperparams(SAC_YML)
     point = search.rl_point("sac", base)
