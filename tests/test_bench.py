@@ -368,6 +368,41 @@ def test_budgets_name_the_teacher_a_distilled_agent_learned_from():
     assert report._distilled_from(gone) == ", each distilled from no-such-agent's seed 0"
 
 
+def test_every_searched_rl_agent_shows_its_own_search_in_the_budgets(monkeypatch, tmp_path):
+    """The tuning cell of every RL row whose agent has a committed search is that search's
+    budget, a distilled agent (the RMA student) included; without a search a distilled
+    agent's cell says that its settings were set by hand."""
+    from auv_bench import report
+    from auv_bench.controllers import RL_AGENTS, search_result_path
+
+    summary = json.loads((ROOT / "results" / "summary.json").read_text(encoding="utf-8"))
+    cells = {
+        line.split(" | ")[0].removeprefix("| "): line.split(" | ")[1]
+        for line in report.budget_table(summary)[2:-1]
+    }
+    searched = [
+        row for row in RL_AGENTS if row in cells and search_result_path(RL_AGENTS[row]).is_file()
+    ]
+    assert "ppo-rma" in searched
+    for row in searched:
+        own = json.loads(search_result_path(RL_AGENTS[row]).read_text(encoding="utf-8"))
+        assert cells[row].startswith(report._search_budget(own)), row
+    from auv_bench import controllers
+
+    found = controllers.search_result_path
+    monkeypatch.setattr(
+        controllers,
+        "search_result_path",
+        lambda target: tmp_path / "none.json" if target == "ppo_rma" else found(target),
+    )
+    unsearched = {
+        line.split(" | ")[0].removeprefix("| "): line.split(" | ")[1]
+        for line in report.budget_table(summary)[2:-1]
+    }
+    assert unsearched["ppo-rma"] == "none: a distillation, its settings set by hand (not searched)"
+    assert unsearched["ppo-oracle"] == cells["ppo-oracle"]
+
+
 def test_the_budgets_table_needs_no_torch():
     """The main job runs without torch (it is an extra): the budgets table, warm-started and
     setting_from agents included, is built with ``import torch`` failing."""
