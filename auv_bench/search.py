@@ -22,6 +22,15 @@ benchmark's fin servo. The test episodes are refused by ``auv_bench.protocol.req
   resumed search fills from its earlier run; time attribute: env steps) stops the trials that are
   behind at the rungs ``--grace-steps`` x ``--reduction-factor``^k.
 
+  The other RL targets search their own files the same way: ``sac`` (:data:`SAC_SPACE`), the
+  adaptive PPO files (frame stack, history encoder, oracle, RecurrentPPO), on the episodes of
+  their randomised distribution too. A file that starts from a shipped agent's seeds
+  (``warm_start:``, the oracle's) is searched without the keys its source fixes and with the
+  length of the critic-only phase (:func:`space_of`); its trials start as train_rl's do.
+  ``--target ppo_rma`` searches the RMA student's distillation (:data:`RMA_SPACE`,
+  :func:`score_student`): each trial distils from the teacher seed of ``--seed`` and scores its
+  safe student on the teacher's randomised tuning episodes.
+
   Defaults: rungs at 100k and 300k steps, full budget 900k. The shipped PPO's held-out return
   (``agents/ppo/metadata.json``, 3M steps) is at about 55 % of its final value after 100k steps
   and at 97 % after 900k, so 900k ranks settings near their plateau at under a third of the
@@ -168,6 +177,16 @@ RECURRENT_PPO_SPACE: dict[str, tuple[str, tuple, str]] = {
 }
 #: the searched shaping keys (TrackingRewardShaping's keyword arguments of the same names)
 SHAPING_KEYS = ("coarse_weight", "extra_effort", "rate_weight")
+#: A warm-started file (``warm_start:``, ``auv_env.rl.warm_start``) fixes what its source's
+#: actor fixes: the hidden widths (its layers are copied) and the rate-command step (the copied
+#: actor's actions mean steps of that size, and the observation holds the previous command).
+#: Its search drops those keys and gains the length of the critic-only phase.
+WARM_START_FIXED = ("net_width", "max_step")
+CRITIC_STEPS: tuple[str, tuple, str] = (
+    "choice",
+    ([0, 100_000, 200_000, 400_000],),
+    "warm start: env steps at the start that train the new critic alone (the copied actor frozen)",
+)
 #: The RMA student's keys (``auv_env.rl.rma.DistillSettings``) on top of
 #: ``hyperparams/ppo_rma.yml`` (its teacher, teacher seed, activations, rollout shape and
 #: schedule as the file says). A distillation is a regression, not a reward maximisation: its
@@ -297,9 +316,9 @@ def rl_point(target: str, base: dict) -> dict:
     :raises ValueError: the file's setting lies outside the space (naming key, value, space)
     """
     if RL_TARGETS[target].distill:
-        return _inside(target, _student_point(base))
+        return _inside(target, base, _student_point(base))
     entry = copy.deepcopy(base)
-    space = RL_TARGETS[target].space
+    space = space_of(target, base)
     kwargs = _policy_kwargs(entry)
     shaping = _wrapper_kwargs(entry, "env_wrapper", SHAPING)
     point: dict[str, Any] = {
@@ -323,12 +342,16 @@ def rl_point(target: str, base: dict) -> dict:
         point["tau"] = float(entry["tau"])
     if "lstm_hidden_size" in space:
         point["lstm_hidden_size"] = int(kwargs.get("lstm_hidden_size", 256))  # sb3-contrib's
-    return _inside(target, point)
+    if "critic_steps" in space:
+        from auv_env.rl.warm_start import parse_warm_start
+
+        point["critic_steps"] = parse_warm_start(entry["warm_start"]).critic_steps
+    return _inside(target, base, point)
 
 
-def _inside(target: str, point: dict) -> dict:
-    """``point`` in the order of the target's space, checked to lie inside it."""
-    space = RL_TARGETS[target].space
+def _inside(target: str, base: dict, point: dict) -> dict:
+    """``point`` in the order of the target's space around ``base``, checked to lie inside it."""
+    space = space_of(target, base)
     point = {name: point[name] for name in space}  # the space's order
     for name, value in point.items():
         kind, arguments, _ = space[name]
@@ -402,15 +425,16 @@ def rl_entry(target: str, base: dict, config: dict, n_envs: int, timesteps: int)
     if RL_TARGETS[target].distill:
         return _student_entry(base, config, n_envs, timesteps)
     entry = copy.deepcopy(base)
-    space = RL_TARGETS[target].space
+    space = space_of(target, base)
     rate = float(config["learning_rate"])
     kwargs = _policy_kwargs(entry)
-    width = int(config["net_width"])
-    arch = kwargs.get("net_arch") or [64, 64]  # SB3's default depth for PPO
-    if isinstance(arch, dict):  # the file's depth, every layer of pi and vf this wide
-        kwargs["net_arch"] = {k: [width] * len(layers) for k, layers in arch.items()}
-    else:
-        kwargs["net_arch"] = [width] * len(arch)
+    if "net_width" in space:  # else a warm start's source fixes it (the file's)
+        width = int(config["net_width"])
+        arch = kwargs.get("net_arch") or [64, 64]  # SB3's default depth for PPO
+        if isinstance(arch, dict):  # the file's depth, every layer of pi and vf this wide
+            kwargs["net_arch"] = {k: [width] * len(layers) for k, layers in arch.items()}
+        else:
+            kwargs["net_arch"] = [width] * len(arch)
     kwargs["log_std_init"] = float(config["log_std_init"])
     if "lstm_hidden_size" in space:
         kwargs["lstm_hidden_size"] = int(config["lstm_hidden_size"])
@@ -433,7 +457,12 @@ def rl_entry(target: str, base: dict, config: dict, n_envs: int, timesteps: int)
     _wrapper_kwargs(entry, "env_wrapper", SHAPING).update(
         {k: float(config[k]) for k in SHAPING_KEYS}
     )
-    _wrapper_kwargs(entry, "vec_env_wrapper", INCREMENTAL)["max_step"] = float(config["max_step"])
+    if "max_step" in space:
+        _wrapper_kwargs(entry, "vec_env_wrapper", INCREMENTAL)["max_step"] = float(
+            config["max_step"]
+        )
+    if "critic_steps" in space:
+        entry["warm_start"] = {**entry["warm_start"], "critic_steps": int(config["critic_steps"])}
     return entry
 
 
@@ -529,7 +558,7 @@ def score_rl(config: dict, settings: dict, report: Callable[[dict], None]) -> di
 
     import auv_env  # noqa: F401
     from auv_bench.controllers import ControllerSpec, observation_kwargs
-    from auv_bench.training import make_train_env, sb3_policy
+    from auv_bench.training import make_train_env, sb3_policy, warm_start_model
     from auv_bench.tuning import tuning_score
     from auv_env.rl import algo_class, zoo_to_sb3
 
@@ -544,6 +573,7 @@ def score_rl(config: dict, settings: dict, report: Callable[[dict], None]) -> di
     model = algo(
         zoo.policy, train_env, seed=settings["seed"], device="cpu", verbose=0, **zoo.algo_kwargs
     )
+    started = warm_start_model(model, vec_normalize, zoo, settings["seed"])
     episodes = _episodes(settings)
     seen = observation_kwargs(zoo.env_kwargs)  # an oracle's privileged observation
 
@@ -559,6 +589,12 @@ def score_rl(config: dict, settings: dict, report: Callable[[dict], None]) -> di
         return out
 
     every = _every_callback(settings["report_every"], evaluate)
+    if started is not None:  # the critic learns alone first, as train_rl trains it
+        from stable_baselines3.common.callbacks import CallbackList
+
+        from auv_env.rl.warm_start import freeze_actor
+
+        every = CallbackList([freeze_actor(zoo.warm_start.critic_steps), every])
     model.learn(total_timesteps=zoo.n_timesteps, callback=every)
     train_env.close()
     return evaluate()  # the final policy (the last update follows the last rollout)
@@ -669,6 +705,19 @@ def _trial(config: dict, target: str, settings: dict) -> None:
 
 
 SPACES = {"mrac": MRAC_SPACE, **{name: t.space for name, t in RL_TARGETS.items()}}
+
+
+def space_of(target: str, base: dict | None = None) -> dict[str, tuple[str, tuple, str]]:
+    """The search space of ``target`` around its zoo entry ``base``: :data:`SPACES`'s, but a
+    warm-started entry's (an SB3 target whose file has ``warm_start``) lacks the keys the
+    source fixes (:data:`WARM_START_FIXED`) and has ``critic_steps`` (:data:`CRITIC_STEPS`)."""
+    space = SPACES[target]
+    if target not in RL_TARGETS or RL_TARGETS[target].distill or not (base or {}).get("warm_start"):
+        return space
+    return {
+        **{k: v for k, v in space.items() if k not in WARM_START_FIXED},
+        "critic_steps": CRITIC_STEPS,
+    }
 
 
 # ---------------------------------------------------------------------- stopping and records
@@ -1286,8 +1335,8 @@ def run_search(args: Args) -> dict:
 
     ray = connect(args.ray, num_cpus=args.concurrent)  # a new local Ray: --concurrent CPUs
     ship_scripts_by_value(_trial)
-    space = SPACES[args.target]
     settings = trial_settings(args)
+    space = space_of(args.target, settings.get("base_entry"))
     previous = None
     param_space = {name: getattr(tune, kind)(*a) for name, (kind, a, _) in space.items()}
     if args.resume is None:
@@ -1438,7 +1487,7 @@ def resumable(args: Args, settings: dict) -> dict:
     mine = {
         "target": args.target,
         "objective": _objective(),
-        "space": _space_ranges(space_record(SPACES[args.target])),
+        "space": _space_ranges(space_record(space_of(args.target, settings.get("base_entry")))),
         "episodes": settings["episodes"],
     }
     theirs = {
@@ -1465,7 +1514,7 @@ def _metrics(metrics: dict) -> dict:
 
 
 def _report(args, points, settings, asha, records, errors, wall, resources) -> dict:
-    space = SPACES[args.target]
+    space = space_of(args.target, settings.get("base_entry"))
     trials = []
     for record in records.trials.values():
         reports = record["reports"]

@@ -284,7 +284,7 @@ def train_one(settings: dict[str, Any]) -> dict[str, Any]:
         verbose=settings["verbose"],
         **config.algo_kwargs,
     )
-    started = _warm_start(model, vec_normalize, config, seed)
+    started = warm_start_model(model, vec_normalize, config, seed)
     evaluation = PeriodicEvaluation(
         model,
         vec_normalize,
@@ -343,7 +343,7 @@ def train_one(settings: dict[str, Any]) -> dict[str, Any]:
     return _write_record(run_dir, record, settings, "")
 
 
-def _warm_start(model, vec_normalize, config, seed: int) -> dict[str, Any] | None:
+def warm_start_model(model, vec_normalize, config, seed: int) -> dict[str, Any] | None:
     """Start ``model`` from the policy its file's ``warm_start`` names (training seed ``seed``
     from that agent's seed of the same number; :mod:`auv_env.rl.warm_start`), and return what
     the record keeps of it (None without one)."""

@@ -101,7 +101,7 @@ def test_adaptive_targets_search_on_their_randomised_distribution_too(target):
     assert all(purpose_of(s) == "tuning" for e in settings["episodes"] for s in e["seeds"])
     base = settings["base_entry"]
     point = search.rl_point(target, base)
-    assert list(point) == list(search.RL_TARGETS[target].space)
+    assert list(point) == list(search.space_of(target, base))
     entry = search.rl_entry(
         target, base, point, int(base["n_envs"]), int(float(base["n_timesteps"]))
     )
@@ -109,6 +109,64 @@ def test_adaptive_targets_search_on_their_randomised_distribution_too(target):
     if target == "recurrent_ppo":
         wider = search.rl_entry(target, base, {**point, "lstm_hidden_size": 128}, 32, 10_000)
         assert zoo_to_sb3(wider).algo_kwargs["policy_kwargs"]["lstm_hidden_size"] == 128
+
+
+def test_a_warm_started_file_is_searched_without_what_its_source_fixes():
+    """The shipped oracle's file starts from PPO's seeds (``warm_start``): its space drops the
+    widths and the rate step that the copied actor fixes and gains the critic-only phase; its
+    first point is the file's setting and trains as the file does; a searched phase lands in
+    the entry's warm_start."""
+    base = load_hyperparams(ROOT / "hyperparams" / "ppo_oracle.yml")
+    assert base["warm_start"]["policy"] == "agents/ppo"
+    space = search.space_of("ppo_oracle", base)
+    assert (
+        not set(search.WARM_START_FIXED) & set(space)
+        and space["critic_steps"] == search.CRITIC_STEPS
+    )
+    assert set(space) - {"critic_steps"} < set(search.PPO_SPACE)
+    assert search.space_of("ppo_oracle", {**base, "warm_start": None}) == search.PPO_SPACE
+    point = search.rl_point("ppo_oracle", base)
+    assert point == {"learning_rate": 1e-4, "n_steps": 256, "n_minibatches": 8,
+                     "log_std_init": -2.0, "coarse_weight": 1.0, "extra_effort": 4.0,
+                     "rate_weight": 0.3, "critic_steps": 200_000}  # fmt: skip
+    same = search.rl_entry("ppo_oracle", base, point, 32, int(float(base["n_timesteps"])))
+    assert zoo_to_sb3(same) == zoo_to_sb3(base)
+    longer = search.rl_entry("ppo_oracle", base, {**point, "critic_steps": 400_000}, 32, 10_000)
+    trained = zoo_to_sb3(longer)
+    assert trained.warm_start.critic_steps == 400_000
+    assert trained.warm_start.policy == "agents/ppo"  # the rest of the warm start is the file's
+    assert trained.algo_kwargs["policy_kwargs"]["net_arch"] == {"pi": [128, 128], "vf": [128, 128]}
+    assert incremental_max_step(trained.vec_env_wrapper) == 0.1
+    with pytest.raises(ValueError, match=r"critic_steps=50000 is outside the ppo_oracle search"):
+        search.rl_point(
+            "ppo_oracle", {**base, "warm_start": {**base["warm_start"], "critic_steps": 50_000}}
+        )
+
+
+@pytest.mark.slow
+def test_a_warm_started_trial_starts_from_the_source_and_trains_its_critic_first():
+    """A trial of the warm-started oracle starts from PPO's seed of its number, as train_rl
+    does: with the critic-only phase over the whole budget its score is the PPO seed's on the
+    same episodes (the copied statistics move by a small weight), and without the phase the
+    actor trains away from it."""
+    pytest.importorskip("stable_baselines3")
+    from auv_bench.controllers import ControllerSpec
+    from auv_bench.tuning import tuning_score
+    from auv_env.rl import agents_dir
+    from auv_env.rl.policy_file import load_policy_file
+
+    argv = ["--target", "ppo_oracle", "--tuning-duration-s", "20", "--n-envs", "2"]
+    argv += ["--timesteps", "1024", "--report-every", "256", "--grace-steps", "256"]
+    settings = search.trial_settings(search.parse_args(argv))
+    point = search.rl_point("ppo_oracle", settings["base_entry"])
+    fast = {**point, "learning_rate": 2e-3}
+    frozen = search.score_rl({**fast, "critic_steps": 400_000}, settings, lambda out: None)
+    source = load_policy_file(agents_dir() / "ppo" / "seeds" / "seed0")
+    spec = ControllerSpec("source", lambda env, run: source)
+    own = tuning_score(spec, episodes=search._episodes(settings))["score"]
+    assert frozen["score"] == pytest.approx(own, rel=5e-4)
+    moved = search.score_rl({**fast, "critic_steps": 0}, settings, lambda out: None)
+    assert abs(moved["score"] - own) > 0.01
 
 
 def test_the_first_sac_point_is_the_zoo_file_and_trains_as_the_file_does():
