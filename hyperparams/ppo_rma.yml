@@ -9,8 +9,9 @@
 # Its distribution, observation statistics and action transform are the teacher's (its
 # metadata.json): the student rolls out on random-2pct with hydro_perturbation 0.3, the
 # privileged entries giving the targets through the teacher's frozen encoder and gate.
-# The settings were chosen by hand, not searched: RMA's learning rate (5e-4, here decaying
-# linearly to 0 as every PPO file's rate), one rollout of PPO's shape per iteration
+# The settings were chosen by hand, then searched (scripts/search.py --target ppo_rma,
+# results/search/ppo_rma.json: 21 trials, none above this setting): RMA's learning rate
+# (5e-4, here decaying linearly to 0 as every PPO file's rate), one rollout of PPO's shape per iteration
 # (32 envs x 256 steps) as on-policy data, and 600k env steps, half the teacher's fine-tuning:
 # in a first run of this file with 1.2M (seeds 0 and 1, stopped at 172k, both from the
 # teacher's shipped seed 3), the students' tuning score was within 0.002 of that teacher seed's
