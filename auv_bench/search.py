@@ -624,7 +624,7 @@ def score_student(config: dict, settings: dict, report: Callable[[dict], None]) 
 
     from auv_bench.controllers import ControllerSpec
     from auv_bench.tuning import tuning_score
-    from auv_env.rl.rma import Distillation, DistillSettings, load_teacher
+    from auv_env.rl.rma import Distillation, DistillSettings
 
     torch.set_num_threads(1)
     cpu, wall = time.process_time(), time.perf_counter()
@@ -632,7 +632,7 @@ def score_student(config: dict, settings: dict, report: Callable[[dict], None]) 
     n_envs = settings["n_envs"] or int(settings["base_entry"].get("n_envs", 32))
     entry = rl_entry(target, settings["base_entry"], config, n_envs, settings["timesteps"])
     distill = DistillSettings.from_entry(entry)
-    teacher = load_teacher(distill.teacher, distill.teacher_seed_for(int(settings["seed"])))
+    teacher = distill.teacher_for(int(settings["seed"]))
     run = Distillation(teacher, distill, int(settings["seed"]), n_envs)
     episodes = _episodes(settings)
     every, last = int(settings["report_every"]), {"steps": -1, "out": None}

@@ -581,7 +581,7 @@ def train_student(settings: dict[str, Any], entry: dict[str, Any]) -> dict[str, 
     from types import SimpleNamespace
 
     from auv_env.rl.policy_file import load_policy_file
-    from auv_env.rl.rma import Distillation, DistillSettings, load_teacher
+    from auv_env.rl.rma import Distillation, DistillSettings
 
     agent, seed = settings["agent"], settings["seed"]
     if entry.get("distill") != "rma":
@@ -595,7 +595,7 @@ def train_student(settings: dict[str, Any], entry: dict[str, Any]) -> dict[str, 
             "--vec batched (the default)"
         )
     config = DistillSettings.from_entry(entry)
-    teacher = load_teacher(config.teacher, config.teacher_seed_for(seed))
+    teacher = config.teacher_for(seed)
     n_envs = settings["n_envs"] or config.n_envs
     timesteps = settings["timesteps"] or config.n_timesteps
     run_dir = Path(settings["run_dir"])

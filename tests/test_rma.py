@@ -509,6 +509,33 @@ def test_train_rl_distils_a_student_and_ships_it(teacher_dir, tmp_path):
         training.main([*argv[:-2], "--vec", "dummy"])
 
 
+def test_teacher_seed_own_needs_a_shipped_teacher_and_says_so(teacher_dir, tmp_path):
+    """``teacher_seed: own`` takes student seed k's teacher from the teacher folder's
+    ``seeds/seed<k>/``: a teacher given as one seed's run folder (record.json and its kept
+    model) has none, and the error names the option, the folder and what to give instead;
+    without ``own`` that run folder teaches every student seed."""
+    import shutil
+
+    run = tmp_path / "runs" / "ppo_oracle" / "seed0"
+    shutil.copytree(teacher_dir, run / "best", ignore=shutil.ignore_patterns("metadata.json"))
+    meta = json.loads((teacher_dir / "metadata.json").read_text())
+    record = {
+        "seed": 0,
+        "selected_model": {"which": "best"},
+        "hyperparameters": meta["hyperparameters"],
+    }
+    (run / "record.json").write_text(json.dumps(record))
+    with pytest.raises(
+        ValueError, match=r"teacher_seed 'own' needs a shipped teacher folder"
+    ) as err:
+        DistillSettings(teacher=str(run), teacher_seed="own").teacher_for(1)
+    assert str(run) in str(err.value) and "teacher_seed null" in str(err.value)
+    from_run = DistillSettings(teacher=str(run)).teacher_for(3)
+    assert from_run.seed == 0 and from_run.source == str(run / "best")
+    shipped = DistillSettings(teacher=str(teacher_dir), teacher_seed=None).teacher_for(3)
+    assert shipped.weights_sha256 == from_run.weights_sha256
+
+
 @pytest.mark.filterwarnings("ignore:You have specified a mini-batch size")
 def test_with_teacher_seed_own_each_student_seed_learns_from_the_teacher_seed_of_its_number(
     tmp_path,

@@ -451,6 +451,22 @@ class DistillSettings:
         teacher's shipped seed)."""
         return seed if self.teacher_seed == OWN_SEED else self.teacher_seed
 
+    def teacher_for(self, seed: int) -> Teacher:
+        """The teacher student seed ``seed`` learns from: :func:`load_teacher` of ``teacher``
+        at :meth:`teacher_seed_for`.
+
+        :raises ValueError: ``teacher_seed: own`` with a teacher that is not a shipped folder
+            (one seed's run folder has no seeds of other numbers)
+        """
+        shipped = (resolve_agent_path(self.teacher) / "metadata.json").is_file()
+        if self.teacher_seed == OWN_SEED and not shipped:
+            raise ValueError(
+                f"teacher_seed {OWN_SEED!r} needs a shipped teacher folder (metadata.json and "
+                f"seeds/seed<k>/), but teacher {str(self.teacher)!r} is not one; give "
+                "teacher_seed null (that folder's own policy) or a shipped folder"
+            )
+        return load_teacher(self.teacher, self.teacher_seed_for(seed))
+
     def learning_rate_at(self, progress_remaining: float) -> float:
         """Adam's step size when ``progress_remaining`` (1 at the start, 0 at the end) is left."""
         initial, linear = _learning_rate(self.learning_rate)
