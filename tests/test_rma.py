@@ -555,14 +555,17 @@ def test_with_teacher_seed_own_each_student_seed_learns_from_the_teacher_seed_of
     for k, gate in ((0, GATE), (1, [-g for g in GATE])):  # two teacher seeds that differ
         _write_teacher(tmp_path / f"teacher{k}", gate=gate)
         shutil.copytree(tmp_path / f"teacher{k}", teacher / "seeds" / f"seed{k}")
+    shutil.copytree(tmp_path / "teacher0", teacher / "seeds" / "seed2")  # a third, as seed 0
     for name in ("policy.json", "policy.npz", "metadata.json"):
         shutil.copyfile(tmp_path / "teacher0" / name, teacher / name)
     meta = json.loads((teacher / "metadata.json").read_text())
-    meta["training_seeds"] = [{"seed": 0}, {"seed": 1}]
+    meta["training_seeds"] = [{"seed": 0}, {"seed": 1}, {"seed": 2}]
     (teacher / "metadata.json").write_text(json.dumps(meta))
     sha = {
-        str(k): json.loads((tmp_path / f"teacher{k}" / "policy.json").read_text())["weights_sha256"]
-        for k in (0, 1)
+        str(k): json.loads((tmp_path / f"teacher{k % 2}" / "policy.json").read_text())[
+            "weights_sha256"
+        ]
+        for k in (0, 1, 2)
     }
     assert sha["0"] != sha["1"]
     hyperparams = tmp_path / "hyperparams"
@@ -580,3 +583,24 @@ def test_with_teacher_seed_own_each_student_seed_learns_from_the_teacher_seed_of
     assert record["distillation"]["teacher"]["seed"] == 1
     assert record["distillation"]["teacher"]["weights_sha256"] == sha["1"]
     assert record["hyperparameters"]["teacher_weights_sha256"] == sha
+
+    # --add-to: seed 0, distilled in another run from the same teacher, joins the shipped seed 1
+    shipped = tmp_path / "shipped"
+    assert training.main(["--agent", "ppo_rma", "--ship-from", str(runs / "ppo_rma"),
+                          "--ship-to", str(shipped), "--hyperparams", str(hyperparams)]) == 0  # fmt: skip
+    more = [*argv[:4], "0", *argv[5:]]
+    more[more.index("--run-dir") + 1] = str(tmp_path / "runs0")
+    assert training.main([*more, "--add-to", str(shipped)]) == 0
+    meta = json.loads((shipped / "metadata.json").read_text())
+    assert sorted(s["seed"] for s in meta["training_seeds"]) == [0, 1]
+    taught = {s["seed"]: s["distillation"]["teacher"]["seed"] for s in meta["training_seeds"]}
+    assert taught == {0: 0, 1: 1}
+    # a student of the teacher after its seed 2 changed (so its checksums differ) is refused
+    for name in ("policy.json", "policy.npz"):
+        shutil.copyfile(tmp_path / "teacher1" / name, teacher / "seeds" / "seed2" / name)
+    other = [*argv[:4], "2", *argv[5:]]
+    other[other.index("--run-dir") + 1] = str(tmp_path / "runs2")
+    with pytest.raises(SystemExit, match="seed 2 was trained with other hyperparameters"):
+        training.main([*other, "--add-to", str(shipped)])
+    changed = json.loads((tmp_path / "runs2" / "ppo_rma" / "seed2" / "record.json").read_text())
+    assert changed["hyperparameters"]["teacher_weights_sha256"] == {**sha, "2": sha["1"]}
