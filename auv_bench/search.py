@@ -543,9 +543,11 @@ def score_rl(config: dict, settings: dict, report: Callable[[dict], None]) -> di
     updated on them; SAC: at its next step, after that step's gradient steps) and at the end (Tune's ``report``: the scheduler
     may stop the trial at any of them).
 
-    The training chain and the raw-observation evaluation policy are the training module's
-    own (:func:`auv_bench.training.make_train_env`, :func:`auv_bench.training.sb3_policy`), so
-    a trial trains exactly as ``scripts/train_rl.py`` does.
+    The training chain, the warm start of a file with ``warm_start`` (the critic alone for
+    its ``critic_steps`` first) and the raw-observation evaluation policy are the training
+    module's own (:func:`auv_bench.training.make_train_env`,
+    :func:`auv_bench.training.warm_start_model`, :func:`auv_bench.training.sb3_policy`), so a
+    trial trains exactly as ``scripts/train_rl.py`` does.
 
     :param config: a point of the target's space
     :param settings: ``target``, ``base_entry`` (the zoo file's entry), ``timesteps`` (the full
@@ -557,9 +559,8 @@ def score_rl(config: dict, settings: dict, report: Callable[[dict], None]) -> di
     import torch
 
     import auv_env  # noqa: F401
-    from auv_bench.controllers import ControllerSpec, observation_kwargs
+    from auv_bench.controllers import observation_kwargs
     from auv_bench.training import make_train_env, sb3_policy, warm_start_model
-    from auv_bench.tuning import tuning_score
     from auv_env.rl import algo_class, zoo_to_sb3
 
     torch.set_num_threads(1)
@@ -579,12 +580,7 @@ def score_rl(config: dict, settings: dict, report: Callable[[dict], None]) -> di
 
     def evaluate() -> dict:
         policy = sb3_policy(model, vec_normalize, zoo)
-        spec = ControllerSpec("trial", lambda env, run: policy, env_kwargs=seen)
-        out = tuning_score(spec, episodes=episodes)
-        out.pop("episodes")
-        out["timesteps"] = int(model.num_timesteps)
-        out["cpu_s"] = time.process_time() - cpu
-        out["wall_s"] = time.perf_counter() - wall
+        out = _scored(policy, seen, episodes, model.num_timesteps, cpu, wall)
         report(out)
         return out
 
@@ -598,6 +594,22 @@ def score_rl(config: dict, settings: dict, report: Callable[[dict], None]) -> di
     model.learn(total_timesteps=zoo.n_timesteps, callback=every)
     train_env.close()
     return evaluate()  # the final policy (the last update follows the last rollout)
+
+
+def _scored(policy, seen: dict, episodes, steps: int, cpu: float, wall: float) -> dict:
+    """A trial's report: the tuning-score metrics of ``policy`` (observing the env keyword
+    arguments ``seen`` too), the env steps so far and the trial's CPU and wall seconds since
+    ``cpu`` and ``wall``."""
+    from auv_bench.controllers import ControllerSpec
+    from auv_bench.tuning import tuning_score
+
+    spec = ControllerSpec("trial", lambda env, run: policy, env_kwargs=seen)
+    out = tuning_score(spec, episodes=episodes)
+    out.pop("episodes")
+    out["timesteps"] = int(steps)
+    out["cpu_s"] = time.process_time() - cpu
+    out["wall_s"] = time.perf_counter() - wall
+    return out
 
 
 def score_ppo(config: dict, settings: dict, report: Callable[[dict], None]) -> dict:
@@ -622,8 +634,6 @@ def score_student(config: dict, settings: dict, report: Callable[[dict], None]) 
     """
     import torch
 
-    from auv_bench.controllers import ControllerSpec
-    from auv_bench.tuning import tuning_score
     from auv_env.rl.rma import Distillation, DistillSettings
 
     torch.set_num_threads(1)
@@ -638,13 +648,8 @@ def score_student(config: dict, settings: dict, report: Callable[[dict], None]) 
     every, last = int(settings["report_every"]), {"steps": -1, "out": None}
 
     def evaluate() -> dict:
-        policy = run.student.to_numpy()
-        spec = ControllerSpec("trial", lambda env, r: policy)  # the sensor entries only
-        out = tuning_score(spec, episodes=episodes)
-        out.pop("episodes")
-        out["timesteps"] = int(run.num_timesteps)
-        out["cpu_s"] = time.process_time() - cpu
-        out["wall_s"] = time.perf_counter() - wall
+        # the safe student observes the sensor entries only
+        out = _scored(run.student.to_numpy(), {}, episodes, run.num_timesteps, cpu, wall)
         report(out)
         last.update(steps=run.num_timesteps, out=out)
         return out
