@@ -1,4 +1,4 @@
-"""Hyperparameter search on Ray Tune with the Optuna sampler: RKHS-MRAC settings, or PPO's.
+"""Hyperparameter search on Ray Tune with the Optuna sampler: the RKHS-MRAC's or an RL agent's.
 
 Every trial, whatever its target, is scored with the benchmark's one objective on the
 benchmark's tuning episodes (``auv_bench.tuning.tuning_score``): the mean normalised score
@@ -1113,9 +1113,7 @@ def parse_args(argv: list[str] | None = None) -> Args:
         help="shorten every tuning episode to this many seconds (a smoke test; the report "
         "records it; default: the protocol's episodes as they are)",
     )
-    ppo = p.add_argument_group(
-        "RL targets only (ppo, sac, ppo_adaptive, ppo_history, ppo_oracle, recurrent_ppo)"
-    )
+    ppo = p.add_argument_group(f"RL targets only ({', '.join(RL_TARGETS)})")
     ppo.add_argument(
         "--timesteps",
         type=int,
