@@ -422,13 +422,18 @@ def _setting_from(meta: dict[str, Any], own: dict[str, Any] | None) -> str:
     (its metadata's ``setting_from``; its file says what changed): whose setting, and, when the
     agent's own search was re-scored, how the two compare on the re-scoring's seeds, each scored
     as the re-scoring scores its finalists (the final model's tuning score, the last evaluation
-    of each seed's run)."""
+    of each seed's run). When its own search (not re-scored) found its file's setting, the first
+    trial, the best, the setting is that search's too, and the cell says so."""
     from auv_bench.controllers import search_result_path
 
     source = meta.get("setting_from")
     if not source:
         return ""
     label = _row_of(source)
+    best = (own or {}).get("best", {}).get("config")
+    if best is not None and not own.get("rescoring") and best == own.get("first_points", [None])[0]:
+        # its own search kept its file's setting (the first trial): the setting is both
+        return f"; its best is its file's setting, built on {label}'s searched one"
     found = search_result_path(source)
     text = f"; ships instead a setting built on {label}'s searched one"
     if found.is_file():

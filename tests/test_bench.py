@@ -309,6 +309,13 @@ def test_budgets_say_when_an_agent_ships_another_searchs_setting():
     assert report._setting_from(meta, None) == head  # no re-scoring: no comparison
     own["rescoring"]["seeds"] = [0, 4]  # a re-scoring seed the agent was not trained on
     assert report._setting_from(meta, own) == head
+    # its own search (not re-scored) kept its file's setting, the first trial: it is both
+    kept = {"first_points": [{"lr": 1e-4}], "best": {"config": {"lr": 1e-4}}}
+    assert report._setting_from(meta, kept) == (
+        "; its best is its file's setting, built on ppo's searched one"
+    )
+    kept["best"]["config"] = {"lr": 2e-4}
+    assert report._setting_from(meta, kept) == head
 
 
 def test_budgets_add_the_training_a_warm_started_agent_started_from():
