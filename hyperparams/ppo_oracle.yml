@@ -13,10 +13,12 @@
 # distribution; when the seeds trained it was agents/ppo_oracle, the same file).
 # The setting is PPO's searched one (hyperparams/ppo.yml: its shaping and rate step, which the
 # copied actor needs) with a third of its initial learning rate; the learning rate and the warm
-# start were set by hand, not searched. It replaced the oracle its own search selected
-# (results/search/ppo_oracle.json; retired to results/diagnostics/ppo_oracle_searched/), whose
-# seeds trained from scratch and were never flat: on the re-scoring's seeds 0-2 this setting's
-# final tuning scores average higher (the benchmark's budgets table gives both).
+# start were set by hand first, then searched: this file's own search (results/search/
+# ppo_oracle.json: 33 trials that warm-start as training does, stopped by the plateau rule)
+# kept this setting. It replaced the oracle that an earlier search of a from-scratch design
+# selected (that search and the agent retired to results/diagnostics/ppo_oracle_searched/),
+# whose seeds were never flat: on that search's re-scoring seeds 0-2 this setting's final
+# tuning scores average 0.667 against 0.538.
 AUVAttitude-v0:
   n_envs: 32
   n_timesteps: !!float 1.2e6

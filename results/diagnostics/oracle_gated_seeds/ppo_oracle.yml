@@ -1,5 +1,5 @@
 # Diagnostic, not shipped: the gated oracle's best setting after the first three runs of its
-# search (now results/search/ppo_oracle.json, 0.560 at 1.2M steps; the fourth run found
+# search (now results/diagnostics/ppo_oracle_searched/search/ppo_oracle.json, 0.560 at 1.2M steps; the fourth run found
 # 0.580), at the budget it was scored at, on five training seeds. Every search trial trains
 # with seed 0; seed 0 here reproduces that trial's score (0.55967 both). Rerun:
 #   python scripts/train_rl.py --train --agent ppo_oracle --hyperparams \

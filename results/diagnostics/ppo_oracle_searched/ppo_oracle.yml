@@ -10,7 +10,7 @@
 # entries reach the policy through an RMA-style encoder (auv_env.rl.PrivilegedEncoder,
 # 61 -> 64 -> 8, tanh) whose latent is gated by a learned vector that starts at zero, so that the
 # untrained policy sees the sensor entries alone, as plain PPO does.
-# The setting is its search's best trial (results/search/ppo_oracle.json: 73 finished trials
+# The setting is its search's best trial (search/ppo_oracle.json beside this file: 73 finished trials
 # on the adaptive tuning episodes, auv_bench.protocol.ADAPTIVE_TUNING_EPISODES, stopped by the
 # plateau rule; 0.599 at 1.2M steps on seed 0), selected again by re-scoring the three best
 # full-budget trials on seeds 1 and 2 (mean 0.538 over seeds 0-2, the best of the three). The
