@@ -241,8 +241,9 @@ def scores_figure(summary: dict, path: Path) -> bool:
 def search_curve_figure(report: dict, path: Path) -> bool:
     """A search's best score so far (``scripts/search.py``) against the finished trials and
     against the finished trials' cumulative CPU hours, with each trial's own score (hollow: a
-    trial the scheduler stopped early, scored at that point); False (no figure) when the report
-    does not record the order in which its trials finished.
+    trial the scheduler stopped early, scored at that point) and the score of the first trial
+    to start (the zoo file's own setting, ``first_points_scores``); False (no figure) when the
+    report does not record the order in which its trials finished.
 
     Scores below -1.2 (a setting the controller refuses scores -10; failing every episode
     scores about -1) are drawn on the lower edge."""
@@ -258,6 +259,14 @@ def search_curve_figure(report: dict, path: Path) -> bool:
     low = max(score.min(), -1.2)
     low -= 0.05 * max(best[-1] - low, 0.02)
     shown = np.maximum(score, low)
+    # the zoo file's own setting, the first trial to start (under ASHA often not the first to
+    # finish); a report without first_points_scores: the first trial to finish
+    started = report.get("first_points_scores") or []
+    first, first_label = (
+        (float(started[0]["score"]), "the file's setting (the first trial)")
+        if started
+        else (score[0], "first trial")
+    )
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.8), sharey=True)
     x_axes = (
         (np.array([r["finished"] for r in curve]), "finished trials"),
@@ -269,7 +278,7 @@ def search_curve_figure(report: dict, path: Path) -> bool:
             ax.plot(x[early], shown[early], "o", ms=4, mfc="none", color="0.45",
                     label="score when ASHA stopped it")  # fmt: skip
         ax.step(x, best, where="post", color="C0", lw=1.6, label="best so far")
-        ax.axhline(score[0], color="C1", ls="--", lw=0.9, label="first trial")
+        ax.axhline(first, color="C1", ls="--", lw=0.9, label=first_label)
         ax.set_xlabel(label)
         ax.set_ylim(low, best[-1] + 0.05 * (best[-1] - low))
         ax.grid(alpha=0.3)

@@ -525,6 +525,28 @@ def test_committed_searches_share_the_objective_and_the_common_tuning_episodes()
         assert report["best"]["score"] == max(t["score"] for t in finished), target
 
 
+def test_the_search_curve_marks_the_files_setting_not_the_first_trial_to_finish(
+    monkeypatch, tmp_path
+):
+    """Under ASHA the first trial to finish is often an early stop; the dashed reference line of
+    the committed RMA search's curve is its file's setting (the first trial to start)."""
+    from auv_bench import figures
+
+    report = json.loads((ROOT / "results" / "search" / "ppo_rma.json").read_text())
+    file_score = report["first_points_scores"][0]["score"]
+    assert report["curve"][0]["score"] != file_score  # it did not finish first
+    drawn = []
+    monkeypatch.setattr(figures, "_save", lambda fig, path: drawn.append(fig))
+    assert figures.search_curve_figure(report, tmp_path / "curve.png")
+    lines = [
+        line
+        for ax in drawn[0].axes
+        for line in ax.get_lines()
+        if line.get_label() == "the file's setting (the first trial)"
+    ]
+    assert len(lines) == 2 and all(list(line.get_ydata()) == [file_score] * 2 for line in lines)
+
+
 def test_redraw_of_the_committed_mrac_search_says_its_order_was_not_recorded(tmp_path, capsys):
     """The committed MRAC report lists its trials by score only: --redraw rewrites its .md
     (unchanged but for that sentence) and draws no curve."""
