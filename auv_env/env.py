@@ -21,6 +21,7 @@ from auv_env.fins import mix_and_clip, unmix
 from auv_env.physics_step import (
     INFO_DIM,
     INFO_SLICES,
+    StepResults,
     announce_compile_once,
     control_step_one,
     diagnostics,
@@ -781,39 +782,35 @@ def _identity(value: Any) -> Any:
     return value
 
 
-def batch_step_info(
-    diag: np.ndarray,
-    meas: np.ndarray,
-    time_s: np.ndarray,
-    command: np.ndarray,
-    beta: np.ndarray,
-    buoyancy_event: np.ndarray,
-    command_changed: np.ndarray,
-) -> dict[str, Any]:
-    """:func:`step_info` for a batch (``diag`` (n, INFO_DIM), ``meas`` (n, 12)), written out
-    with two-dimensional slices: the same arrays (the entries of ``diag`` are its views)."""
+def batch_step_info(results: StepResults) -> dict[str, Any]:
+    """:func:`step_info` for a batch, from a :class:`auv_env.physics_step.StepResults` of n
+    vehicles (the arrays the batched step fills, new each step): the same keys in the same
+    order, each an array of n (or (n, k)), a view of ``results`` (so a caller's arrays of an
+    earlier step never change)."""
+    diag, flags, scalars, triples = results.info, results.flags, results.scalars, results.triples
+    # the rows of flags, scalars and triples: auv_env.physics_step.RESULT_FLAGS, StepResults
     return {
-        "time_s": time_s,
-        "command": command.copy(),
+        "time_s": scalars[1],
+        "command": triples[0],
         "tracking_error": diag[:, 0:3],
         "error_norm": diag[:, 3],
         "fins_rad": diag[:, 4:8],
         "applied_virtual_rad": diag[:, 8:11],
-        "saturated": diag[:, 11] != 0.0,
-        "buoyancy_fraction": beta,
-        "buoyancy_event": buoyancy_event,
-        "command_changed": command_changed,
+        "saturated": flags[4],
+        "buoyancy_fraction": scalars[2],
+        "buoyancy_event": flags[2],
+        "command_changed": flags[3],
         "depth_m": diag[:, 12],
         "speed_mps": diag[:, 13],
         "f_true": diag[:, 14:17],
-        "attitude_rad": meas[:, 0:3].copy(),
-        "euler_rates": meas[:, 3:6].copy(),
+        "attitude_rad": triples[1],
+        "euler_rates": triples[2],
         "reward_tracking": diag[:, 17],
         "reward_effort": diag[:, 18],
         "reward_smoothness": diag[:, 19],
-        "attitude_envelope_exceeded": diag[:, 22] == 0.0,
-        "numerical_failure": diag[:, 21] == 0.0,
-        "rate_limited": diag[:, 23] != 0.0,
+        "attitude_envelope_exceeded": flags[5],
+        "numerical_failure": flags[6],
+        "rate_limited": flags[7],
     }
 
 

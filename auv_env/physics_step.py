@@ -43,12 +43,19 @@ __all__ = [
     "StepInputs",
     "StepConstants",
     "StepOutputs",
+    "Episodes",
+    "StepResults",
+    "RESULT_FLAGS",
     "control_step",
     "control_step_batch",
+    "copy_results",
     "control_step_one",
     "pack_param_blocks",
     "pack_reward",
 ]
+
+# a schedule switch is "due" within this margin of the step's end (_advance_episodes)
+_DUE_MARGIN_S = 1e-6
 
 # layout of the per-step diagnostics vector
 INFO_SLICES = {
@@ -120,6 +127,63 @@ class StepOutputs(NamedTuple):
     obs: np.ndarray  # (n, OBS_DIM) float32 observation
     info: np.ndarray  # (n, INFO_DIM) diagnostics (INFO_SLICES)
     valid: np.ndarray  # (n,) bool: finite, within bounds and envelope
+
+
+class Episodes(NamedTuple):
+    """Where each vehicle of the batched env is in its episode: its clock and its command and
+    buoyancy schedules, advanced by :func:`control_step_batch` (the single env advances its
+    own in Python). A schedule is row i of padded arrays: ``*_len[i]`` segments, segment k
+    starting at ``*_times[i, k]`` with value ``cmd_values[i, k]`` (roll, pitch, yaw) or
+    ``buoy_values[i, k]`` (a buoyancy fraction)."""
+
+    elapsed: np.ndarray  # (n,) int64 control steps of the episode so far
+    time: np.ndarray  # (n,) elapsed * control_dt, s
+    episode_steps: np.ndarray  # (n,) int64 steps of the scenario's duration
+    needs_reset: np.ndarray  # (n,) bool: read as "ended last step", then set to "ends now"
+    # (n,) buoyancy fraction in force after this step's switch (the step first copies the one
+    # in force during it to StepInputs.betas)
+    betas: np.ndarray
+    command_changed: np.ndarray  # (n,) bool, written
+    buoyancy_event: np.ndarray  # (n,) bool, written
+    cmd_times: np.ndarray  # (n, capacity)
+    cmd_values: np.ndarray  # (n, capacity, 3)
+    cmd_len: np.ndarray  # (n,) int64
+    cmd_index: np.ndarray  # (n,) int64 segment in force
+    next_cmd_time: np.ndarray  # (n,) start of the next segment, s (inf: none)
+    buoy_times: np.ndarray  # (n, capacity)
+    buoy_values: np.ndarray  # (n, capacity)
+    buoy_len: np.ndarray  # (n,) int64
+    buoy_index: np.ndarray  # (n,) int64
+    next_buoy_time: np.ndarray  # (n,)
+    control_dt: float  # control period, s
+    max_steps: int  # truncate at this many steps (max_episode_steps, or the int64 maximum)
+
+
+class StepResults(NamedTuple):
+    """What a batched step returns, in new arrays each step (so that what a caller kept of an
+    earlier step never changes), written by :func:`control_step_batch` while each block's
+    values are in the cache. Each row of a 2-D array is one returned array."""
+
+    obs: np.ndarray  # (n, OBS_DIM) float32 copy of the observation
+    info: np.ndarray  # (n, INFO_DIM) copy of the diagnostics
+    # (8, n) bool: terminated, truncated, buoyancy_event, command_changed, saturated,
+    # attitude_envelope_exceeded, numerical_failure, rate_limited (RESULT_FLAGS)
+    flags: np.ndarray
+    scalars: np.ndarray  # (3, n): reward, time_s, buoyancy_fraction
+    triples: np.ndarray  # (3, n, 3): command, attitude_rad, euler_rates
+
+
+#: the rows of :attr:`StepResults.flags`
+RESULT_FLAGS = (
+    "terminated",
+    "truncated",
+    "buoyancy_event",
+    "command_changed",
+    "saturated",
+    "attitude_envelope_exceeded",
+    "numerical_failure",
+    "rate_limited",
+)
 
 
 def pack_reward(weights) -> np.ndarray:
@@ -258,7 +322,16 @@ def _finish_vehicle(
 
 
 @njit(cache=True)
-def _control_block(start, n, veh, inp, cst, out):
+def new_workspace():
+    """Scratch arrays of :func:`_control_block`: a block's (:func:`new_block`), a vehicle's fins
+    and its new state. A caller stepping block after block reuses one (allocating them per
+    block cost about 2 % of a batched step)."""
+    sb, pb, ab, dsb, work = new_block()
+    return sb, pb, ab, dsb, work, np.empty(4), np.empty(STATE_DIM)
+
+
+@njit(cache=True)
+def _control_block(start, n, veh, inp, cst, out, ws):
     """Vehicles ``start .. start + n - 1`` (n <= LANES) of the batch arrays as one lane block:
     fin mixing per vehicle, the RK4 substeps and the measurement's right-hand side for the
     whole block (:func:`auv_env.dynamics.model.rk4_block`), then checks, reward and observation
@@ -267,7 +340,8 @@ def _control_block(start, n, veh, inp, cst, out):
     ``pblocks`` (blocks, PARAM_DIM * LANES) holds every block's parameters already packed (block
     ``start // LANES``: the rows of ``pvs`` in lane layout), or is empty: then they are packed
     from ``pvs`` here. The stuck-fin entries are read from ``pvs`` (they may change during an
-    episode without a repack); the fin effectiveness from the packed block."""
+    episode without a repack); the fin effectiveness from the packed block. ``ws``: the
+    scratch arrays (:func:`new_workspace`)."""
     states, pvs, thrusts, limits = veh.states, veh.pvs, veh.thrusts, veh.limits
     fin_taus, fin_rates, design_bs, pblocks = (
         veh.fin_taus,
@@ -279,11 +353,10 @@ def _control_block(start, n, veh, inp, cst, out):
     prev_actions = inp.prev_actions
     meas, obs, info, valid = out.meas, out.obs, out.info, out.valid
     obs_low, obs_high = cst.obs_low, cst.obs_high
-    sb, pb, ab, dsb, work = new_block()
+    sb, pb, ab, dsb, work, fins, new_state = ws
     packed = pblocks.shape[0] > 0
     if packed:
         pb = pblocks[start // LANES]
-    fins = np.empty(4)
     for b in range(n):
         i = start + b
         _mix_clip(actions[i], limits[i], fins)
@@ -312,7 +385,6 @@ def _control_block(start, n, veh, inp, cst, out):
     # the accelerations of the new states for the measurement: the fins held in the state
     # (with the fin lag on, only the fin rows of the derivative would differ; they are not used)
     state_derivative_block(sb, pb, ab, dsb, n)
-    new_state = np.empty(STATE_DIM)
     for b in range(n):
         i = start + b
         unpack_lane(b, sb, new_state)
@@ -457,17 +529,137 @@ def control_step_one(
         np.full(1, beta), action, command[None, :], noise[None, :], prev_action[None, :]
     )
     cst = StepConstants(dt, n_sub, max_att, rw, obs_low, obs_high)
-    _control_block(
-        0, 1, veh, inp, cst, StepOutputs(meas[None, :], obs[None, :], info[None, :], valid)
-    )
+    out = StepOutputs(meas[None, :], obs[None, :], info[None, :], valid)
+    _control_block(0, 1, veh, inp, cst, out, new_workspace())
     return valid[0]
 
 
+@njit(cache=True, inline=_INLINE)
+def _last_segment(times, length, index, t_next):
+    """The segment in force at ``t_next`` of a schedule in force from segment ``index`` on:
+    the last whose start is <= t_next + 1e-9 (the comparisons of
+    :func:`auv_env.env.advance_schedule`)."""
+    limit = t_next + 1e-9
+    last = length - 1
+    if index >= last or times[index + 1] > limit:
+        return index
+    new = index + 1
+    while new < last and times[new + 1] <= limit:
+        new += 1
+    return new
+
+
+@njit(cache=True, inline=_INLINE)
+def _advance_episodes(start, n, ep, inp):
+    """The clocks and schedules of vehicles ``start .. start + n - 1`` at the start of their
+    step (as the single env's step): the elapsed steps and time move on, ``inp.betas``
+    receives the buoyancy fraction in force during the step, and the command and buoyancy
+    switch where due (not for a vehicle that ended last step: it is reset after the step)."""
+    for b in range(n):
+        i = start + b
+        ep.elapsed[i] += 1
+        t_next = ep.elapsed[i] * ep.control_dt  # whole steps, as the single env
+        ep.time[i] = t_next
+        inp.betas[i] = ep.betas[i]
+        ep.command_changed[i] = False
+        ep.buoyancy_event[i] = False
+        if ep.needs_reset[i]:
+            continue
+        # a switch is "due" within this margin; _last_segment then decides exactly
+        due = t_next + _DUE_MARGIN_S
+        if ep.next_cmd_time[i] <= due:
+            index = ep.cmd_index[i]
+            new = _last_segment(ep.cmd_times[i], ep.cmd_len[i], index, t_next)
+            if new != index:
+                ep.cmd_index[i] = new
+                changed = False
+                for k in range(3):
+                    value = ep.cmd_values[i, new, k]
+                    changed = changed or value != ep.cmd_values[i, index, k]
+                    inp.commands[i, k] = value
+                ep.command_changed[i] = changed
+                ep.next_cmd_time[i] = (
+                    ep.cmd_times[i, new + 1] if new + 1 < ep.cmd_len[i] else math.inf
+                )
+        if ep.next_buoy_time[i] <= due:
+            index = ep.buoy_index[i]
+            new = _last_segment(ep.buoy_times[i], ep.buoy_len[i], index, t_next)
+            if new != index:
+                ep.buoy_index[i] = new
+                ep.betas[i] = ep.buoy_values[i, new]
+                ep.buoyancy_event[i] = ep.buoy_values[i, new] != ep.buoy_values[i, index]
+                ep.next_buoy_time[i] = (
+                    ep.buoy_times[i, new + 1] if new + 1 < ep.buoy_len[i] else math.inf
+                )
+
+
+@njit(cache=True, inline=_INLINE)
+def _copy_out(i, ep, commands, out, res):
+    """Row ``i`` of the :class:`StepResults`, but for the reward, terminated and truncated:
+    the vehicle's observation, diagnostics and the info entries derived from them and from
+    its episode."""
+    flags, scalars, triples, info = res.flags, res.scalars, res.triples, out.info[i]
+    flags[2, i], flags[3, i] = ep.buoyancy_event[i], ep.command_changed[i]
+    flags[4, i] = info[11] != 0.0  # saturated
+    flags[5, i] = info[22] == 0.0  # attitude_envelope_exceeded
+    flags[6, i] = info[21] == 0.0  # numerical_failure
+    flags[7, i] = info[23] != 0.0  # rate_limited
+    scalars[1, i], scalars[2, i] = ep.time[i], ep.betas[i]
+    for k in range(3):
+        triples[0, i, k] = commands[i, k]
+        triples[1, i, k] = out.meas[i, k]  # attitude
+        triples[2, i, k] = out.meas[i, 3 + k]  # Euler rates
+    for k in range(INFO_DIM):
+        res.info[i, k] = info[k]
+    for k in range(OBS_DIM):
+        res.obs[i, k] = out.obs[i, k]
+
+
+@njit(cache=True, inline=_INLINE)
+def _write_results(start, n, ep, inp, out, res):
+    """Termination and truncation of vehicles ``start .. start + n - 1`` after their step, and
+    their rows of what the step returns (:class:`StepResults`)."""
+    for b in range(n):
+        i = start + b
+        valid, elapsed = out.valid[i], ep.elapsed[i]
+        terminated = not valid
+        truncated = (valid and elapsed >= ep.episode_steps[i]) or elapsed >= ep.max_steps
+        ep.needs_reset[i] = terminated or truncated
+        res.flags[0, i], res.flags[1, i] = terminated, truncated
+        res.scalars[0, i] = out.info[i, 20]  # the reward
+        _copy_out(i, ep, inp.commands, out, res)
+
+
+@njit(cache=True)
+def copy_results(rows, commands, outputs, episodes, results):
+    """Rows ``rows`` of the :class:`StepResults` (but for the reward, terminated and
+    truncated: a step's stay as they were) from the batch arrays, for vehicles whose episode
+    the env started outside the step (a reset)."""
+    out, ep, res = StepOutputs(*outputs), Episodes(*episodes), StepResults(*results)
+    for i in rows:
+        _copy_out(i, ep, commands, out, res)
+
+
+# a call, not inlined: inlined into control_step_batch's prange loop it gave wrong outputs on
+# two threads (1024 vehicles, numba 0.68), as if the threads' blocks shared a temporary
+@njit(cache=True)
+def _batch_block(start, n, veh, inp, cst, out, ep, res, ws):
+    """One lane block of the batched env's step: clocks and schedules, the control step
+    (:func:`_control_block`), then termination and the returned copies, each pass over the
+    block's vehicles while their rows are in the cache."""
+    _advance_episodes(start, n, ep, inp)
+    _control_block(start, n, veh, inp, cst, out, ws)
+    _write_results(start, n, ep, inp, out, res)
+
+
 @njit(cache=True, parallel=True)
-def control_step_batch(vehicles, inputs, constants, outputs):
-    """:func:`control_step` for every vehicle of the batch: the :class:`Vehicles`,
-    :class:`StepInputs` and :class:`StepConstants` in, the :class:`StepOutputs` written
-    (``valid[i]`` receives the flag); each bundle as ``tuple(Bundle(field=..., ...))``.
+def control_step_batch(vehicles, inputs, constants, outputs, episodes, results):
+    """The batched env's step: :func:`control_step` for every vehicle of the batch, with the
+    episode bookkeeping around it. The :class:`Vehicles`, :class:`StepInputs` and
+    :class:`StepConstants` in, the :class:`StepOutputs` written (``valid[i]`` receives the
+    flag), the :class:`Episodes` advanced (clock, schedules, ``inputs.betas`` and
+    ``inputs.commands`` set from them first) and the :class:`StepResults` (new arrays)
+    filled; each bundle as ``tuple(Bundle(field=..., ...))``.
 
     ``veh.pblocks``: the parameters packed per block (:func:`pack_param_blocks`), or an empty
     (0, PARAM_DIM * LANES) array to pack them from ``veh.pvs`` at every step.
@@ -479,23 +671,28 @@ def control_step_batch(vehicles, inputs, constants, outputs):
     """
     veh, inp = Vehicles(*vehicles), StepInputs(*inputs)
     cst, out = StepConstants(*constants), StepOutputs(*outputs)
+    ep, res = Episodes(*episodes), StepResults(*results)
     n_total = veh.states.shape[0]
     n_blocks = (n_total + LANES - 1) // LANES
     for blk in prange(n_blocks):
         start = blk * LANES
-        _control_block(start, min(LANES, n_total - start), veh, inp, cst, out)
+        n = min(LANES, n_total - start)
+        _batch_block(start, n, veh, inp, cst, out, ep, res, new_workspace())
 
 
 @njit(cache=True)
-def control_step_batch_serial(vehicles, inputs, constants, outputs):
+def control_step_batch_serial(vehicles, inputs, constants, outputs, episodes, results):
     """:func:`control_step_batch` on the calling thread alone, block after block: the same
     arithmetic for every vehicle, without a launch of numba's thread pool (the fork-safe
     workqueue layer costs about 0.2 ms per launch, more than a step of 256 vehicles gains)."""
     veh, inp = Vehicles(*vehicles), StepInputs(*inputs)
     cst, out = StepConstants(*constants), StepOutputs(*outputs)
+    ep, res = Episodes(*episodes), StepResults(*results)
     n_total = veh.states.shape[0]
+    ws = new_workspace()
     for start in range(0, n_total, LANES):
-        _control_block(start, min(LANES, n_total - start), veh, inp, cst, out)
+        n = min(LANES, n_total - start)
+        _batch_block(start, n, veh, inp, cst, out, ep, res, ws)
 
 
 @njit(cache=True)

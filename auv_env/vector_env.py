@@ -2,13 +2,14 @@
 
 ``gym.make_vec("AUVAttitude-v0", num_envs=n)`` returns :class:`AUVAttitudeVectorEnv`. It runs the
 same code as the single env: episodes are drawn by :meth:`AUVAttitudeEnv.new_episode`, schedules
-advance with :func:`auv_env.env.advance_schedule`, and every control step of all n vehicles is
-one call of the compiled :func:`auv_env.physics_step.control_step_batch`. That call cuts the batch into
-blocks of 16 vehicles, integrates each block with SIMD across its vehicles and spreads the blocks
-over numba's threads; the single env's :func:`auv_env.physics_step.control_step` is the same code run
-on a block of one vehicle. The only per-vehicle Python work in a step
-is for vehicles whose episode starts (reset) or whose schedule switches, and the sensor-noise
-draw when ``sensor_noise`` > 0 (each vehicle has its own generator).
+advance as :func:`auv_env.env.advance_schedule` does, and every control step of all n vehicles
+is one call of the compiled :func:`auv_env.physics_step.control_step_batch`. That call cuts the
+batch into blocks of 16 vehicles, advances their clocks and schedules, integrates each block
+with SIMD across its vehicles, checks the new states and fills the arrays the step returns (new
+ones each step), and spreads the blocks over numba's threads; the single env's
+:func:`auv_env.physics_step.control_step` is the same control-step code run on a block of one
+vehicle. The only per-vehicle Python work in a step is for vehicles whose episode starts (reset)
+and the sensor-noise draw when ``sensor_noise`` > 0 (each vehicle has its own generator).
 """
 
 from __future__ import annotations
@@ -36,12 +37,16 @@ from auv_env.fins import unmix
 from auv_env.physics_step import (
     INFO_DIM,
     INFO_SLICES,
+    RESULT_FLAGS,
+    Episodes,
     StepConstants,
     StepInputs,
     StepOutputs,
+    StepResults,
     Vehicles,
     control_step_batch,
     control_step_batch_serial,
+    copy_results,
     diagnostics,
     pack_param_blocks,
     probe_threading_layer,
@@ -59,11 +64,12 @@ from auv_env.task.stressors import current_in_body
 
 __all__ = ["AUVAttitudeVectorEnv"]
 
-_REWARD = INFO_SLICES["reward"]
 _NUMERICAL_OK = INFO_SLICES["numerical_ok"]
 _ENVELOPE_OK = INFO_SLICES["envelope_ok"]
-# a schedule switch is "due" within this margin; advance_schedule then decides exactly
-_DUE_MARGIN_S = 1e-6
+# the schedules' padded arrays hold this many segments at first (grown when an episode needs)
+_SCHEDULE_CAPACITY = 8
+# Episodes.max_steps without max_episode_steps: a step count never reached
+_NO_LIMIT = np.iinfo(np.int64).max
 # numba's parallel launch releases the GIL, and its workqueue threading layer (the fork-safe one
 # auv_env selects, see auv_env/__init__.py) aborts the process on concurrent launches: batched
 # steps from several Python threads take turns (each uses all of numba's threads anyway)
@@ -300,10 +306,12 @@ class AUVAttitudeVectorEnv(VectorEnv):
         self._start_episodes(rows, options or None)
         self._needs_reset[rows] = False
         self._has_reset = True
-        info = self._batch_info()
+        results = self._new_results()
+        self._copy_results(np.arange(self.num_envs), results)
+        info = _with_masks(batch_step_info(results), self.num_envs)
         if not mask.all():
             info = _masked_info(info, mask)
-        return self._observation(), info
+        return self._observation(results), info
 
     def step(
         self, actions: np.ndarray
@@ -314,27 +322,25 @@ class AUVAttitudeVectorEnv(VectorEnv):
         actions = self._validate_actions(actions)
         if self._template._stressed:
             actions = self._stress_before_step(actions)
-        any_pending = bool(self._needs_reset.any())
-        if any_pending:
-            pending = self._needs_reset.copy()
+        pending = None  # the sub-envs that ended last step (reset after this one: NEXT_STEP)
+        if self._needs_reset.any():
+            pending = self._needs_reset.copy()  # the compiled step overwrites _needs_reset
             if self.autoreset_mode == AutoresetMode.DISABLED:
                 raise RuntimeError(
                     f"sub-envs {np.flatnonzero(pending).tolist()} ended; with "
                     "autoreset_mode=DISABLED reset them with "
                     "reset(options={'reset_mask': mask}) before stepping"
                 )
-            stepping = ~pending
-        else:
-            stepping = self._all_true  # read only
-        t_next = (self._elapsed + 1) * self.control_dt
-        betas_during = self._advance_schedules(t_next, stepping)
+        stepping = self._all_true if pending is None else ~pending  # _all_true: read only
         if self._template.sensor_noise > 0:
             self._draw_step_noise(np.flatnonzero(stepping))
+        results = self._new_results()
+        # clocks, schedules, the control step, termination and the returned arrays: one call
         _step_kernel(
             self._step_vehicles,
             tuple(
                 StepInputs(
-                    betas=betas_during,
+                    betas=self._betas_during,
                     actions=actions,
                     commands=self._commands,
                     noises=self._noise,
@@ -343,32 +349,27 @@ class AUVAttitudeVectorEnv(VectorEnv):
             ),
             self._step_constants,
             self._step_outputs,
+            self._step_episodes,
+            tuple(results),
         )
         if self._template.stressors.current is not None:
             self._drift_with_current(stepping)
-        self._elapsed += 1
-        np.multiply(
-            self._elapsed, self.control_dt, out=self._time
-        )  # whole steps, as the single env
-        terminated = ~self._valid
-        truncated = self._valid & (self._elapsed >= self._episode_steps)
-        if self.max_episode_steps is not None:
-            truncated |= self._elapsed >= self.max_episode_steps
-        rewards = self._diag[:, _REWARD].copy()
+            results.obs[:, 6:9] = self._obs[:, 6:9]  # the drift's velocity over ground
         if self.render_mode is not None:
             self._record_history(np.flatnonzero(stepping))
-        if any_pending:  # NEXT_STEP autoreset
-            self._start_episodes(np.flatnonzero(pending), None)
-            rewards[pending] = 0.0
-            terminated[pending] = truncated[pending] = False
-        done = terminated | truncated
-        info = self._batch_info()
-        if self.autoreset_mode == AutoresetMode.SAME_STEP and done.any():
-            info = self._same_step_reset(done, info)
+        rewards, (terminated, truncated) = results.scalars[0], results.flags[0:2]
+        if pending is not None:  # NEXT_STEP autoreset
+            rows = np.flatnonzero(pending)
+            self._start_episodes(rows, None)
+            self._copy_results(rows, results)
+            rewards[rows] = 0.0
+            terminated[rows] = truncated[rows] = False
+            self._needs_reset[rows] = False
+        info = _with_masks(batch_step_info(results), self.num_envs)
+        if self.autoreset_mode == AutoresetMode.SAME_STEP and self._needs_reset.any():
+            info = self._same_step_reset(self._needs_reset.copy(), info, results)
             self._needs_reset[:] = False
-        else:
-            self._needs_reset = done
-        return self._observation(), rewards, terminated, truncated, info
+        return self._observation(results), rewards, terminated, truncated, info
 
     def render(self) -> tuple[np.ndarray, ...] | None:
         """One rgb frame per sub-env (``render_mode="rgb_array"``), each drawn by its own
@@ -411,6 +412,7 @@ class AUVAttitudeVectorEnv(VectorEnv):
         self._pblocks = np.zeros(((n + LANES - 1) // LANES, PARAM_DIM * LANES))
         pack_param_blocks(self._pvs, np.arange(n), self._pblocks)
         self._betas = np.zeros(n)
+        self._betas_during = np.zeros(n)  # written by the compiled step
         self._thrusts = np.full(n, template._thrust)
         self._limits = np.full(n, template.fin_limit_rad)
         self._fin_taus = np.full(n, template.fin_time_constant)
@@ -429,7 +431,8 @@ class AUVAttitudeVectorEnv(VectorEnv):
         self._diag = np.zeros((n, INFO_DIM))
         self._valid = np.ones(n, dtype=np.bool_)
         # the compiled step's bundles of the arrays above (allocated once, changed in place),
-        # as plain tuples (physics_step: numba types those in C); the inputs are made per step
+        # as plain tuples (physics_step: numba types those in C); the inputs and the results
+        # are made per step, the episodes' bundle when the schedules grow (_allocate_schedules)
         self._step_vehicles = tuple(
             Vehicles(
                 states=self._states,
@@ -468,8 +471,14 @@ class AUVAttitudeVectorEnv(VectorEnv):
         self._all_true = np.ones(n, dtype=np.bool_)
         self._has_reset = False
         self._scenarios: list[Scenario | None] = [None] * n
-        self._cmd_lists: list[tuple[list, list] | None] = [None] * n
-        self._buoy_lists: list[tuple[list, list] | None] = [None] * n
+        # each sub-env's schedules as padded rows (physics_step.Episodes), for the compiled step
+        self._cmd_times = np.zeros((n, _SCHEDULE_CAPACITY))
+        self._cmd_values = np.zeros((n, _SCHEDULE_CAPACITY, 3))
+        self._cmd_len = np.zeros(n, dtype=np.int64)
+        self._buoy_times = np.zeros((n, _SCHEDULE_CAPACITY))
+        self._buoy_values = np.zeros((n, _SCHEDULE_CAPACITY))
+        self._buoy_len = np.zeros(n, dtype=np.int64)
+        self._bundle_episodes()
         self._rngs: list[np.random.Generator | None] = [None] * n
         self._seeds: list[int | None] = [None] * n
         self._history: list[list[np.ndarray]] = [[] for _ in range(n)]
@@ -480,6 +489,57 @@ class AUVAttitudeVectorEnv(VectorEnv):
         self._stuck_due_s = np.full(n, np.inf)
         self._current_speed = np.zeros(n)
         self._current_rngs: list[np.random.Generator | None] = [None] * n
+
+    def _bundle_episodes(self) -> None:
+        """The compiled step's :class:`Episodes` bundle (again when a schedule array grew)."""
+        self._step_episodes = tuple(
+            Episodes(
+                elapsed=self._elapsed,
+                time=self._time,
+                episode_steps=self._episode_steps,
+                needs_reset=self._needs_reset,
+                betas=self._betas,
+                command_changed=self._command_changed,
+                buoyancy_event=self._buoyancy_event,
+                cmd_times=self._cmd_times,
+                cmd_values=self._cmd_values,
+                cmd_len=self._cmd_len,
+                cmd_index=self._cmd_index,
+                next_cmd_time=self._next_cmd_time,
+                buoy_times=self._buoy_times,
+                buoy_values=self._buoy_values,
+                buoy_len=self._buoy_len,
+                buoy_index=self._buoy_index,
+                next_buoy_time=self._next_buoy_time,
+                control_dt=float(self._template.control_dt),
+                max_steps=_NO_LIMIT if self.max_episode_steps is None else self.max_episode_steps,
+            )
+        )
+
+    def _store_schedules(self, i: int, scenario: Scenario) -> None:
+        """Sub-env i's command and buoyancy schedules into row i of the padded arrays (grown
+        first if they are too short for them)."""
+        commands, buoyancy = scenario.commands, scenario.buoyancy
+        size = max(commands.times.size, buoyancy.times.size)
+        if size > self._cmd_times.shape[1]:
+            capacity = max(size, 2 * self._cmd_times.shape[1])
+            self._cmd_times = _widen(self._cmd_times, capacity)
+            self._cmd_values = _widen(self._cmd_values, capacity)
+            self._buoy_times = _widen(self._buoy_times, capacity)
+            self._buoy_values = _widen(self._buoy_values, capacity)
+            self._bundle_episodes()
+        k = commands.times.size
+        self._cmd_times[i, :k], self._cmd_values[i, :k], self._cmd_len[i] = (
+            commands.times,
+            commands.values,
+            k,
+        )
+        k = buoyancy.times.size
+        self._buoy_times[i, :k], self._buoy_values[i, :k], self._buoy_len[i] = (
+            buoyancy.times,
+            buoyancy.values[:, 0],
+            k,
+        )
 
     def _rng(self, i: int) -> np.random.Generator:
         if self._rngs[i] is None:
@@ -556,9 +616,7 @@ class AUVAttitudeVectorEnv(VectorEnv):
         self._episode_steps[i] = episode_steps(scenario.duration_s, template.control_dt)
         self._next_cmd_time[i] = _next_switch_time(scenario.commands.times, 0)
         self._next_buoy_time[i] = _next_switch_time(scenario.buoyancy.times, 0)
-        # the schedules as lists, for the switches of the steps (_advance_schedules)
-        self._cmd_lists[i] = _as_lists(scenario.commands)
-        self._buoy_lists[i] = _as_lists(scenario.buoyancy)
+        self._store_schedules(i, scenario)
         state, meas = self._states[i], self._meas[i]
         if not measure(state, self._pvs[i], self._betas[i], self._thrusts[i], meas):
             raise RuntimeError(f"sub-env {i}: initial attitude is singular")
@@ -645,57 +703,53 @@ class AUVAttitudeVectorEnv(VectorEnv):
             ground.astype(np.float32), template._obs_low[6:9], template._obs_high[6:9]
         )
 
-    def _observation(self) -> np.ndarray:
-        """What ``reset`` and ``step`` return: a copy of the sensor observations, with the
-        privileged entries appended when ``privileged_obs`` (as the single env)."""
+    def _observation(self, results: StepResults) -> np.ndarray:
+        """What ``reset`` and ``step`` return: the sensor observations of ``results`` (a new
+        array), with the privileged entries appended when ``privileged_obs`` (as the single
+        env)."""
         if self._privileged is None:
-            return self._obs.copy()
+            return results.obs
         return np.concatenate(
-            [self._obs, self._betas[:, None], self._privileged], axis=1, dtype=np.float32
+            [results.obs, self._betas[:, None], self._privileged], axis=1, dtype=np.float32
         )
 
-    def _same_step_reset(self, done: np.ndarray, step_info: dict[str, Any]) -> dict[str, Any]:
-        """Reset the ended sub-envs now; their last obs and info go to final_obs / final_info."""
+    def _new_results(self) -> StepResults:
+        """New arrays for what a step (or a reset) returns; :func:`copy_results` or the compiled
+        step fill them."""
+        n = self.num_envs
+        return StepResults(
+            obs=np.empty((n, OBS_DIM), dtype=np.float32),
+            info=np.empty((n, INFO_DIM)),
+            flags=np.empty((len(RESULT_FLAGS), n), dtype=np.bool_),
+            scalars=np.empty((3, n)),
+            triples=np.empty((3, n, 3)),
+        )
+
+    def _copy_results(self, rows: np.ndarray, results: StepResults) -> None:
+        """Rows ``rows`` of ``results`` (but the reward, terminated and truncated) from the
+        sub-envs' state, for sub-envs whose episode started after the compiled step filled
+        them (or in reset)."""
+        copy_results(rows, self._commands, self._step_outputs, self._step_episodes, tuple(results))
+
+    def _same_step_reset(
+        self, done: np.ndarray, step_info: dict[str, Any], results: StepResults
+    ) -> dict[str, Any]:
+        """Reset the ended sub-envs now; their last obs and info go to final_obs / final_info
+        (``results`` then holds the reset ones)."""
         rows = np.flatnonzero(done)
         final_obs = np.full(self.num_envs, None, dtype=object)
-        observation = self._observation()
+        observation = self._observation(results).copy()  # results' rows change below
         for i in rows:
             final_obs[i] = observation[i]
-        final_info = _masked_info(step_info, done)
+        final_info = _masked_info(step_info, done)  # new arrays: results changes below
         self._start_episodes(rows, None)
-        info = self._batch_info()
+        self._copy_results(rows, results)
+        info = _with_masks(batch_step_info(results), self.num_envs)
         info["final_obs"], info["_final_obs"] = final_obs, done.copy()
         info["final_info"], info["_final_info"] = final_info, done.copy()
         return info
 
     # ------------------------------------------------------------------ internals: stepping
-    def _advance_schedules(self, t_next: np.ndarray, stepping: np.ndarray) -> np.ndarray:
-        """Switch commands and buoyancy where due (as the single env's step); returns the
-        buoyancy fractions in force during this step (the values before the switch)."""
-        self._command_changed[:] = False
-        self._buoyancy_event[:] = False
-        due = np.minimum(self._next_cmd_time, self._next_buoy_time) <= t_next + _DUE_MARGIN_S
-        if not due.any():  # the common case: nothing switches
-            return self._betas
-        due_cmd = stepping & (self._next_cmd_time <= t_next + _DUE_MARGIN_S)
-        due_buoy = stepping & (self._next_buoy_time <= t_next + _DUE_MARGIN_S)
-        betas_during = self._betas.copy() if due_buoy.any() else self._betas
-        for i in np.flatnonzero(due_cmd).tolist():
-            times, values = self._cmd_lists[i]
-            index, changed = _advance(times, values, int(self._cmd_index[i]), float(t_next[i]))
-            if index != self._cmd_index[i]:
-                self._cmd_index[i], self._commands[i] = index, values[index]
-                self._next_cmd_time[i] = _next_time(times, index)
-            self._command_changed[i] = changed
-        for i in np.flatnonzero(due_buoy).tolist():
-            times, values = self._buoy_lists[i]
-            index, changed = _advance(times, values, int(self._buoy_index[i]), float(t_next[i]))
-            if index != self._buoy_index[i]:
-                self._buoy_index[i], self._betas[i] = index, values[index][0]
-                self._next_buoy_time[i] = _next_time(times, index)
-            self._buoyancy_event[i] = changed
-        return betas_during
-
     def _reset_noise(self, i: int) -> np.ndarray:
         if self._template.sensor_noise > 0:
             return self._noise_scale * self._rng(i).standard_normal(9)
@@ -712,23 +766,6 @@ class AUVAttitudeVectorEnv(VectorEnv):
             self._history[i].append(
                 np.concatenate([[self._time[i]], self._meas[i, 0:3], self._commands[i]])
             )
-
-    def _batch_info(self) -> dict[str, Any]:
-        """The single env's info (:func:`auv_env.env.step_info`) with one row per sub-env, and
-        a ``_key`` mask per key (each a row of one new all-true array)."""
-        info = batch_step_info(
-            self._diag.copy(),
-            self._meas,
-            self._time.copy(),
-            self._commands,
-            self._betas.copy(),
-            self._buoyancy_event.copy(),
-            self._command_changed.copy(),
-        )
-        masks = np.ones((len(info), self.num_envs), dtype=np.bool_)
-        for key, mask in zip(list(info), masks, strict=True):
-            info[f"_{key}"] = mask
-        return info
 
 
 #: Batches of at least this many vehicles step on numba's threads, when there are several and
@@ -823,28 +860,18 @@ def _next_switch_time(times: np.ndarray, index: int) -> float:
     return float(times[index + 1]) if index + 1 < times.size else np.inf
 
 
-def _as_lists(schedule: Any) -> tuple[list[float], list[list[float]]]:
-    """A schedule's times and value rows as Python lists (the same floats)."""
-    return schedule.times.tolist(), schedule.values.tolist()
+def _widen(array: np.ndarray, capacity: int) -> np.ndarray:
+    """``array`` (n, size, ...) padded with zeros to (n, capacity, ...)."""
+    wider = np.zeros((array.shape[0], capacity, *array.shape[2:]))
+    wider[:, : array.shape[1]] = array
+    return wider
 
 
-def _next_time(times: list[float], index: int) -> float:
-    return times[index + 1] if index + 1 < len(times) else np.inf
-
-
-def _advance(
-    times: list[float], values: list[list[float]], index: int, t_next: float
-) -> tuple[int, bool]:
-    """:func:`auv_env.env.advance_schedule` on the schedule as lists: the same comparisons
-    (the segment is the last whose time is <= t_next + 1e-9, as ``index_at``'s search)."""
-    limit = t_next + 1e-9
-    last = len(times) - 1
-    if index >= last or times[index + 1] > limit:
-        return index, False
-    new = index + 1
-    while new < last and times[new + 1] <= limit:
-        new += 1
-    return new, values[new] != values[index]
+def _with_masks(info: dict[str, Any], n: int) -> dict[str, Any]:
+    """``info`` with a ``_key`` mask per key (each a row of one new all-true array)."""
+    masks = np.ones((len(info), n), dtype=np.bool_)
+    info.update(zip([f"_{key}" for key in info], masks, strict=True))
+    return info
 
 
 def _masked_info(info: dict[str, Any], mask: np.ndarray) -> dict[str, Any]:

@@ -349,7 +349,7 @@ def breakdown_table(settings: Settings, results: dict[str, float]) -> list[str]:
         env = envs.unwrapped
         inputs = tuple(
             StepInputs(
-                betas=env._betas,
+                betas=env._betas_during,
                 actions=np.asarray(actions[0], dtype=np.float64),
                 commands=env._commands,
                 noises=env._noise,
@@ -370,12 +370,15 @@ def breakdown_table(settings: Settings, results: dict[str, float]) -> list[str]:
         dt, n_sub = env._template.physics_dt, env._template.n_substeps
         periods(starts, sbs, pbs, abs_, work, counts, dt, n_sub)  # compile
         # the compiled call on copies of the env's arrays, so that the env's own vehicles
-        # (stepped in the other windows) do not move between its steps
+        # (stepped in the other windows) do not move between its steps; the results' new
+        # arrays are the step's Python (one set is refilled here)
         args = (
             tuple(np.array(a) for a in env._step_vehicles),
             tuple(np.array(a) for a in inputs),
             env._step_constants,
             tuple(np.array(a) for a in env._step_outputs),
+            tuple(np.array(a) if isinstance(a, np.ndarray) else a for a in env._step_episodes),
+            tuple(env._new_results()),
         )
         full_block, per_call = _full_block()
         rates = interleaved_rates(
