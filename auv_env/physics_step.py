@@ -28,13 +28,13 @@ from auv_env.dynamics.model import (
     STATE_DIM,
     new_block,
     pack_lane,
-    pack_lane_inputs,
+    pack_row_inputs,
     rk4_block,
     state_derivative_block,
     unpack_lane,
     virtual_from_physical,
 )
-from auv_env.task.observation import OBS_DIM, measure, measure_with_rates
+from auv_env.task.observation import OBS_DIM, measure, measure_row
 
 __all__ = [
     "INFO_DIM",
@@ -211,13 +211,19 @@ def _wrap(angle):
     return shifted % (2.0 * math.pi) - math.pi
 
 
+# Reference counting: the per-vehicle functions of the batched step index the batch's (n, k)
+# arrays by row (``array[i, k]``) instead of taking row views (``array[i]``): numba counts the
+# references of every view it creates, two atomic library calls per view, and with a dozen
+# views per vehicle those made up much of the step's per-vehicle rest (about 0.1 us of 0.35
+# at 1024 vehicles). The 1-D forms (write_observation, diagnostics) are the row forms on a
+# batch of one.
 @njit(cache=True, inline=_INLINE)
-def _mix_clip(action, limit, fins):
-    """Fins (top, bottom, port, starboard) of the normalised action (first clipped to [-1, 1]),
-    each clipped to +-limit."""
-    roll = min(1.0, max(-1.0, action[0])) * limit
-    elev = min(1.0, max(-1.0, action[1])) * limit
-    rud = min(1.0, max(-1.0, action[2])) * limit
+def _mix_clip(actions, i, limit, fins):
+    """Fins (top, bottom, port, starboard) of the normalised action ``actions[i]`` (first
+    clipped to [-1, 1]), each clipped to +-limit."""
+    roll = min(1.0, max(-1.0, actions[i, 0])) * limit
+    elev = min(1.0, max(-1.0, actions[i, 1])) * limit
+    rud = min(1.0, max(-1.0, actions[i, 2])) * limit
     fins[0], fins[1] = roll - rud, roll + rud
     fins[2], fins[3] = roll + elev, roll - elev
     for k in range(4):
@@ -227,97 +233,133 @@ def _mix_clip(action, limit, fins):
 @njit(cache=True, inline=_INLINE)
 def write_observation(meas, command, noise, prev_action, obs_low, obs_high, obs):
     """Observation vector (float32) from the measurement, the command and the noise draw."""
-    for i in range(9):
-        obs[i] = meas[i] + noise[i]
-    obs[2] = _wrap(meas[2] + noise[2])
-    obs[9], obs[10], obs[11] = command[0], command[1], _wrap(command[2])
-    obs[12] = obs[0] - obs[9]
-    obs[13] = obs[1] - obs[10]
-    obs[14] = _wrap(obs[2] - obs[11])
-    for i in range(3):
-        obs[15 + i] = prev_action[i]
-    for i in range(OBS_DIM):
-        obs[i] = min(obs_high[i], max(obs_low[i], obs[i]))
+    _observation_row(
+        meas[None, :],
+        command[None, :],
+        noise[None, :],
+        prev_action[None, :],
+        obs_low,
+        obs_high,
+        obs[None, :],
+        0,
+    )
+
+
+@njit(cache=True, inline=_INLINE)
+def _observation_row(meas, commands, noises, prev_actions, obs_low, obs_high, obs, i):
+    """:func:`write_observation` of row i of the batch's arrays."""
+    for k in range(9):
+        obs[i, k] = meas[i, k] + noises[i, k]
+    obs[i, 2] = _wrap(meas[i, 2] + noises[i, 2])
+    obs[i, 9], obs[i, 10], obs[i, 11] = commands[i, 0], commands[i, 1], _wrap(commands[i, 2])
+    obs[i, 12] = obs[i, 0] - obs[i, 9]
+    obs[i, 13] = obs[i, 1] - obs[i, 10]
+    obs[i, 14] = _wrap(obs[i, 2] - obs[i, 11])
+    for k in range(3):
+        obs[i, 15 + k] = prev_actions[i, k]
+    for k in range(OBS_DIM):
+        obs[i, k] = min(obs_high[k], max(obs_low[k], obs[i, k]))
 
 
 @njit(cache=True, inline=_INLINE)
 def diagnostics(state, meas, command, applied, limit, design_b, info):
     """Fill the tracking error, fin and f_true entries of ``info`` (see :data:`INFO_SLICES`)."""
-    e0, e1, e2 = meas[0] - command[0], meas[1] - command[1], _wrap(meas[2] - command[2])
-    info[0], info[1], info[2] = e0, e1, e2
-    info[3] = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
-    sat = 0.0
-    for k in range(4):
-        info[4 + k] = state[13 + k]
-        if abs(state[13 + k]) >= limit - 1e-12:
-            sat = 1.0
-    info[8], info[9], info[10] = applied[0], applied[1], applied[2]
-    info[11] = sat
-    info[12], info[13] = state[2], state[7]
-    # matched uncertainty of (27): x_ddot = B2 (delta + f)  =>  f = B2^-1 x_ddot - delta
-    for i in range(3):
-        info[14 + i] = meas[9 + i] / design_b[i] - applied[i]
+    _diagnostics_row(
+        state[None, :],
+        meas[None, :],
+        command[None, :],
+        applied[0],
+        applied[1],
+        applied[2],
+        limit,
+        design_b[None, :],
+        info[None, :],
+        0,
+    )
 
 
 @njit(cache=True, inline=_INLINE)
-def _measurement_ok(meas, obs_high):
-    """Rates and velocities within the observation bounds, accelerations finite."""
-    for i in range(3, 9):
-        if not (abs(meas[i]) < obs_high[i] and math.isfinite(meas[i])):
+def _diagnostics_row(states, meas, commands, roll, elevator, rudder, limit, design_bs, info, i):
+    """:func:`diagnostics` of row i of the batch's arrays, the applied virtual fins given."""
+    e0 = meas[i, 0] - commands[i, 0]
+    e1 = meas[i, 1] - commands[i, 1]
+    e2 = _wrap(meas[i, 2] - commands[i, 2])
+    info[i, 0], info[i, 1], info[i, 2] = e0, e1, e2
+    info[i, 3] = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
+    sat = 0.0
+    for k in range(4):
+        info[i, 4 + k] = states[i, 13 + k]
+        if abs(states[i, 13 + k]) >= limit - 1e-12:
+            sat = 1.0
+    info[i, 8], info[i, 9], info[i, 10] = roll, elevator, rudder
+    info[i, 11] = sat
+    info[i, 12], info[i, 13] = states[i, 2], states[i, 7]
+    # matched uncertainty of (27): x_ddot = B2 (delta + f)  =>  f = B2^-1 x_ddot - delta
+    info[i, 14] = meas[i, 9] / design_bs[i, 0] - roll
+    info[i, 15] = meas[i, 10] / design_bs[i, 1] - elevator
+    info[i, 16] = meas[i, 11] / design_bs[i, 2] - rudder
+
+
+@njit(cache=True, inline=_INLINE)
+def _measurement_ok(meas, i, obs_high):
+    """Rates and velocities of ``meas[i]`` within the observation bounds, accelerations
+    finite."""
+    for k in range(3, 9):
+        if not (abs(meas[i, k]) < obs_high[k] and math.isfinite(meas[i, k])):
             return False
-    for i in range(9, 12):
-        if not math.isfinite(meas[i]):
+    for k in range(9, 12):
+        if not math.isfinite(meas[i, k]):
             return False
     return True
 
 
 @njit(cache=True, inline=_INLINE)
 def _finish_vehicle(
-    state,
+    i,
     ok_num,
     limit,
     max_att,
-    command,
-    noise,
-    prev_action,
+    states,
+    commands,
+    noises,
+    prev_actions,
     rw,
-    design_b,
+    design_bs,
     obs_low,
     obs_high,
     meas,
     obs,
     info,
 ):
-    """Envelope check, diagnostics, reward and observation of one vehicle after its step;
-    ``meas`` is the measurement of ``state``."""
-    ok_env = abs(meas[0]) <= max_att and abs(meas[1]) <= max_att
-    applied = info[8:11]  # diagnostics writes the applied virtual fins there
-    applied[0], applied[1], applied[2] = virtual_from_physical(
-        state[13], state[14], state[15], state[16]
+    """Envelope check, diagnostics, reward and observation of vehicle ``i`` of the batch's
+    arrays after its step; ``meas[i]`` is the measurement of ``states[i]``."""
+    ok_env = abs(meas[i, 0]) <= max_att and abs(meas[i, 1]) <= max_att
+    roll, elevator, rudder = virtual_from_physical(
+        states[i, 13], states[i, 14], states[i, 15], states[i, 16]
     )
-    diagnostics(state, meas, command, applied, limit, design_b, info)
+    _diagnostics_row(states, meas, commands, roll, elevator, rudder, limit, design_bs, info, i)
     # reward (auv_env.task.reward): tracking - effort - smoothness
     s = rw[3]
     track = (
-        rw[0] * math.exp(-abs(info[0]) / s)
-        + rw[1] * math.exp(-abs(info[1]) / s)
-        + rw[2] * math.exp(-abs(info[2]) / s)
+        rw[0] * math.exp(-abs(info[i, 0]) / s)
+        + rw[1] * math.exp(-abs(info[i, 1]) / s)
+        + rw[2] * math.exp(-abs(info[i, 2]) / s)
     )
     effort = 0.0
     smooth = 0.0
-    for i in range(3):
-        a = applied[i] / limit
+    for k in range(3):
+        a = info[i, 8 + k] / limit  # the applied virtual fins (diagnostics wrote them)
         effort += a * a
-        smooth += (a - prev_action[i]) * (a - prev_action[i])
-        prev_action[i] = a
+        smooth += (a - prev_actions[i, k]) * (a - prev_actions[i, k])
+        prev_actions[i, k] = a
     effort *= rw[4] / 3.0
     smooth *= rw[5] / 3.0
-    info[17], info[18], info[19] = track, effort, smooth
-    info[20] = track - effort - smooth
-    info[21] = 1.0 if ok_num else 0.0
-    info[22] = 1.0 if ok_env else 0.0
+    info[i, 17], info[i, 18], info[i, 19] = track, effort, smooth
+    info[i, 20] = track - effort - smooth
+    info[i, 21] = 1.0 if ok_num else 0.0
+    info[i, 22] = 1.0 if ok_env else 0.0
     if ok_num:
-        write_observation(meas, command, noise, prev_action, obs_low, obs_high, obs)
+        _observation_row(meas, commands, noises, prev_actions, obs_low, obs_high, obs, i)
     return ok_num and ok_env
 
 
@@ -330,7 +372,7 @@ def new_workspace():
     return sb, pb, ab, dsb, work, np.empty(4), np.empty(STATE_DIM)
 
 
-@njit(cache=True)
+@njit(cache=True, inline=_INLINE)
 def _control_block(start, n, veh, inp, cst, out, ws):
     """Vehicles ``start .. start + n - 1`` (n <= LANES) of the batch arrays as one lane block:
     fin mixing per vehicle, the RK4 substeps and the measurement's right-hand side for the
@@ -339,9 +381,9 @@ def _control_block(start, n, veh, inp, cst, out, ws):
 
     ``pblocks`` (blocks, PARAM_DIM * LANES) holds every block's parameters already packed (block
     ``start // LANES``: the rows of ``pvs`` in lane layout), or is empty: then they are packed
-    from ``pvs`` here. The stuck-fin entries are read from ``pvs`` (they may change during an
-    episode without a repack); the fin effectiveness from the packed block. ``ws``: the
-    scratch arrays (:func:`new_workspace`)."""
+    from ``pvs`` here. The stuck-fin entries and the fin effectiveness are read from the
+    packed block (a caller that sticks a fin during an episode repacks the vehicle's row).
+    ``ws``: the scratch arrays (:func:`new_workspace`)."""
     states, pvs, thrusts, limits = veh.states, veh.pvs, veh.thrusts, veh.limits
     fin_taus, fin_rates, design_bs, pblocks = (
         veh.fin_taus,
@@ -359,13 +401,16 @@ def _control_block(start, n, veh, inp, cst, out, ws):
         pb = pblocks[start // LANES]
     for b in range(n):
         i = start + b
-        _mix_clip(actions[i], limits[i], fins)
+        _mix_clip(actions, i, limits[i], fins)
         for k in range(4):  # a stuck fin is commanded to where it is stuck, whatever the action
-            if pvs[i, I_STUCK + k] > 0.5:
+            if packed:  # the block's rows are in the cache (for RK4); pvs would be read cold
+                if pb[(I_STUCK + k) * LANES + b] > 0.5:
+                    fins[k] = pb[(I_STUCK_ANGLE + k) * LANES + b]
+            elif pvs[i, I_STUCK + k] > 0.5:
                 fins[k] = pvs[i, I_STUCK_ANGLE + k]
         if packed:
-            pack_lane_inputs(
-                b, states[i], betas[i], thrusts[i], fins, fin_taus[i], sb, ab, fin_rates[i]
+            pack_row_inputs(
+                b, states, i, betas[i], thrusts[i], fins, fin_taus[i], sb, ab, fin_rates[i]
             )
         else:
             pack_lane(
@@ -393,30 +438,32 @@ def _control_block(start, n, veh, inp, cst, out, ws):
             if not math.isfinite(new_state[k]):
                 ok_num = False
         if ok_num:
-            ok_num = measure_with_rates(
-                new_state, dsb[10 * LANES + b], dsb[11 * LANES + b], dsb[12 * LANES + b], meas[i]
+            ok_num = measure_row(
+                new_state, dsb[10 * LANES + b], dsb[11 * LANES + b], dsb[12 * LANES + b], meas, i
             )
         if ok_num:
-            ok_num = _measurement_ok(meas[i], obs_high)
+            ok_num = _measurement_ok(meas, i, obs_high)
         if ok_num:
-            states[i, :] = new_state
-        else:  # states[i] keeps the start state, the last valid one
+            for k in range(STATE_DIM):
+                states[i, k] = new_state[k]
+        else:  # states[i] keeps the start state, the last valid one (rare: views are fine)
             measure(states[i], pvs[i], betas[i], thrusts[i], meas[i])
         valid[i] = _finish_vehicle(
-            states[i],
+            i,
             ok_num,
             limits[i],
             cst.max_att,
-            commands[i],
-            noises[i],
-            prev_actions[i],
+            states,
+            commands,
+            noises,
+            prev_actions,
             cst.rw,
-            design_bs[i],
+            design_bs,
             obs_low,
             obs_high,
-            meas[i],
-            obs[i],
-            info[i],
+            meas,
+            obs,
+            info,
         )
         info[i, 23] = ab[A_SLOWED * LANES + b]  # rate_limited
 
@@ -595,22 +642,20 @@ def _advance_episodes(start, n, ep, inp):
 
 @njit(cache=True, inline=_INLINE)
 def _copy_out(i, ep, commands, out, res):
-    """Row ``i`` of the :class:`StepResults`, but for the reward, terminated and truncated:
-    the vehicle's observation, diagnostics and the info entries derived from them and from
-    its episode."""
-    flags, scalars, triples, info = res.flags, res.scalars, res.triples, out.info[i]
+    """Row ``i`` of the :class:`StepResults`, but for the diagnostics (``res.info``, read
+    here), the reward, terminated and truncated: the vehicle's observation and the info
+    entries derived from the diagnostics and from its episode."""
+    flags, scalars, triples, info = res.flags, res.scalars, res.triples, res.info
     flags[2, i], flags[3, i] = ep.buoyancy_event[i], ep.command_changed[i]
-    flags[4, i] = info[11] != 0.0  # saturated
-    flags[5, i] = info[22] == 0.0  # attitude_envelope_exceeded
-    flags[6, i] = info[21] == 0.0  # numerical_failure
-    flags[7, i] = info[23] != 0.0  # rate_limited
+    flags[4, i] = info[i, 11] != 0.0  # saturated
+    flags[5, i] = info[i, 22] == 0.0  # attitude_envelope_exceeded
+    flags[6, i] = info[i, 21] == 0.0  # numerical_failure
+    flags[7, i] = info[i, 23] != 0.0  # rate_limited
     scalars[1, i], scalars[2, i] = ep.time[i], ep.betas[i]
     for k in range(3):
         triples[0, i, k] = commands[i, k]
         triples[1, i, k] = out.meas[i, k]  # attitude
         triples[2, i, k] = out.meas[i, 3 + k]  # Euler rates
-    for k in range(INFO_DIM):
-        res.info[i, k] = info[k]
     for k in range(OBS_DIM):
         res.obs[i, k] = out.obs[i, k]
 
@@ -626,7 +671,7 @@ def _write_results(start, n, ep, inp, out, res):
         truncated = (valid and elapsed >= ep.episode_steps[i]) or elapsed >= ep.max_steps
         ep.needs_reset[i] = terminated or truncated
         res.flags[0, i], res.flags[1, i] = terminated, truncated
-        res.scalars[0, i] = out.info[i, 20]  # the reward
+        res.scalars[0, i] = res.info[i, 20]  # the reward
         _copy_out(i, ep, inp.commands, out, res)
 
 
@@ -634,22 +679,33 @@ def _write_results(start, n, ep, inp, out, res):
 def copy_results(rows, commands, outputs, episodes, results):
     """Rows ``rows`` of the :class:`StepResults` (but for the reward, terminated and
     truncated: a step's stay as they were) from the batch arrays, for vehicles whose episode
-    the env started outside the step (a reset)."""
+    the env started outside the step (a reset): their diagnostics are ``outputs.info``."""
     out, ep, res = StepOutputs(*outputs), Episodes(*episodes), StepResults(*results)
     for i in rows:
+        for k in range(INFO_DIM):
+            res.info[i, k] = out.info[i, k]
         _copy_out(i, ep, commands, out, res)
 
 
-# a call, not inlined: inlined into control_step_batch's prange loop it gave wrong outputs on
-# two threads (1024 vehicles, numba 0.68), as if the threads' blocks shared a temporary
-@njit(cache=True)
+@njit(cache=True, inline=_INLINE)
 def _batch_block(start, n, veh, inp, cst, out, ep, res, ws):
     """One lane block of the batched env's step: clocks and schedules, the control step
     (:func:`_control_block`), then termination and the returned copies, each pass over the
     block's vehicles while their rows are in the cache."""
     _advance_episodes(start, n, ep, inp)
-    _control_block(start, n, veh, inp, cst, out, ws)
+    # the diagnostics go straight into the returned array (outputs.info is left as it was)
+    _control_block(start, n, veh, inp, cst, StepOutputs(out.meas, out.obs, res.info, out.valid), ws)
     _write_results(start, n, ep, inp, out, res)
+
+
+# a call, not inlined: inlined into control_step_batch's prange loop, _batch_block gave wrong
+# outputs on two threads (1024 vehicles, numba 0.68), as if the threads' blocks shared a
+# temporary
+@njit(cache=True)
+def _batch_block_call(start, n, veh, inp, cst, out, ep, res, ws):
+    """:func:`_batch_block` as a function call, for the loop over blocks of
+    :func:`control_step_batch`."""
+    _batch_block(start, n, veh, inp, cst, out, ep, res, ws)
 
 
 @njit(cache=True, parallel=True)
@@ -657,9 +713,11 @@ def control_step_batch(vehicles, inputs, constants, outputs, episodes, results):
     """The batched env's step: :func:`control_step` for every vehicle of the batch, with the
     episode bookkeeping around it. The :class:`Vehicles`, :class:`StepInputs` and
     :class:`StepConstants` in, the :class:`StepOutputs` written (``valid[i]`` receives the
-    flag), the :class:`Episodes` advanced (clock, schedules, ``inputs.betas`` and
-    ``inputs.commands`` set from them first) and the :class:`StepResults` (new arrays)
-    filled; each bundle as ``tuple(Bundle(field=..., ...))``.
+    flag; the diagnostics go to ``results.info`` instead of ``outputs.info``, which keeps
+    those of the episodes' starts), the :class:`Episodes` advanced (clock, schedules,
+    ``inputs.betas`` and ``inputs.commands`` set from them first) and the
+    :class:`StepResults` (new arrays) filled; each bundle as
+    ``tuple(Bundle(field=..., ...))``.
 
     ``veh.pblocks``: the parameters packed per block (:func:`pack_param_blocks`), or an empty
     (0, PARAM_DIM * LANES) array to pack them from ``veh.pvs`` at every step.
@@ -677,7 +735,7 @@ def control_step_batch(vehicles, inputs, constants, outputs, episodes, results):
     for blk in prange(n_blocks):
         start = blk * LANES
         n = min(LANES, n_total - start)
-        _batch_block(start, n, veh, inp, cst, out, ep, res, new_workspace())
+        _batch_block_call(start, n, veh, inp, cst, out, ep, res, new_workspace())
 
 
 @njit(cache=True)
@@ -692,6 +750,7 @@ def control_step_batch_serial(vehicles, inputs, constants, outputs, episodes, re
     ws = new_workspace()
     for start in range(0, n_total, LANES):
         n = min(LANES, n_total - start)
+        # inlined: a call per block would pass its ~45 arrays, each reference counted
         _batch_block(start, n, veh, inp, cst, out, ep, res, ws)
 
 

@@ -15,6 +15,7 @@ and the sensor-noise draw when ``sensor_noise`` > 0 (each vehicle has its own ge
 from __future__ import annotations
 
 import os
+import sys
 import threading
 from typing import Any
 
@@ -68,6 +69,9 @@ _NUMERICAL_OK = INFO_SLICES["numerical_ok"]
 _ENVELOPE_OK = INFO_SLICES["envelope_ok"]
 # the schedules' padded arrays hold this many segments at first (grown when an episode needs)
 _SCHEDULE_CAPACITY = 8
+# _new_results keeps this many sets of returned arrays for reuse (a caller that keeps the last
+# step's outputs while it steps again needs two)
+_RESULTS_POOL = 3
 # Episodes.max_steps without max_episode_steps: a step count never reached
 _NO_LIMIT = np.iinfo(np.int64).max
 # numba's parallel launch releases the GIL, and its workqueue threading layer (the fork-safe one
@@ -353,7 +357,7 @@ class AUVAttitudeVectorEnv(VectorEnv):
             tuple(results),
         )
         if self._template.stressors.current is not None:
-            self._drift_with_current(stepping)
+            self._drift_with_current(stepping & (results.info[:, _NUMERICAL_OK] != 0.0))
             results.obs[:, 6:9] = self._obs[:, 6:9]  # the drift's velocity over ground
         if self.render_mode is not None:
             self._record_history(np.flatnonzero(stepping))
@@ -428,6 +432,8 @@ class AUVAttitudeVectorEnv(VectorEnv):
         self._privileged = (
             np.zeros((n, len(PRIVILEGED_NAMES) - 1)) if self.config.privileged_obs else None
         )
+        # the diagnostics of each sub-env's episode start (a step writes its own into the
+        # StepResults it returns)
         self._diag = np.zeros((n, INFO_DIM))
         self._valid = np.ones(n, dtype=np.bool_)
         # the compiled step's bundles of the arrays above (allocated once, changed in place),
@@ -470,6 +476,7 @@ class AUVAttitudeVectorEnv(VectorEnv):
         self._needs_reset = np.zeros(n, dtype=np.bool_)
         self._all_true = np.ones(n, dtype=np.bool_)
         self._has_reset = False
+        self._results_pool: list[StepResults] = []  # _new_results
         self._scenarios: list[Scenario | None] = [None] * n
         # each sub-env's schedules as padded rows (physics_step.Episodes), for the compiled step
         self._cmd_times = np.zeros((n, _SCHEDULE_CAPACITY))
@@ -663,9 +670,12 @@ class AUVAttitudeVectorEnv(VectorEnv):
         """The commands the fins receive (each sub-env's of ``action_delay_steps`` periods
         earlier), after sticking the stuck fins whose time has come by the end of this step."""
         t_next = (self._elapsed + 1) * self.control_dt
-        for i in np.flatnonzero(self._stuck_due_s <= t_next + 1e-9).tolist():
+        stuck = np.flatnonzero(self._stuck_due_s <= t_next + 1e-9)
+        for i in stuck.tolist():
             self._template.stressors.stick(self._pvs[i])
             self._stuck_due_s[i] = np.inf
+        if stuck.size:  # the compiled step reads the stuck fins from the packed rows
+            pack_param_blocks(self._pvs, stuck, self._pblocks)
         d = self._template.action_delay_steps
         if d:
             pos = self._delay_pos
@@ -675,10 +685,11 @@ class AUVAttitudeVectorEnv(VectorEnv):
             return delayed
         return actions
 
-    def _drift_with_current(self, stepping: np.ndarray) -> None:
-        """As the single env's, for the stepping sub-envs whose step was numerically valid."""
+    def _drift_with_current(self, valid: np.ndarray) -> None:
+        """As the single env's, for the sub-envs of ``valid``: those stepping whose step was
+        numerically valid."""
         current = self._template.stressors.current
-        rows = np.flatnonzero(stepping & (self._diag[:, _NUMERICAL_OK] != 0.0))
+        rows = np.flatnonzero(valid)
         dt = self.control_dt
         for i in rows.tolist():
             north, east = current.ned(float(self._current_speed[i]))
@@ -714,16 +725,27 @@ class AUVAttitudeVectorEnv(VectorEnv):
         )
 
     def _new_results(self) -> StepResults:
-        """New arrays for what a step (or a reset) returns; :func:`copy_results` or the compiled
-        step fill them."""
+        """Arrays for what a step (or a reset) returns, which :func:`copy_results` or the
+        compiled step fill: those of an earlier step that nothing refers to any more (every
+        returned array and info entry is one of them or a view of one, and a view refers to
+        its base), else new ones. So what a caller kept of an earlier step never changes, and
+        a caller that keeps nothing gets the same warm memory back: new arrays of ~0.4 MB at
+        1024 envs cost the step about 0.18 us per vehicle in page faults and cache misses."""
+        for results in self._results_pool:
+            # the references: the pool's tuple, this loop's variable and getrefcount's argument
+            if all(sys.getrefcount(array) == 3 for array in results):
+                return results
         n = self.num_envs
-        return StepResults(
+        results = StepResults(
             obs=np.empty((n, OBS_DIM), dtype=np.float32),
             info=np.empty((n, INFO_DIM)),
             flags=np.empty((len(RESULT_FLAGS), n), dtype=np.bool_),
             scalars=np.empty((3, n)),
             triples=np.empty((3, n, 3)),
         )
+        if len(self._results_pool) < _RESULTS_POOL:
+            self._results_pool.append(results)
+        return results
 
     def _copy_results(self, rows: np.ndarray, results: StepResults) -> None:
         """Rows ``rows`` of ``results`` (but the reward, terminated and truncated) from the
@@ -869,9 +891,15 @@ def _widen(array: np.ndarray, capacity: int) -> np.ndarray:
 
 def _with_masks(info: dict[str, Any], n: int) -> dict[str, Any]:
     """``info`` with a ``_key`` mask per key (each a row of one new all-true array)."""
-    masks = np.ones((len(info), n), dtype=np.bool_)
-    info.update(zip([f"_{key}" for key in info], masks, strict=True))
+    keys = _MASK_KEYS.get(tuple(info))
+    if keys is None:  # the mask names of these keys, made once (f-strings cost 2 us a step)
+        keys = _MASK_KEYS[tuple(info)] = tuple(f"_{key}" for key in info)
+    info.update(zip(keys, list(np.ones((len(keys), n), dtype=np.bool_)), strict=True))
     return info
+
+
+# the "_key" names of an info dict's keys (_with_masks)
+_MASK_KEYS: dict[tuple[str, ...], tuple[str, ...]] = {}
 
 
 def _masked_info(info: dict[str, Any], mask: np.ndarray) -> dict[str, Any]:

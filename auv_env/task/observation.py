@@ -23,6 +23,7 @@ __all__ = [
     "velocity_bound",
     "measure",
     "measure_with_rates",
+    "measure_row",
     "NOISE_STD",
 ]
 
@@ -96,12 +97,19 @@ def observation_bounds(speed: float = 1.5) -> tuple[np.ndarray, np.ndarray]:
 @njit(cache=True, inline=_INLINE)
 def measure_with_rates(s, pdot, qdot, rdot, out):
     """:func:`measure` given the body angular accelerations (pdot, qdot, rdot) of ``s``, for
-    callers that already evaluated the right-hand side (the batched step)."""
+    callers that already evaluated the right-hand side."""
+    return measure_row(s, pdot, qdot, rdot, out[None, :], 0)
+
+
+@njit(cache=True, inline=_INLINE)
+def measure_row(s, pdot, qdot, rdot, meas, row):
+    """:func:`measure_with_rates` into ``meas[row]`` of a batch's (n, 12) measurements (the
+    batched step), indexed in place: a row view would be reference counted per vehicle."""
     phi, theta, psi = euler_from_quaternion(s[3], s[4], s[5], s[6])
-    out[0], out[1], out[2] = phi, theta, psi
+    meas[row, 0], meas[row, 1], meas[row, 2] = phi, theta, psi
     if abs(theta) > math.radians(89.0):
         for i in range(3, 12):
-            out[i] = 0.0
+            meas[row, i] = 0.0
         return False
     p, q, r = s[10], s[11], s[12]
     # euler_rates and euler_accelerations written out with their sines, cosines and tangent
@@ -111,14 +119,14 @@ def measure_with_rates(s, pdot, qdot, rdot, out):
     a = q * sphi + r * cphi
     phid = p + a * ttheta
     thetad = q * cphi - r * sphi
-    out[3], out[4], out[5] = phid, thetad, a / ctheta
-    out[6], out[7], out[8] = s[7], s[8], s[9]
+    meas[row, 3], meas[row, 4], meas[row, 5] = phid, thetad, a / ctheta
+    meas[row, 6], meas[row, 7], meas[row, 8] = s[7], s[8], s[9]
     b = q * cphi - r * sphi
     adot = qdot * sphi + rdot * cphi
     sec2 = 1.0 / (ctheta * ctheta)
-    out[9] = pdot + adot * ttheta + b * phid * ttheta + a * sec2 * thetad
-    out[10] = qdot * cphi - rdot * sphi - a * phid
-    out[11] = adot / ctheta + b * phid / ctheta + a * ttheta / ctheta * thetad
+    meas[row, 9] = pdot + adot * ttheta + b * phid * ttheta + a * sec2 * thetad
+    meas[row, 10] = qdot * cphi - rdot * sphi - a * phid
+    meas[row, 11] = adot / ctheta + b * phid / ctheta + a * ttheta / ctheta * thetad
     return True
 
 
