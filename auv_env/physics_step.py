@@ -20,21 +20,23 @@ from numba import njit, prange
 
 from auv_env.dynamics.model import (
     _INLINE,
+    A_BETA,
+    A_FIN,
+    A_RATE,
     A_SLOWED,
+    A_TAU,
+    A_THRUST,
     I_STUCK,
     I_STUCK_ANGLE,
     LANES,
     PARAM_DIM,
     STATE_DIM,
     new_block,
-    pack_lane,
-    pack_row_inputs,
     rk4_block,
     state_derivative_block,
-    unpack_lane,
     virtual_from_physical,
 )
-from auv_env.task.observation import OBS_DIM, measure, measure_row
+from auv_env.task.observation import OBS_DIM, measure, measurement
 
 __all__ = [
     "INFO_DIM",
@@ -211,29 +213,37 @@ def _wrap(angle):
     return shifted % (2.0 * math.pi) - math.pi
 
 
-# Reference counting: the per-vehicle functions of the batched step index the batch's (n, k)
-# arrays by row (``array[i, k]``) instead of taking row views (``array[i]``): numba counts the
-# references of every view it creates, two atomic library calls per view, and with a dozen
-# views per vehicle those made up much of the step's per-vehicle rest (about 0.1 us of 0.35
-# at 1024 vehicles). The 1-D forms (write_observation, diagnostics) are the row forms on a
-# batch of one.
+# Reference counting: in the per-vehicle loops of the batched step, no function that takes an
+# array is called, and no row view (``array[i]``) is taken: numba counts the references of
+# every array it binds to a function's argument (inlined or not) and of every view it creates,
+# two atomic library calls per array. Written with helpers of a dozen arrays called once per
+# vehicle (about 40 count changes per vehicle), those calls took an eighth of a batched step.
+# So the per-vehicle work is a few passes, each a function called once per lane block (the
+# integration and the measurement) or once per range of blocks (the rest; _batch_range), whose
+# loop calls only functions of scalars; the 1-D forms (write_observation, diagnostics) are the
+# passes on a batch of one.
 @njit(cache=True, inline=_INLINE)
-def _mix_clip(actions, i, limit, fins):
-    """Fins (top, bottom, port, starboard) of the normalised action ``actions[i]`` (first
-    clipped to [-1, 1]), each clipped to +-limit."""
-    roll = min(1.0, max(-1.0, actions[i, 0])) * limit
-    elev = min(1.0, max(-1.0, actions[i, 1])) * limit
-    rud = min(1.0, max(-1.0, actions[i, 2])) * limit
-    fins[0], fins[1] = roll - rud, roll + rud
-    fins[2], fins[3] = roll + elev, roll - elev
-    for k in range(4):
-        fins[k] = min(limit, max(-limit, fins[k]))
+def _mixed_fins(roll_action, elevator_action, rudder_action, limit):
+    """Fins (top, bottom, port, starboard) of a normalised action (each entry first clipped to
+    [-1, 1]), each clipped to +-limit."""
+    roll = min(1.0, max(-1.0, roll_action)) * limit
+    elev = min(1.0, max(-1.0, elevator_action)) * limit
+    rud = min(1.0, max(-1.0, rudder_action)) * limit
+    return (
+        min(limit, max(-limit, roll - rud)),
+        min(limit, max(-limit, roll + rud)),
+        min(limit, max(-limit, roll + elev)),
+        min(limit, max(-limit, roll - elev)),
+    )
 
 
 @njit(cache=True, inline=_INLINE)
 def write_observation(meas, command, noise, prev_action, obs_low, obs_high, obs):
     """Observation vector (float32) from the measurement, the command and the noise draw."""
-    _observation_row(
+    _observation_rows(
+        0,
+        1,
+        np.ones(1),
         meas[None, :],
         command[None, :],
         noise[None, :],
@@ -241,231 +251,236 @@ def write_observation(meas, command, noise, prev_action, obs_low, obs_high, obs)
         obs_low,
         obs_high,
         obs[None, :],
-        0,
     )
 
 
 @njit(cache=True, inline=_INLINE)
-def _observation_row(meas, commands, noises, prev_actions, obs_low, obs_high, obs, i):
-    """:func:`write_observation` of row i of the batch's arrays."""
-    for k in range(9):
-        obs[i, k] = meas[i, k] + noises[i, k]
-    obs[i, 2] = _wrap(meas[i, 2] + noises[i, 2])
-    obs[i, 9], obs[i, 10], obs[i, 11] = commands[i, 0], commands[i, 1], _wrap(commands[i, 2])
-    obs[i, 12] = obs[i, 0] - obs[i, 9]
-    obs[i, 13] = obs[i, 1] - obs[i, 10]
-    obs[i, 14] = _wrap(obs[i, 2] - obs[i, 11])
-    for k in range(3):
-        obs[i, 15 + k] = prev_actions[i, k]
-    for k in range(OBS_DIM):
-        obs[i, k] = min(obs_high[k], max(obs_low[k], obs[i, k]))
+def _observation_rows(start, n, oks, meas, commands, noises, prev_actions, obs_low, obs_high, obs):
+    """:func:`write_observation` of the rows i = ``start .. start + n - 1`` of the batch's
+    arrays with ``oks[i]`` != 0 (the other rows are left as they were)."""
+    for i in range(start, start + n):
+        if oks[i] == 0.0:
+            continue
+        for k in range(9):
+            obs[i, k] = meas[i, k] + noises[i, k]
+        obs[i, 2] = _wrap(meas[i, 2] + noises[i, 2])
+        obs[i, 9], obs[i, 10], obs[i, 11] = commands[i, 0], commands[i, 1], _wrap(commands[i, 2])
+        obs[i, 12] = obs[i, 0] - obs[i, 9]
+        obs[i, 13] = obs[i, 1] - obs[i, 10]
+        obs[i, 14] = _wrap(obs[i, 2] - obs[i, 11])
+        for k in range(3):
+            obs[i, 15 + k] = prev_actions[i, k]
+        for k in range(OBS_DIM):
+            obs[i, k] = min(obs_high[k], max(obs_low[k], obs[i, k]))
 
 
 @njit(cache=True, inline=_INLINE)
 def diagnostics(state, meas, command, applied, limit, design_b, info):
     """Fill the tracking error, fin and f_true entries of ``info`` (see :data:`INFO_SLICES`)."""
-    _diagnostics_row(
+    info[8], info[9], info[10] = applied[0], applied[1], applied[2]
+    _diagnostics_rows(
+        0,
+        1,
         state[None, :],
         meas[None, :],
         command[None, :],
-        applied[0],
-        applied[1],
-        applied[2],
-        limit,
+        np.full(1, limit),
         design_b[None, :],
         info[None, :],
-        0,
     )
 
 
 @njit(cache=True, inline=_INLINE)
-def _diagnostics_row(states, meas, commands, roll, elevator, rudder, limit, design_bs, info, i):
-    """:func:`diagnostics` of row i of the batch's arrays, the applied virtual fins given."""
-    e0 = meas[i, 0] - commands[i, 0]
-    e1 = meas[i, 1] - commands[i, 1]
-    e2 = _wrap(meas[i, 2] - commands[i, 2])
-    info[i, 0], info[i, 1], info[i, 2] = e0, e1, e2
-    info[i, 3] = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
-    sat = 0.0
-    for k in range(4):
-        info[i, 4 + k] = states[i, 13 + k]
-        if abs(states[i, 13 + k]) >= limit - 1e-12:
-            sat = 1.0
-    info[i, 8], info[i, 9], info[i, 10] = roll, elevator, rudder
-    info[i, 11] = sat
-    info[i, 12], info[i, 13] = states[i, 2], states[i, 7]
-    # matched uncertainty of (27): x_ddot = B2 (delta + f)  =>  f = B2^-1 x_ddot - delta
-    info[i, 14] = meas[i, 9] / design_bs[i, 0] - roll
-    info[i, 15] = meas[i, 10] / design_bs[i, 1] - elevator
-    info[i, 16] = meas[i, 11] / design_bs[i, 2] - rudder
-
-
-@njit(cache=True, inline=_INLINE)
-def _measurement_ok(meas, i, obs_high):
-    """Rates and velocities of ``meas[i]`` within the observation bounds, accelerations
-    finite."""
-    for k in range(3, 9):
-        if not (abs(meas[i, k]) < obs_high[k] and math.isfinite(meas[i, k])):
-            return False
-    for k in range(9, 12):
-        if not math.isfinite(meas[i, k]):
-            return False
-    return True
-
-
-@njit(cache=True, inline=_INLINE)
-def _finish_vehicle(
-    i,
-    ok_num,
-    limit,
-    max_att,
-    states,
-    commands,
-    noises,
-    prev_actions,
-    rw,
-    design_bs,
-    obs_low,
-    obs_high,
-    meas,
-    obs,
-    info,
-):
-    """Envelope check, diagnostics, reward and observation of vehicle ``i`` of the batch's
-    arrays after its step; ``meas[i]`` is the measurement of ``states[i]``."""
-    ok_env = abs(meas[i, 0]) <= max_att and abs(meas[i, 1]) <= max_att
-    roll, elevator, rudder = virtual_from_physical(
-        states[i, 13], states[i, 14], states[i, 15], states[i, 16]
-    )
-    _diagnostics_row(states, meas, commands, roll, elevator, rudder, limit, design_bs, info, i)
-    # reward (auv_env.task.reward): tracking - effort - smoothness
-    s = rw[3]
-    track = (
-        rw[0] * math.exp(-abs(info[i, 0]) / s)
-        + rw[1] * math.exp(-abs(info[i, 1]) / s)
-        + rw[2] * math.exp(-abs(info[i, 2]) / s)
-    )
-    effort = 0.0
-    smooth = 0.0
-    for k in range(3):
-        a = info[i, 8 + k] / limit  # the applied virtual fins (diagnostics wrote them)
-        effort += a * a
-        smooth += (a - prev_actions[i, k]) * (a - prev_actions[i, k])
-        prev_actions[i, k] = a
-    effort *= rw[4] / 3.0
-    smooth *= rw[5] / 3.0
-    info[i, 17], info[i, 18], info[i, 19] = track, effort, smooth
-    info[i, 20] = track - effort - smooth
-    info[i, 21] = 1.0 if ok_num else 0.0
-    info[i, 22] = 1.0 if ok_env else 0.0
-    if ok_num:
-        _observation_row(meas, commands, noises, prev_actions, obs_low, obs_high, obs, i)
-    return ok_num and ok_env
+def _diagnostics_rows(start, n, states, meas, commands, limits, design_bs, info):
+    """:func:`diagnostics` of rows ``start .. start + n - 1`` of the batch's arrays, the applied
+    virtual fins already in their ``info[i, 8:11]``."""
+    for i in range(start, start + n):
+        e0 = meas[i, 0] - commands[i, 0]
+        e1 = meas[i, 1] - commands[i, 1]
+        e2 = _wrap(meas[i, 2] - commands[i, 2])
+        info[i, 0], info[i, 1], info[i, 2] = e0, e1, e2
+        info[i, 3] = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
+        sat = 0.0
+        limit = limits[i]
+        for k in range(4):
+            info[i, 4 + k] = states[i, 13 + k]
+            if abs(states[i, 13 + k]) >= limit - 1e-12:
+                sat = 1.0
+        info[i, 11] = sat
+        info[i, 12], info[i, 13] = states[i, 2], states[i, 7]
+        # matched uncertainty of (27): x_ddot = B2 (delta + f)  =>  f = B2^-1 x_ddot - delta
+        for k in range(3):
+            info[i, 14 + k] = meas[i, 9 + k] / design_bs[i, k] - info[i, 8 + k]
 
 
 @njit(cache=True)
 def new_workspace():
-    """Scratch arrays of :func:`_control_block`: a block's (:func:`new_block`), a vehicle's fins
-    and its new state. A caller stepping block after block reuses one (allocating them per
-    block cost about 2 % of a batched step)."""
-    sb, pb, ab, dsb, work = new_block()
-    return sb, pb, ab, dsb, work, np.empty(4), np.empty(STATE_DIM)
+    """Scratch arrays of :func:`_control_block`: a block's (:func:`new_block`). A caller
+    stepping block after block reuses them (allocating them per block cost about 2 % of a
+    batched step)."""
+    return new_block()
 
 
 @njit(cache=True, inline=_INLINE)
-def _control_block(start, n, veh, inp, cst, out, ws):
-    """Vehicles ``start .. start + n - 1`` (n <= LANES) of the batch arrays as one lane block:
-    fin mixing per vehicle, the RK4 substeps and the measurement's right-hand side for the
-    whole block (:func:`auv_env.dynamics.model.rk4_block`), then checks, reward and observation
-    per vehicle. The single env is a batch of one, so both envs run this code.
-
-    ``pblocks`` (blocks, PARAM_DIM * LANES) holds every block's parameters already packed (block
-    ``start // LANES``: the rows of ``pvs`` in lane layout), or is empty: then they are packed
-    from ``pvs`` here. The stuck-fin entries and the fin effectiveness are read from the
-    packed block (a caller that sticks a fin during an episode repacks the vehicle's row).
-    ``ws``: the scratch arrays (:func:`new_workspace`)."""
+def _pack_block(start, n, veh, inp, packed, sb, pb, ab):
+    """Lanes 0..n-1 of the block from vehicles ``start ..`` (the layout of :func:`pack_lane`):
+    their parameters (unless ``packed``: ``pb`` holds them already), states and inputs, and
+    their fin commands, mixed and clipped from the actions, a stuck fin commanded to where it
+    is stuck whatever the action."""
+    L = LANES
     states, pvs, thrusts, limits = veh.states, veh.pvs, veh.thrusts, veh.limits
-    fin_taus, fin_rates, design_bs, pblocks = (
-        veh.fin_taus,
-        veh.fin_rates,
-        veh.design_bs,
-        veh.pblocks,
-    )
-    betas, actions, commands, noises = inp.betas, inp.actions, inp.commands, inp.noises
-    prev_actions = inp.prev_actions
-    meas, obs, info, valid = out.meas, out.obs, out.info, out.valid
-    obs_low, obs_high = cst.obs_low, cst.obs_high
-    sb, pb, ab, dsb, work, fins, new_state = ws
-    packed = pblocks.shape[0] > 0
-    if packed:
-        pb = pblocks[start // LANES]
+    fin_taus, fin_rates, betas, actions = veh.fin_taus, veh.fin_rates, inp.betas, inp.actions
     for b in range(n):
         i = start + b
-        _mix_clip(actions, i, limits[i], fins)
-        for k in range(4):  # a stuck fin is commanded to where it is stuck, whatever the action
-            if packed:  # the block's rows are in the cache (for RK4); pvs would be read cold
-                if pb[(I_STUCK + k) * LANES + b] > 0.5:
-                    fins[k] = pb[(I_STUCK_ANGLE + k) * LANES + b]
-            elif pvs[i, I_STUCK + k] > 0.5:
-                fins[k] = pvs[i, I_STUCK_ANGLE + k]
-        if packed:
-            pack_row_inputs(
-                b, states, i, betas[i], thrusts[i], fins, fin_taus[i], sb, ab, fin_rates[i]
+        if not packed:
+            for k in range(PARAM_DIM):
+                pb[k * L + b] = pvs[i, k]
+        fins = _mixed_fins(actions[i, 0], actions[i, 1], actions[i, 2], limits[i])
+        for k in range(4):
+            fin = fins[k]
+            if pb[(I_STUCK + k) * L + b] > 0.5:
+                fin = pb[(I_STUCK_ANGLE + k) * L + b]
+            ab[(A_FIN + k) * L + b] = fin
+        for k in range(STATE_DIM):
+            sb[k * L + b] = states[i, k]
+        ab[A_BETA * L + b] = betas[i]
+        ab[A_THRUST * L + b] = thrusts[i]
+        ab[A_TAU * L + b] = fin_taus[i]
+        ab[A_RATE * L + b] = fin_rates[i]
+
+
+@njit(cache=True, inline=_INLINE)
+def _measure_block(start, n, veh, inp, obs_high, sb, dsb, meas, info):
+    """The new states of lanes 0..n-1 (``sb``, their right-hand side ``dsb``) checked and
+    measured: vehicle i = ``start + b``'s step is numerically valid (``info[i, 21]`` = 1) when
+    the state is finite and its measurement within the bounds; then it becomes the vehicle's
+    state, else the vehicle keeps its start state (the last valid one) and ``meas`` its
+    measurement (``info[i, 21]`` = 0)."""
+    L = LANES
+    states, pvs, thrusts, betas = veh.states, veh.pvs, veh.thrusts, inp.betas
+    for b in range(n):
+        i = start + b
+        ok = True
+        for k in range(STATE_DIM):
+            if not math.isfinite(sb[k * L + b]):
+                ok = False
+        if ok:
+            ok, values = measurement(
+                sb[3 * L + b],
+                sb[4 * L + b],
+                sb[5 * L + b],
+                sb[6 * L + b],
+                sb[7 * L + b],
+                sb[8 * L + b],
+                sb[9 * L + b],
+                sb[10 * L + b],
+                sb[11 * L + b],
+                sb[12 * L + b],
+                dsb[10 * L + b],
+                dsb[11 * L + b],
+                dsb[12 * L + b],
             )
-        else:
-            pack_lane(
-                b,
-                states[i],
-                pvs[i],
-                betas[i],
-                thrusts[i],
-                fins,
-                fin_taus[i],
-                sb,
-                pb,
-                ab,
-                fin_rates[i],
-            )
+            for k in range(12):
+                meas[i, k] = values[k]
+        if ok:  # rates and velocities within the observation bounds, accelerations finite
+            for k in range(3, 9):
+                if not (abs(meas[i, k]) < obs_high[k] and math.isfinite(meas[i, k])):
+                    ok = False
+            for k in range(9, 12):
+                if not math.isfinite(meas[i, k]):
+                    ok = False
+        if ok:
+            for k in range(STATE_DIM):
+                states[i, k] = sb[k * L + b]
+        else:  # rare: the row views' reference counts do not matter
+            measure(states[i], pvs[i], betas[i], thrusts[i], meas[i])
+        info[i, 21] = 1.0 if ok else 0.0
+
+
+@njit(cache=True, inline=_INLINE)
+def _finish_block(start, n, veh, inp, cst, out):
+    """Envelope check, diagnostics, reward and observation of vehicles ``start .. start + n -
+    1`` after their step (``out.info[i, 21]``: vehicle i's step was numerically valid, as
+    :func:`_measure_block` wrote); ``out.valid`` receives each vehicle's flag."""
+    states, limits, design_bs = veh.states, veh.limits, veh.design_bs
+    commands, noises, prev_actions = inp.commands, inp.noises, inp.prev_actions
+    meas, info, valid, rw = out.meas, out.info, out.valid, cst.rw
+    for i in range(start, start + n):
+        info[i, 8], info[i, 9], info[i, 10] = virtual_from_physical(
+            states[i, 13], states[i, 14], states[i, 15], states[i, 16]
+        )
+    _diagnostics_rows(start, n, states, meas, commands, limits, design_bs, info)
+    # reward (auv_env.task.reward): tracking - effort - smoothness
+    s = rw[3]
+    for i in range(start, start + n):
+        track = (
+            rw[0] * math.exp(-abs(info[i, 0]) / s)
+            + rw[1] * math.exp(-abs(info[i, 1]) / s)
+            + rw[2] * math.exp(-abs(info[i, 2]) / s)
+        )
+        effort = 0.0
+        smooth = 0.0
+        for k in range(3):
+            a = info[i, 8 + k] / limits[i]  # the applied virtual fins
+            effort += a * a
+            smooth += (a - prev_actions[i, k]) * (a - prev_actions[i, k])
+            prev_actions[i, k] = a
+        effort *= rw[4] / 3.0
+        smooth *= rw[5] / 3.0
+        info[i, 17], info[i, 18], info[i, 19] = track, effort, smooth
+        info[i, 20] = track - effort - smooth
+        ok_env = abs(meas[i, 0]) <= cst.max_att and abs(meas[i, 1]) <= cst.max_att
+        info[i, 22] = 1.0 if ok_env else 0.0
+        valid[i] = info[i, 21] != 0.0 and ok_env
+    _observation_rows(
+        start,
+        n,
+        info[:, 21],
+        meas,
+        commands,
+        noises,
+        prev_actions,
+        cst.obs_low,
+        cst.obs_high,
+        out.obs,
+    )
+
+
+@njit(cache=True, inline=_INLINE)
+def _integrate_block(start, n, veh, inp, cst, out, ws):
+    """Vehicles ``start .. start + n - 1`` (n <= LANES) of the batch arrays as one lane block:
+    fin mixing and packing, the RK4 substeps and the measurement's right-hand side for the
+    whole block (:func:`auv_env.dynamics.model.rk4_block`), then the checks and the
+    measurement (:func:`_measure_block`) and the rate-limited flag.
+
+    ``veh.pblocks`` (blocks, PARAM_DIM * LANES) holds every block's parameters already packed
+    (block ``start // LANES``: the rows of ``pvs`` in lane layout), or is empty: then they are
+    packed from ``pvs`` here. The stuck-fin entries and the fin effectiveness are read from the
+    packed block (a caller that sticks a fin during an episode repacks the vehicle's row).
+    ``ws``: the scratch arrays (:func:`new_workspace`)."""
+    sb, pb, ab, dsb, work = ws
+    packed = veh.pblocks.shape[0] > 0
+    if packed:
+        pb = veh.pblocks[start // LANES]
+    _pack_block(start, n, veh, inp, packed, sb, pb, ab)
     rk4_block(sb, pb, ab, n, cst.dt, cst.n_sub, work)
     # the accelerations of the new states for the measurement: the fins held in the state
     # (with the fin lag on, only the fin rows of the derivative would differ; they are not used)
     state_derivative_block(sb, pb, ab, dsb, n)
+    info = out.info
+    _measure_block(start, n, veh, inp, cst.obs_high, sb, dsb, out.meas, info)
     for b in range(n):
-        i = start + b
-        unpack_lane(b, sb, new_state)
-        ok_num = True
-        for k in range(STATE_DIM):
-            if not math.isfinite(new_state[k]):
-                ok_num = False
-        if ok_num:
-            ok_num = measure_row(
-                new_state, dsb[10 * LANES + b], dsb[11 * LANES + b], dsb[12 * LANES + b], meas, i
-            )
-        if ok_num:
-            ok_num = _measurement_ok(meas, i, obs_high)
-        if ok_num:
-            for k in range(STATE_DIM):
-                states[i, k] = new_state[k]
-        else:  # states[i] keeps the start state, the last valid one (rare: views are fine)
-            measure(states[i], pvs[i], betas[i], thrusts[i], meas[i])
-        valid[i] = _finish_vehicle(
-            i,
-            ok_num,
-            limits[i],
-            cst.max_att,
-            states,
-            commands,
-            noises,
-            prev_actions,
-            cst.rw,
-            design_bs,
-            obs_low,
-            obs_high,
-            meas,
-            obs,
-            info,
-        )
-        info[i, 23] = ab[A_SLOWED * LANES + b]  # rate_limited
+        info[start + b, 23] = ab[A_SLOWED * LANES + b]  # rate_limited
+
+
+@njit(cache=True, inline=_INLINE)
+def _control_block(start, n, veh, inp, cst, out, ws):
+    """The control step of vehicles ``start .. start + n - 1`` (n <= LANES): the block's
+    integration and measurement (:func:`_integrate_block`), then the envelope check, reward
+    and observation of its vehicles (:func:`_finish_block`). The single env is a batch of one,
+    so both envs run this code."""
+    _integrate_block(start, n, veh, inp, cst, out, ws)
+    _finish_block(start, n, veh, inp, cst, out)
 
 
 @njit(cache=True)
@@ -641,38 +656,51 @@ def _advance_episodes(start, n, ep, inp):
 
 
 @njit(cache=True, inline=_INLINE)
-def _copy_out(i, ep, commands, out, res):
-    """Row ``i`` of the :class:`StepResults`, but for the diagnostics (``res.info``, read
-    here), the reward, terminated and truncated: the vehicle's observation and the info
-    entries derived from the diagnostics and from its episode."""
-    flags, scalars, triples, info = res.flags, res.scalars, res.triples, res.info
-    flags[2, i], flags[3, i] = ep.buoyancy_event[i], ep.command_changed[i]
-    flags[4, i] = info[i, 11] != 0.0  # saturated
-    flags[5, i] = info[i, 22] == 0.0  # attitude_envelope_exceeded
-    flags[6, i] = info[i, 21] == 0.0  # numerical_failure
-    flags[7, i] = info[i, 23] != 0.0  # rate_limited
-    scalars[1, i], scalars[2, i] = ep.time[i], ep.betas[i]
-    for k in range(3):
-        triples[0, i, k] = commands[i, k]
-        triples[1, i, k] = out.meas[i, k]  # attitude
-        triples[2, i, k] = out.meas[i, 3 + k]  # Euler rates
-    for k in range(OBS_DIM):
-        res.obs[i, k] = out.obs[i, k]
+def _copy_out(start, n, ep, commands, out, res):
+    """Rows ``start .. start + n - 1`` of the :class:`StepResults`, but for the diagnostics
+    (``res.info``, read here), the reward, terminated and truncated: the vehicles'
+    observations and the info entries derived from the diagnostics and from their episodes."""
+    flags, scalars, triples, info, obs = res.flags, res.scalars, res.triples, res.info, res.obs
+    buoyancy_event, command_changed, time, betas = (
+        ep.buoyancy_event,
+        ep.command_changed,
+        ep.time,
+        ep.betas,
+    )
+    meas, step_obs = out.meas, out.obs
+    for i in range(start, start + n):
+        flags[2, i], flags[3, i] = buoyancy_event[i], command_changed[i]
+        flags[4, i] = info[i, 11] != 0.0  # saturated
+        flags[5, i] = info[i, 22] == 0.0  # attitude_envelope_exceeded
+        flags[6, i] = info[i, 21] == 0.0  # numerical_failure
+        flags[7, i] = info[i, 23] != 0.0  # rate_limited
+        scalars[1, i], scalars[2, i] = time[i], betas[i]
+        for k in range(3):
+            triples[0, i, k] = commands[i, k]
+            triples[1, i, k] = meas[i, k]  # attitude
+            triples[2, i, k] = meas[i, 3 + k]  # Euler rates
+        for k in range(OBS_DIM):
+            obs[i, k] = step_obs[i, k]
 
 
 @njit(cache=True, inline=_INLINE)
 def _write_results(start, n, ep, inp, out, res):
     """Termination and truncation of vehicles ``start .. start + n - 1`` after their step, and
     their rows of what the step returns (:class:`StepResults`)."""
-    for b in range(n):
-        i = start + b
-        valid, elapsed = out.valid[i], ep.elapsed[i]
-        terminated = not valid
-        truncated = (valid and elapsed >= ep.episode_steps[i]) or elapsed >= ep.max_steps
-        ep.needs_reset[i] = terminated or truncated
-        res.flags[0, i], res.flags[1, i] = terminated, truncated
-        res.scalars[0, i] = res.info[i, 20]  # the reward
-        _copy_out(i, ep, inp.commands, out, res)
+    valid, elapsed, episode_steps, needs_reset = (
+        out.valid,
+        ep.elapsed,
+        ep.episode_steps,
+        ep.needs_reset,
+    )
+    flags, scalars, info, max_steps = res.flags, res.scalars, res.info, ep.max_steps
+    for i in range(start, start + n):
+        terminated = not valid[i]
+        truncated = (valid[i] and elapsed[i] >= episode_steps[i]) or elapsed[i] >= max_steps
+        needs_reset[i] = terminated or truncated
+        flags[0, i], flags[1, i] = terminated, truncated
+        scalars[0, i] = info[i, 20]  # the reward
+    _copy_out(start, n, ep, inp.commands, out, res)
 
 
 @njit(cache=True)
@@ -684,28 +712,38 @@ def copy_results(rows, commands, outputs, episodes, results):
     for i in rows:
         for k in range(INFO_DIM):
             res.info[i, k] = out.info[i, k]
-        _copy_out(i, ep, commands, out, res)
+        _copy_out(i, 1, ep, commands, out, res)
+
+
+#: vehicles per task of the parallel step (:func:`control_step_batch`): a multiple of LANES
+#: large enough that a task's passes bind their arrays rarely, small enough to balance threads
+CHUNK = 8 * LANES
 
 
 @njit(cache=True, inline=_INLINE)
-def _batch_block(start, n, veh, inp, cst, out, ep, res, ws):
-    """One lane block of the batched env's step: clocks and schedules, the control step
-    (:func:`_control_block`), then termination and the returned copies, each pass over the
-    block's vehicles while their rows are in the cache."""
+def _batch_range(start, n, veh, inp, cst, out, ep, res, ws):
+    """The batched env's step of vehicles ``start .. start + n - 1`` (``start`` a multiple of
+    LANES): clocks and schedules, the integration block after block, then the envelope check,
+    reward, observation, termination and the returned copies. Only the integration runs per
+    block: each of the other passes runs once over the range (a pass called per block binds
+    its arrays each time, two atomic reference-count calls per array)."""
     _advance_episodes(start, n, ep, inp)
     # the diagnostics go straight into the returned array (outputs.info is left as it was)
-    _control_block(start, n, veh, inp, cst, StepOutputs(out.meas, out.obs, res.info, out.valid), ws)
+    step_out = StepOutputs(out.meas, out.obs, res.info, out.valid)
+    for first in range(start, start + n, LANES):
+        _integrate_block(first, min(LANES, start + n - first), veh, inp, cst, step_out, ws)
+    _finish_block(start, n, veh, inp, cst, step_out)
     _write_results(start, n, ep, inp, out, res)
 
 
-# a call, not inlined: inlined into control_step_batch's prange loop, _batch_block gave wrong
-# outputs on two threads (1024 vehicles, numba 0.68), as if the threads' blocks shared a
+# a call, not inlined: inlined into control_step_batch's prange loop, the step of a block gave
+# wrong outputs on two threads (1024 vehicles, numba 0.68), as if the threads' blocks shared a
 # temporary
 @njit(cache=True)
-def _batch_block_call(start, n, veh, inp, cst, out, ep, res, ws):
-    """:func:`_batch_block` as a function call, for the loop over blocks of
-    :func:`control_step_batch`."""
-    _batch_block(start, n, veh, inp, cst, out, ep, res, ws)
+def _batch_range_call(start, n, veh, inp, cst, out, ep, res):
+    """:func:`_batch_range` as a function call with its own scratch arrays, for the parallel
+    loop of :func:`control_step_batch`."""
+    _batch_range(start, n, veh, inp, cst, out, ep, res, new_workspace())
 
 
 @njit(cache=True, parallel=True)
@@ -722,36 +760,30 @@ def control_step_batch(vehicles, inputs, constants, outputs, episodes, results):
     ``veh.pblocks``: the parameters packed per block (:func:`pack_param_blocks`), or an empty
     (0, PARAM_DIM * LANES) array to pack them from ``veh.pvs`` at every step.
 
-    The batch is cut into blocks of :data:`~auv_env.dynamics.model.LANES` vehicles, advanced
-    with SIMD across the vehicles of a block; blocks are spread over numba's threads
-    (``prange``). Every vehicle's arithmetic is the same whichever block, lane or thread it
-    lands in, so results do not depend on the batch size or on ``numba.set_num_threads``.
+    The batch is cut into blocks of :data:`~auv_env.dynamics.model.LANES` vehicles, integrated
+    with SIMD across the vehicles of a block; ranges of :data:`CHUNK` vehicles are spread over
+    numba's threads (``prange``). Every vehicle's arithmetic is the same whichever block, lane
+    or thread it lands in, so results do not depend on the batch size or on
+    ``numba.set_num_threads``.
     """
     veh, inp = Vehicles(*vehicles), StepInputs(*inputs)
     cst, out = StepConstants(*constants), StepOutputs(*outputs)
     ep, res = Episodes(*episodes), StepResults(*results)
     n_total = veh.states.shape[0]
-    n_blocks = (n_total + LANES - 1) // LANES
-    for blk in prange(n_blocks):
-        start = blk * LANES
-        n = min(LANES, n_total - start)
-        _batch_block_call(start, n, veh, inp, cst, out, ep, res, new_workspace())
+    for chunk in prange((n_total + CHUNK - 1) // CHUNK):
+        start = chunk * CHUNK
+        _batch_range_call(start, min(CHUNK, n_total - start), veh, inp, cst, out, ep, res)
 
 
 @njit(cache=True)
 def control_step_batch_serial(vehicles, inputs, constants, outputs, episodes, results):
-    """:func:`control_step_batch` on the calling thread alone, block after block: the same
+    """:func:`control_step_batch` on the calling thread alone, as one range: the same
     arithmetic for every vehicle, without a launch of numba's thread pool (the fork-safe
     workqueue layer costs about 0.2 ms per launch, more than a step of 256 vehicles gains)."""
     veh, inp = Vehicles(*vehicles), StepInputs(*inputs)
     cst, out = StepConstants(*constants), StepOutputs(*outputs)
     ep, res = Episodes(*episodes), StepResults(*results)
-    n_total = veh.states.shape[0]
-    ws = new_workspace()
-    for start in range(0, n_total, LANES):
-        n = min(LANES, n_total - start)
-        # inlined: a call per block would pass its ~45 arrays, each reference counted
-        _batch_block(start, n, veh, inp, cst, out, ep, res, ws)
+    _batch_range(0, veh.states.shape[0], veh, inp, cst, out, ep, res, new_workspace())
 
 
 @njit(cache=True)

@@ -23,7 +23,7 @@ __all__ = [
     "velocity_bound",
     "measure",
     "measure_with_rates",
-    "measure_row",
+    "measurement",
     "NOISE_STD",
 ]
 
@@ -98,20 +98,23 @@ def observation_bounds(speed: float = 1.5) -> tuple[np.ndarray, np.ndarray]:
 def measure_with_rates(s, pdot, qdot, rdot, out):
     """:func:`measure` given the body angular accelerations (pdot, qdot, rdot) of ``s``, for
     callers that already evaluated the right-hand side."""
-    return measure_row(s, pdot, qdot, rdot, out[None, :], 0)
+    ok, values = measurement(
+        s[3], s[4], s[5], s[6], s[7], s[8], s[9], s[10], s[11], s[12], pdot, qdot, rdot
+    )
+    for i in range(12):
+        out[i] = values[i]
+    return ok
 
 
 @njit(cache=True, inline=_INLINE)
-def measure_row(s, pdot, qdot, rdot, meas, row):
-    """:func:`measure_with_rates` into ``meas[row]`` of a batch's (n, 12) measurements (the
-    batched step), indexed in place: a row view would be reference counted per vehicle."""
-    phi, theta, psi = euler_from_quaternion(s[3], s[4], s[5], s[6])
-    meas[row, 0], meas[row, 1], meas[row, 2] = phi, theta, psi
+def measurement(q0, q1, q2, q3, u, v, w, p, q, r, pdot, qdot, rdot):
+    """``(ok, values)``: the 12 values of :func:`measure` of a state given by its quaternion,
+    body velocities and rates, and its body angular accelerations, as scalars (so that the
+    batched step's per-vehicle loop calls no function of arrays). ``ok`` is False near the
+    Euler singularity (|theta| > 89 deg): then all but the angles are zero."""
+    phi, theta, psi = euler_from_quaternion(q0, q1, q2, q3)
     if abs(theta) > math.radians(89.0):
-        for i in range(3, 12):
-            meas[row, i] = 0.0
-        return False
-    p, q, r = s[10], s[11], s[12]
+        return False, (phi, theta, psi, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     # euler_rates and euler_accelerations written out with their sines, cosines and tangent
     # evaluated once (the same expressions, so the same numbers, with 7 library calls less)
     sphi, cphi = math.sin(phi), math.cos(phi)
@@ -119,15 +122,13 @@ def measure_row(s, pdot, qdot, rdot, meas, row):
     a = q * sphi + r * cphi
     phid = p + a * ttheta
     thetad = q * cphi - r * sphi
-    meas[row, 3], meas[row, 4], meas[row, 5] = phid, thetad, a / ctheta
-    meas[row, 6], meas[row, 7], meas[row, 8] = s[7], s[8], s[9]
     b = q * cphi - r * sphi
     adot = qdot * sphi + rdot * cphi
     sec2 = 1.0 / (ctheta * ctheta)
-    meas[row, 9] = pdot + adot * ttheta + b * phid * ttheta + a * sec2 * thetad
-    meas[row, 10] = qdot * cphi - rdot * sphi - a * phid
-    meas[row, 11] = adot / ctheta + b * phid / ctheta + a * ttheta / ctheta * thetad
-    return True
+    phidd = pdot + adot * ttheta + b * phid * ttheta + a * sec2 * thetad
+    thetadd = qdot * cphi - rdot * sphi - a * phid
+    psidd = adot / ctheta + b * phid / ctheta + a * ttheta / ctheta * thetad
+    return True, (phi, theta, psi, phid, thetad, a / ctheta, u, v, w, phidd, thetadd, psidd)
 
 
 @njit(cache=True)
