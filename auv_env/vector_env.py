@@ -72,6 +72,16 @@ _SCHEDULE_CAPACITY = 8
 # _new_results keeps this many sets of returned arrays for reuse (a caller that keeps the last
 # step's outputs while it steps again needs two)
 _RESULTS_POOL = 3
+
+
+def _refcounts(arrays: tuple) -> list[int]:
+    """The reference count of each array of ``arrays``, as this function sees it."""
+    return [sys.getrefcount(array) for array in arrays]
+
+
+# what _refcounts gives for an array that only its tuple refers to (measured rather than
+# assumed: CPython 3.14 counts the references of the interpreter's own stack differently)
+_UNHELD = _refcounts((np.empty(0),))[0]
 # Episodes.max_steps without max_episode_steps: a step count never reached
 _NO_LIMIT = np.iinfo(np.int64).max
 # numba's parallel launch releases the GIL, and its workqueue threading layer (the fork-safe one
@@ -732,8 +742,7 @@ class AUVAttitudeVectorEnv(VectorEnv):
         a caller that keeps nothing gets the same warm memory back: new arrays of ~0.4 MB at
         1024 envs cost the step about 0.18 us per vehicle in page faults and cache misses."""
         for results in self._results_pool:
-            # the references: the pool's tuple, this loop's variable and getrefcount's argument
-            if all(sys.getrefcount(array) == 3 for array in results):
+            if all(count == _UNHELD for count in _refcounts(results)):
                 return results
         n = self.num_envs
         results = StepResults(

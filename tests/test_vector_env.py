@@ -329,6 +329,35 @@ def test_same_step_autoreset_reports_final_obs_and_final_info():
     assert np.array_equal(obs, reset_obs)
 
 
+def test_what_a_caller_keeps_never_changes_and_what_it_drops_is_reused():
+    """A step returns new arrays unless nothing refers to an earlier step's any more: every
+    array and info entry a caller keeps (or a view of one) stays as it was returned, and
+    arrays nobody holds come back (the same memory) in a later step."""
+    env = AUVAttitudeVectorEnv(5, max_episode_steps=4)
+    env.reset(seed=SEED)
+    rng = np.random.default_rng(0)
+    kept = []
+    for t in range(12):
+        obs, rewards, terminated, truncated, info = env.step(rng.uniform(-1, 1, (5, 3)))
+        if t % 3 == 0:  # keep this step's outputs (one entry as a view only), with copies
+            outputs = (obs, rewards, terminated, truncated, info["tracking_error"][:, 1])
+            kept.append((outputs, [np.array(x) for x in outputs]))
+        del obs, rewards, terminated, truncated, info
+    for t, (outputs, copies) in enumerate(kept):
+        for got, want in zip(outputs, copies, strict=True):
+            assert np.array_equal(got, want), f"a kept output of step {3 * t} changed"
+    kept.clear()
+    first = env.step(np.zeros((5, 3)))
+    address = first[0].ctypes.data
+    del first
+    second = env.step(np.zeros((5, 3)))
+    assert second[0].ctypes.data == address, "the dropped arrays were not reused"
+    held = second[4]["f_true"]  # a view keeps its base, the step's info array, alive
+    del second
+    third = env.step(np.zeros((5, 3)))
+    assert third[4]["f_true"].base is not held.base
+
+
 def test_disabled_autoreset_requires_a_masked_reset():
     envs = AUVAttitudeVectorEnv(2, max_attitude_deg=5.0, autoreset_mode=AutoresetMode.DISABLED)
     envs.reset(seed=SEED)
