@@ -51,7 +51,6 @@ __all__ = [
     "new_block",
     "pack_lane",
     "pack_lane_inputs",
-    "pack_row_inputs",
     "unpack_lane",
     "state_derivative_block",
     "rk4_block",
@@ -342,20 +341,8 @@ def pack_lane(
 def pack_lane_inputs(lane, s, beta, thrust, fin_cmd, fin_time_constant, sb, ab, fin_rate_limit=0.0):
     """:func:`pack_lane` without the parameters, for a block whose parameter rows already hold
     the vehicle's (the batched env keeps them packed between steps)."""
-    pack_row_inputs(
-        lane, s[None, :], 0, beta, thrust, fin_cmd, fin_time_constant, sb, ab, fin_rate_limit
-    )
-
-
-@njit(cache=True, inline=_INLINE)
-def pack_row_inputs(
-    lane, states, i, beta, thrust, fin_cmd, fin_time_constant, sb, ab, fin_rate_limit
-):
-    """:func:`pack_lane_inputs` of the state ``states[i]`` of a batch's (n, STATE_DIM) states,
-    indexed in place: a row view ``states[i]`` is reference counted (two atomic calls per view
-    and vehicle, which made up much of the batched step's per-vehicle rest)."""
-    for k in range(STATE_DIM):
-        sb[k * LANES + lane] = states[i, k]
+    for i in range(STATE_DIM):
+        sb[i * LANES + lane] = s[i]
     ab[A_BETA * LANES + lane] = beta
     ab[A_THRUST * LANES + lane] = thrust
     ab[A_TAU * LANES + lane] = fin_time_constant
