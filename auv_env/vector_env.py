@@ -448,7 +448,7 @@ class AUVAttitudeVectorEnv(VectorEnv):
         self._valid = np.ones(n, dtype=np.bool_)
         # the compiled step's bundles of the arrays above (allocated once, changed in place),
         # as plain tuples (physics_step: numba types those in C); the inputs and the results
-        # are made per step, the episodes' bundle when the schedules grow (_allocate_schedules)
+        # are made per step, the episodes' bundle again when the schedules grow (_store_schedules)
         self._step_vehicles = tuple(
             Vehicles(
                 states=self._states,

@@ -32,9 +32,17 @@ SCRIPTED = {
     "buoyancy": [[0.0, 0.01], [0.75, -0.01], [1.2, 0.004]],
     "duration_s": 2.0,
 }
+# a schedule of more segments than the batched env's padded schedule arrays hold at first
+# (vector_env._SCHEDULE_CAPACITY): a reset with it grows them
+LONG = {
+    "commands": [[0.1 * k, 0.02 * (k % 3), -0.01 * (k % 2), 0.3 * ((-1) ** k)] for k in range(12)],
+    "buoyancy": [[0.13 * k, 0.01 * ((-1) ** k)] for k in range(11)],
+    "duration_s": 2.0,
+}
 # (env kwargs, first reset options, max_episode_steps or None)
 CASES = {
     "random-scripted": ({}, SCRIPTED, None),
+    "long-schedule": ({}, LONG, None),
     "paper-exp2": ({"scenario": "paper-exp2"}, {"duration_s": 2.5}, 30),
     "noise-perturbed": ({"sensor_noise": 1.0, "hydro_perturbation": 0.2}, {"duration_s": 1.5}, 40),
     "envelope": ({"max_attitude_deg": 5.0}, None, None),  # random actions terminate episodes
@@ -177,6 +185,9 @@ def test_matches_sync_vector_env_step_by_step(case, mode):
     assert (n_limited > 0) == ("fin_rate_limit_dps" in kwargs), "the rate limit must act"
     if options is SCRIPTED:
         assert n_switches >= 4 * N_ENVS, "the scripted case must exercise schedule switches"
+    if options is LONG:
+        assert batched._cmd_times.shape[1] > vector_env._SCHEDULE_CAPACITY, "must grow"
+        assert n_switches >= 15 * N_ENVS, "the long schedule's switches must happen"
 
 
 @pytest.mark.parametrize("rate_limit", [None, 40.0])
