@@ -359,10 +359,14 @@ def test_what_a_caller_keeps_never_changes_and_what_it_drops_is_reused():
             assert np.array_equal(got, want), f"a kept output of step {3 * t} changed"
     kept.clear()
     first = env.step(np.zeros((5, 3)))
-    address = first[0].ctypes.data
+    address, pool = first[0].ctypes.data, list(env._results_pool)
     del first
     second = env.step(np.zeros((5, 3)))
+    # the same memory, and one of the pool's own arrays (malloc alone could hand back a freed
+    # block at the same address)
     assert second[0].ctypes.data == address, "the dropped arrays were not reused"
+    assert any(second[0] is results.obs for results in pool), "not a pool array"
+    assert [id(r) for r in env._results_pool] == [id(r) for r in pool], "the step made a new set"
     held = second[4]["f_true"]  # a view keeps its base, the step's info array, alive
     del second
     third = env.step(np.zeros((5, 3)))
