@@ -48,6 +48,7 @@ __all__ = [
     "Episodes",
     "StepResults",
     "RESULT_FLAGS",
+    "BATCH_BUNDLES",
     "control_step",
     "control_step_batch",
     "copy_results",
@@ -81,13 +82,14 @@ INFO_DIM = 24
 
 
 # ---------------------------------------------------------------------- the step's bundles
-# The batched step takes its arrays in four named bundles, so that no two arrays of the same
-# shape can be swapped by position. Rows are vehicles. A caller builds each bundle by keyword
-# and passes it as a plain tuple (``tuple(Vehicles(states=..., ...))``): numba types a plain
-# tuple in C at each call, a namedtuple through Python (about 2.3 us for 20 arrays, and 9 % of
-# a 64-vehicle step when measured); the step rebuilds the named bundles inside. The single
-# env's step, control_step_one, keeps one flat argument list for the same reason and builds the
-# same bundles inside.
+# The batched step's arrays form six named bundles, so that no two arrays of the same shape
+# can be swapped by position. Rows are vehicles. A caller builds each bundle by keyword and
+# passes its fields one by one (``control_step_batch(*Vehicles(states=..., ...), ...)``), and
+# the step rebuilds the named bundles inside: numba's dispatcher types a single array in C at
+# each call, a namedtuple through Python (about 2.3 us for 20 arrays, 9 % of a 64-vehicle step
+# when measured) and, on numba 0.58, some plain tuples of arrays through Python too (about
+# 0.1 ms each). The single env's step, control_step_one, takes one flat argument list for the
+# same reason and builds the same bundles inside.
 class Vehicles(NamedTuple):
     """The vehicles of a batch: what stays with a vehicle from step to step."""
 
@@ -656,18 +658,13 @@ def _advance_episodes(start, n, ep, inp):
 
 
 @njit(cache=True, inline=_INLINE)
-def _copy_out(start, n, ep, commands, out, res):
-    """Rows ``start .. start + n - 1`` of the :class:`StepResults`, but for the diagnostics
-    (``res.info``, read here), the reward, terminated and truncated: the vehicles'
-    observations and the info entries derived from the diagnostics and from their episodes."""
-    flags, scalars, triples, info, obs = res.flags, res.scalars, res.triples, res.info, res.obs
-    buoyancy_event, command_changed, time, betas = (
-        ep.buoyancy_event,
-        ep.command_changed,
-        ep.time,
-        ep.betas,
-    )
-    meas, step_obs = out.meas, out.obs
+def _copy_out(start, n, time, betas, command_changed, buoyancy_event, commands, meas, obs, res):
+    """Rows ``start .. start + n - 1`` of the :class:`StepResults` ``res``, but for the
+    diagnostics (``res.info``, read here), the reward, terminated and truncated: the vehicles'
+    observations ``obs`` and the info entries derived from the diagnostics, from their
+    measurements ``meas``, commands and episode clocks (the :class:`Episodes` fields of the
+    same names)."""
+    flags, scalars, triples, info, res_obs = res.flags, res.scalars, res.triples, res.info, res.obs
     for i in range(start, start + n):
         flags[2, i], flags[3, i] = buoyancy_event[i], command_changed[i]
         flags[4, i] = info[i, 11] != 0.0  # saturated
@@ -680,7 +677,7 @@ def _copy_out(start, n, ep, commands, out, res):
             triples[1, i, k] = meas[i, k]  # attitude
             triples[2, i, k] = meas[i, 3 + k]  # Euler rates
         for k in range(OBS_DIM):
-            obs[i, k] = step_obs[i, k]
+            res_obs[i, k] = obs[i, k]
 
 
 @njit(cache=True, inline=_INLINE)
@@ -700,19 +697,28 @@ def _write_results(start, n, ep, inp, out, res):
         needs_reset[i] = terminated or truncated
         flags[0, i], flags[1, i] = terminated, truncated
         scalars[0, i] = info[i, 20]  # the reward
-    _copy_out(start, n, ep, inp.commands, out, res)
+    _copy_out(
+        start, n, ep.time, ep.betas, ep.command_changed, ep.buoyancy_event, inp.commands,
+        out.meas, out.obs, res,
+    )  # fmt: skip
 
 
 @njit(cache=True)
-def copy_results(rows, commands, outputs, episodes, results):
-    """Rows ``rows`` of the :class:`StepResults` (but for the reward, terminated and
-    truncated: a step's stay as they were) from the batch arrays, for vehicles whose episode
-    the env started outside the step (a reset): their diagnostics are ``outputs.info``."""
-    out, ep, res = StepOutputs(*outputs), Episodes(*episodes), StepResults(*results)
+def copy_results(
+    rows, commands, meas, obs, info, time, betas, command_changed, buoyancy_event,
+    res_obs, res_info, flags, scalars, triples,
+):  # fmt: skip
+    """Rows ``rows`` of the :class:`StepResults` (``res_obs`` .. ``triples``, but for the
+    reward, terminated and truncated: a step's stay as they were) from the batch arrays, for
+    vehicles whose episode the env started outside the step (a reset): their
+    :class:`StepOutputs` (``meas``, ``obs`` and ``info``, their diagnostics) and the
+    :class:`Episodes` fields of the same names. One array per argument, as
+    :func:`control_step_batch`."""
+    res = StepResults(res_obs, res_info, flags, scalars, triples)
     for i in rows:
         for k in range(INFO_DIM):
-            res.info[i, k] = out.info[i, k]
-        _copy_out(i, 1, ep, commands, out, res)
+            res_info[i, k] = info[i, k]
+        _copy_out(i, 1, time, betas, command_changed, buoyancy_event, commands, meas, obs, res)
 
 
 #: vehicles per task of the parallel step (:func:`control_step_batch`): a multiple of LANES
@@ -747,43 +753,69 @@ def _batch_range_call(start, n, veh, inp, cst, out, ep, res):
 
 
 @njit(cache=True, parallel=True)
-def control_step_batch(vehicles, inputs, constants, outputs, episodes, results):
+def control_step_batch(
+    # Vehicles
+    states, pvs, thrusts, limits, fin_taus, fin_rates, design_bs, pblocks,
+    # StepInputs
+    betas, actions, commands, noises, prev_actions,
+    # StepConstants
+    dt, n_sub, max_att, rw, obs_low, obs_high,
+    # StepOutputs
+    meas, obs, info, valid,
+    # Episodes
+    elapsed, time, episode_steps, needs_reset, ep_betas, command_changed, buoyancy_event,
+    cmd_times, cmd_values, cmd_len, cmd_index, next_cmd_time,
+    buoy_times, buoy_values, buoy_len, buoy_index, next_buoy_time, control_dt, max_steps,
+    # StepResults
+    res_obs, res_info, flags, scalars, triples,
+    serial,
+):  # fmt: skip
     """The batched env's step: :func:`control_step` for every vehicle of the batch, with the
-    episode bookkeeping around it. The :class:`Vehicles`, :class:`StepInputs` and
-    :class:`StepConstants` in, the :class:`StepOutputs` written (``valid[i]`` receives the
-    flag; the diagnostics go to ``results.info`` instead of ``outputs.info``, which keeps
-    those of the episodes' starts), the :class:`Episodes` advanced (clock, schedules,
-    ``inputs.betas`` and ``inputs.commands`` set from them first) and the
-    :class:`StepResults` (new arrays) filled; each bundle as
-    ``tuple(Bundle(field=..., ...))``.
+    episode bookkeeping around it. The fields of the :class:`Vehicles`, :class:`StepInputs`,
+    :class:`StepConstants`, :class:`StepOutputs`, :class:`Episodes` and :class:`StepResults`
+    bundles, in that order (:data:`BATCH_BUNDLES`; a caller passes
+    ``*Vehicles(states=..., ...), *StepInputs(...), ...``), then ``serial``.
 
-    ``veh.pblocks``: the parameters packed per block (:func:`pack_param_blocks`), or an empty
-    (0, PARAM_DIM * LANES) array to pack them from ``veh.pvs`` at every step.
+    The :class:`StepOutputs` are written (``valid[i]`` receives the flag; the diagnostics go
+    to ``res_info`` instead of ``info``, which keeps those of the episodes' starts), the
+    :class:`Episodes` advanced (clock, schedules, ``betas`` and ``commands`` of the inputs set
+    from them first) and the :class:`StepResults` filled.
+
+    ``pblocks``: the parameters packed per block (:func:`pack_param_blocks`), or an empty
+    (0, PARAM_DIM * LANES) array to pack them from ``pvs`` at every step.
 
     The batch is cut into blocks of :data:`~auv_env.dynamics.model.LANES` vehicles, integrated
-    with SIMD across the vehicles of a block; ranges of :data:`CHUNK` vehicles are spread over
-    numba's threads (``prange``). Every vehicle's arithmetic is the same whichever block, lane
-    or thread it lands in, so results do not depend on the batch size or on
-    ``numba.set_num_threads``.
+    with SIMD across the vehicles of a block. With ``serial`` the whole batch is one range on
+    the calling thread (no launch of numba's thread pool: the fork-safe workqueue layer costs
+    about 0.2 ms per launch, more than a step of 256 vehicles gains); otherwise ranges of
+    :data:`CHUNK` vehicles are spread over numba's threads (``prange``). Every vehicle's
+    arithmetic is the same whichever block, lane or thread it lands in, so results do not
+    depend on the batch size, on ``serial`` or on ``numba.set_num_threads``.
+
+    The arrays come one by one, not in tuples: numba 0.58's dispatcher types some tuples of
+    arrays through Python at every call (about 0.1 ms each, measured), a single array in C.
     """
-    veh, inp = Vehicles(*vehicles), StepInputs(*inputs)
-    cst, out = StepConstants(*constants), StepOutputs(*outputs)
-    ep, res = Episodes(*episodes), StepResults(*results)
-    n_total = veh.states.shape[0]
+    veh = Vehicles(states, pvs, thrusts, limits, fin_taus, fin_rates, design_bs, pblocks)
+    inp = StepInputs(betas, actions, commands, noises, prev_actions)
+    cst = StepConstants(dt, n_sub, max_att, rw, obs_low, obs_high)
+    out = StepOutputs(meas, obs, info, valid)
+    ep = Episodes(
+        elapsed, time, episode_steps, needs_reset, ep_betas, command_changed, buoyancy_event,
+        cmd_times, cmd_values, cmd_len, cmd_index, next_cmd_time,
+        buoy_times, buoy_values, buoy_len, buoy_index, next_buoy_time, control_dt, max_steps,
+    )  # fmt: skip
+    res = StepResults(res_obs, res_info, flags, scalars, triples)
+    n_total = states.shape[0]
+    if serial:
+        _batch_range_call(0, n_total, veh, inp, cst, out, ep, res)
+        return
     for chunk in prange((n_total + CHUNK - 1) // CHUNK):
         start = chunk * CHUNK
         _batch_range_call(start, min(CHUNK, n_total - start), veh, inp, cst, out, ep, res)
 
 
-@njit(cache=True)
-def control_step_batch_serial(vehicles, inputs, constants, outputs, episodes, results):
-    """:func:`control_step_batch` on the calling thread alone, as one range: the same
-    arithmetic for every vehicle, without a launch of numba's thread pool (the fork-safe
-    workqueue layer costs about 0.2 ms per launch, more than a step of 256 vehicles gains)."""
-    veh, inp = Vehicles(*vehicles), StepInputs(*inputs)
-    cst, out = StepConstants(*constants), StepOutputs(*outputs)
-    ep, res = Episodes(*episodes), StepResults(*results)
-    _batch_range(0, veh.states.shape[0], veh, inp, cst, out, ep, res, new_workspace())
+#: the bundles whose fields are the leading arguments of :func:`control_step_batch`, in order
+BATCH_BUNDLES = (Vehicles, StepInputs, StepConstants, StepOutputs, Episodes, StepResults)
 
 
 @njit(cache=True)

@@ -46,7 +46,6 @@ from auv_env.physics_step import (
     StepResults,
     Vehicles,
     control_step_batch,
-    control_step_batch_serial,
     copy_results,
     diagnostics,
     pack_param_blocks,
@@ -351,20 +350,18 @@ class AUVAttitudeVectorEnv(VectorEnv):
         results = self._new_results()
         # clocks, schedules, the control step, termination and the returned arrays: one call
         _step_kernel(
-            self._step_vehicles,
-            tuple(
-                StepInputs(
-                    betas=self._betas_during,
-                    actions=actions,
-                    commands=self._commands,
-                    noises=self._noise,
-                    prev_actions=self._prev_actions,
-                )
+            *self._step_vehicles,
+            *StepInputs(
+                betas=self._betas_during,
+                actions=actions,
+                commands=self._commands,
+                noises=self._noise,
+                prev_actions=self._prev_actions,
             ),
-            self._step_constants,
-            self._step_outputs,
-            self._step_episodes,
-            tuple(results),
+            *self._step_constants,
+            *self._step_outputs,
+            *self._step_episodes,
+            *results,
         )
         if self._template.stressors.current is not None:
             self._drift_with_current(stepping & (results.info[:, _NUMERICAL_OK] != 0.0))
@@ -447,8 +444,8 @@ class AUVAttitudeVectorEnv(VectorEnv):
         self._diag = np.zeros((n, INFO_DIM))
         self._valid = np.ones(n, dtype=np.bool_)
         # the compiled step's bundles of the arrays above (allocated once, changed in place),
-        # as plain tuples (physics_step: numba types those in C); the inputs and the results
-        # are made per step, the episodes' bundle again when the schedules grow (_store_schedules)
+        # as plain tuples, passed field by field (physics_step); the inputs and the results are
+        # made per step, the episodes' bundle again when the schedules grow (_store_schedules)
         self._step_vehicles = tuple(
             Vehicles(
                 states=self._states,
@@ -760,7 +757,18 @@ class AUVAttitudeVectorEnv(VectorEnv):
         """Rows ``rows`` of ``results`` (but the reward, terminated and truncated) from the
         sub-envs' state, for sub-envs whose episode started after the compiled step filled
         them (or in reset)."""
-        copy_results(rows, self._commands, self._step_outputs, self._step_episodes, tuple(results))
+        copy_results(
+            rows,
+            self._commands,
+            self._meas,
+            self._obs,
+            self._diag,
+            self._time,
+            self._betas,
+            self._command_changed,
+            self._buoyancy_event,
+            *results,
+        )
 
     def _same_step_reset(
         self, done: np.ndarray, step_info: dict[str, Any], results: StepResults
@@ -820,17 +828,17 @@ def _threading_layer() -> str:
 
 
 def _step_kernel(*args: Any) -> None:
-    # args: the Vehicles, StepInputs, StepConstants and StepOutputs bundles, as plain tuples
-    """:func:`auv_env.physics_step.control_step_batch` (one launch at a time, refused in a child
-    forked after GNU OpenMP) for batches of at least :data:`PARALLEL_MIN_ENVS` vehicles with
-    several numba threads on a layer other than workqueue; otherwise
-    :func:`auv_env.physics_step.control_step_batch_serial`, the same arithmetic on this thread."""
+    # args: the fields of the bundles of physics_step.BATCH_BUNDLES, in order
+    """:func:`auv_env.physics_step.control_step_batch` over numba's threads (one launch at a
+    time, refused in a child forked after GNU OpenMP) for batches of at least
+    :data:`PARALLEL_MIN_ENVS` vehicles with several numba threads on a layer other than
+    workqueue; otherwise its serial form, the same arithmetic on this thread."""
     if (
-        args[0][0].shape[0] < PARALLEL_MIN_ENVS  # Vehicles.states
+        args[0].shape[0] < PARALLEL_MIN_ENVS  # Vehicles.states
         or numba.get_num_threads() == 1
         or _threading_layer() == "workqueue"
     ):
-        control_step_batch_serial(*args)
+        control_step_batch(*args, True)
         return
     if _FORKED_AFTER_GNU_OMP:
         raise RuntimeError(
@@ -840,7 +848,7 @@ def _step_kernel(*args: Any) -> None:
             "leave NUMBA_THREADING_LAYER unset so that auv_env selects a fork-safe layer"
         )
     with _KERNEL_LOCK:
-        control_step_batch(*args)
+        control_step_batch(*args, False)
 
 
 def _after_fork_in_child() -> None:

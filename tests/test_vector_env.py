@@ -655,3 +655,29 @@ def test_bench_env_runs_table_gives_every_runs_ratios_and_their_median():
     assert lines[2].endswith("| 1.50x | 1.70x | 1.60x | 1.60x |")
     assert lines[3].endswith("| 60% | 75% | 50% | 60% |")  # 1.5 us / 2.5 us = 60 %
     assert lines[4].endswith("| 1.75x | 1.74x | 2.00x | 1.75x |")
+
+
+def test_batched_step_takes_the_bundles_fields_in_order():
+    """control_step_batch takes its arrays one by one (numba 0.58 types some tuples of arrays
+    through Python at every call); its parameters must be the fields of
+    physics_step.BATCH_BUNDLES in order, then ``serial``, or the env's ``*bundle`` call would
+    bind arrays to the wrong names (those named like a field of an earlier bundle carry a
+    prefix)."""
+    import inspect
+
+    from auv_env import physics_step
+
+    names = list(inspect.signature(physics_step.control_step_batch.py_func).parameters)
+    fields = [f for bundle in physics_step.BATCH_BUNDLES for f in bundle._fields]
+    assert names[-1] == "serial"
+    assert len(names) - 1 == len(fields)
+    for name, field in zip(names[:-1], fields, strict=True):
+        assert name == field or name in (f"ep_{field}", f"res_{field}"), (name, field)
+    assert len(set(names)) == len(names)
+    # copy_results reads the step outputs and clocks by the bundles' names
+    copy_names = list(inspect.signature(physics_step.copy_results.py_func).parameters)
+    assert copy_names[-5:] == [f"res_{f}" if f in ("obs", "info") else f
+                               for f in physics_step.StepResults._fields]  # fmt: skip
+    assert set(copy_names[2:-5]) <= set(physics_step.StepOutputs._fields) | set(
+        physics_step.Episodes._fields
+    )

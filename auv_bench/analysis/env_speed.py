@@ -334,7 +334,7 @@ def breakdown_table(settings: Settings, results: dict[str, float]) -> list[str]:
     import numba
 
     from auv_env.dynamics.model import LANES, new_block, pack_lane
-    from auv_env.physics_step import StepInputs, control_step_batch_serial
+    from auv_env.physics_step import StepInputs, control_step_batch
 
     n = max(settings.sizes)
     previous = numba.get_num_threads()
@@ -373,18 +373,19 @@ def breakdown_table(settings: Settings, results: dict[str, float]) -> list[str]:
         # (stepped in the other windows) do not move between its steps; the results' new
         # arrays are the step's Python (one set is refilled here)
         args = (
-            tuple(np.array(a) for a in env._step_vehicles),
-            tuple(np.array(a) for a in inputs),
-            env._step_constants,
-            tuple(np.array(a) for a in env._step_outputs),
-            tuple(np.array(a) if isinstance(a, np.ndarray) else a for a in env._step_episodes),
-            tuple(env._new_results()),
+            *(np.array(a) for a in env._step_vehicles),
+            *(np.array(a) for a in inputs),
+            *env._step_constants,
+            *(np.array(a) for a in env._step_outputs),
+            *(np.array(a) if isinstance(a, np.ndarray) else a for a in env._step_episodes),
+            *env._new_results(),
+            True,  # serial
         )
         full_block, per_call = _full_block()
         rates = interleaved_rates(
             [
                 lambda k: envs.step(actions[k % 16]),
-                lambda k: control_step_batch_serial(*args),
+                lambda k: control_step_batch(*args),
                 lambda k: periods(starts, sbs, pbs, abs_, work, counts, dt, n_sub),
                 lambda k: full_block(LANES),
             ],
