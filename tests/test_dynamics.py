@@ -472,3 +472,29 @@ def test_huge_rate_limit_is_exactly_no_limit(tau):
         assert rk4_advance(limited, pv, beta, thrust, fin_cmd, tau, 0.01, 10, 1e6 * DEG)
         assert rk4_advance(free, pv, beta, thrust, fin_cmd, tau, 0.01, 10)
         assert np.array_equal(limited, free)
+
+
+def test_trim_residual_is_the_euler_state_derivative_bit_for_bit():
+    """The trim's compiled residual mixes the fins itself: its numbers must be those of
+    euler_state_derivative (NumPy's mix) at the level state, signed zeros of the fins and of
+    the residual included (the solve, and so every episode's initial state, depends on them)."""
+    from auv_env.dynamics import analysis
+    from auv_env.dynamics.analysis import euler_state_derivative
+    from auv_env.dynamics.model import pack_params
+
+    rng = np.random.default_rng(8)
+    for name in ("vt690_rev12", "remus100_prestero"):
+        params = vehicle_params(name)
+        packed = pack_params(params)
+        for case in range(200):
+            z = rng.normal(0.0, 0.2, size=7)
+            z[0] += 1.5
+            if case % 4 == 0:
+                z[5:7] = [0.0, -0.0] if case % 8 == 0 else [-0.0, 0.0]
+            beta = float(rng.uniform(-0.02, 0.02))
+            out = np.empty(7)
+            analysis._trim_residual(z, packed, beta, params.thrust(1.5), out)
+            x12 = np.array([0, 0, 0, z[3], z[4], 0, z[0], z[1], z[2], 0, 0, 0], dtype=float)
+            ref = euler_state_derivative(x12, [0.0, z[5], z[6]], params, beta, 1.5, packed)
+            expected = np.concatenate([ref[6:12], ref[2:3]])
+            assert out.tobytes() == expected.tobytes(), (name, case)

@@ -224,3 +224,69 @@ RECORDED_SCENARIOS = {
 @pytest.mark.parametrize("name", list(RECORDED_SCENARIOS))
 def test_existing_scenarios_are_unchanged(name):
     assert _scenario_digest(name, range(20)) == RECORDED_SCENARIOS[name]
+
+
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_generated_schedules_pass_the_schedule_checks(name):
+    """The generators build their schedules without PiecewiseConstant's checks
+    (``_of_valid``): what they build must pass them unchanged (float64, times from 0 strictly
+    increasing, one finite row per time)."""
+    for seed in range(40):
+        scenario = make_scenario(name, np.random.default_rng(seed))
+        for schedule in (scenario.commands, scenario.buoyancy):
+            checked = sc.PiecewiseConstant(schedule.times, schedule.values)
+            assert checked.times.dtype == schedule.times.dtype == np.float64
+            assert checked.values.dtype == schedule.values.dtype == np.float64
+            assert checked.times.shape == schedule.times.shape
+            assert checked.values.shape == schedule.values.shape
+            assert np.array_equal(checked.times, schedule.times)
+            assert np.array_equal(checked.values, schedule.values)
+
+
+def _merge_commands_numpy(duration, columns):
+    """The NumPy form _merge_commands had (np.unique of the switch times, np.searchsorted per
+    axis), the reference for its list form."""
+    times = np.unique(np.concatenate([c[0] for c in columns] + [np.array([0.0])]))
+    times = times[times < duration]
+    values = np.empty((times.size, len(columns)))
+    for k, (t_axis, v_axis) in enumerate(columns):
+        idx = np.searchsorted(t_axis, times + 1e-9, side="right") - 1
+        values[:, k] = v_axis[np.maximum(idx, 0)]
+    return times, values
+
+
+def test_merge_commands_matches_its_numpy_form_bit_for_bit():
+    """Random axes with shared switch times, switches 1e-10 s apart (within the 1e-9 s margin),
+    axes whose first switch is after 0 and a duration that cuts switches off."""
+    rng = np.random.default_rng(11)
+    for case in range(300):
+        columns = []
+        for _ in range(3):
+            k = int(rng.integers(1, 12))
+            times = np.sort(rng.choice(np.arange(0.0, 100.0, 5.0), size=k, replace=False))
+            if case % 3 == 0 and k > 1:
+                times[1:] = np.unique(np.concatenate([times[1:], times[1:2] + 1e-10]))[: k - 1]
+                times = np.unique(times)
+            if case % 4 == 1:
+                times = times + 2.5
+            columns.append((times, rng.uniform(-1.0, 1.0, size=times.size)))
+        duration = float(rng.choice([30.0, 77.5, 200.0]))
+        merged = sc._merge_commands(duration, columns)
+        times, values = _merge_commands_numpy(duration, columns)
+        assert merged.times.tobytes() == times.tobytes()
+        assert merged.values.tobytes() == values.tobytes()
+
+
+def test_wrapped_is_wrap_angle_bit_for_bit():
+    """The random scenario's heading wrap in Python floats gives NumPy's numbers."""
+    from auv_env.task.schedules import wrap_angle
+
+    rng = np.random.default_rng(2)
+    angles = [0.0, -0.0, math.pi, -math.pi, 2 * math.pi, -2 * math.pi, 3 * math.pi, 1e-300]
+    angles += [math.nextafter(math.pi, 0.0), math.nextafter(-math.pi, -4.0), 1e6, -1e6]
+    angles += rng.uniform(-4 * math.pi, 4 * math.pi, size=5000).tolist()
+    for angle in angles:
+        expected = float(wrap_angle(angle))
+        got = sc._wrapped(angle)
+        assert type(got) is float
+        assert got.hex() == expected.hex(), angle

@@ -19,7 +19,7 @@ from auv_env.dynamics.model import (
     state_derivative,
 )
 from auv_env.dynamics.params import VehicleParams, vehicle_params
-from auv_env.fins import mix
+from auv_env.fins import MIX, mix
 
 __all__ = ["Trim", "trim", "euler_state_derivative", "linearize", "design_model"]
 
@@ -66,21 +66,30 @@ def euler_state_derivative(
 
 
 @njit(cache=True)
-def _trim_residual(z, fins, packed, beta, thrust, out):
+def _trim_residual(z, packed, beta, thrust, out):
     """The residual of :func:`trim` at z = (u, v, w, phi, theta, elevator, rudder): the body
     accelerations and the depth rate of :func:`euler_state_derivative` at the level state of z
-    with the physical ``fins`` (the same compiled right-hand side, without the Python around
-    it)."""
+    with the fins of (roll 0, elevator, rudder) (the same compiled right-hand side, without the
+    Python around it)."""
     state = np.zeros(STATE_DIM)
     state[3], state[4], state[5], state[6] = quaternion_from_euler(z[3], z[4], 0.0)
     state[7], state[8], state[9] = z[0], z[1], z[2]
+    # auv_env.fins.mix of (0, elevator, rudder), term by term: every product is exact (the
+    # coefficients are 0 and +-1) and the roll term is +0, so any order of the sums, fused or
+    # not, gives these numbers, those of NumPy's matrix product included (signed zeros too)
+    roll, elevator, rudder = 0.0, z[5], z[6]
     for k in range(4):
-        state[13 + k] = fins[k]
+        state[13 + k] = (
+            _MIX[k, 0] * roll + _MIX[k, 1] * elevator + _MIX[k, 2] * rudder
+        )  # fmt: skip
     ds = np.empty(STATE_DIM)
     state_derivative(state, packed, beta, thrust, state[13:17].copy(), 0.0, ds)
     for k in range(6):
         out[k] = ds[7 + k]
     out[6] = ds[2]
+
+
+_MIX = MIX.copy()  # a global array of the module, frozen into _trim_residual when compiled
 
 
 @dataclass(frozen=True)
@@ -145,18 +154,26 @@ TRIM_CACHE_SIZE = 256
 
 
 @functools.lru_cache(maxsize=TRIM_CACHE_SIZE)
+def _packed_params(params: VehicleParams) -> np.ndarray:
+    """``pack_params(params)``, read only, kept for the vehicles of the trims kept (a nominal
+    vehicle's trims at new buoyancy fractions, each solved anew, then skip the packing)."""
+    packed = pack_params(params)
+    packed.flags.writeable = False
+    return packed
+
+
+@functools.lru_cache(maxsize=TRIM_CACHE_SIZE)
 def _solved_trim(params: VehicleParams, speed: float, beta: float, _sign: float) -> Trim:
     """:func:`trim` after its checks (``_sign``: the sign of ``beta``, so that -0.0 and 0.0
     are solved apart, as the uncached solve would treat them); Trim is frozen, so one object
     can be returned to every caller."""
-    packed = pack_params(params)
+    packed = _packed_params(params)
     thrust = params.thrust(speed)
 
     def residual(z: np.ndarray) -> np.ndarray:
         # euler_state_derivative at the level state of z, its rows 6-11 and 2, compiled
-        fins = mix(np.array([0.0, z[5], z[6]]))
         out = np.empty(7)
-        _trim_residual(z, fins, packed, beta, thrust, out)
+        _trim_residual(z, packed, beta, thrust, out)
         return out
 
     sol = root(

@@ -21,13 +21,14 @@ magnitudes differ (the same uniform draws, mapped to the other range).
 
 from __future__ import annotations
 
+import bisect
 import math
 import numbers
 from dataclasses import dataclass
 
 import numpy as np
 
-from auv_env.task.schedules import PiecewiseConstant, wrap_angle
+from auv_env.task.schedules import PiecewiseConstant
 
 __all__ = ["SCENARIOS", "Scenario", "make_scenario"]
 
@@ -88,14 +89,19 @@ def _alternating(
 def _merge_commands(
     duration: float, columns: list[tuple[np.ndarray, np.ndarray]]
 ) -> PiecewiseConstant:
-    """Combine per-axis piecewise-constant signals into one (roll, pitch, yaw) schedule."""
-    times = np.unique(np.concatenate([c[0] for c in columns] + [np.array([0.0])]))
-    times = times[times < duration]
-    values = np.empty((times.size, len(columns)))
-    for k, (t_axis, v_axis) in enumerate(columns):
-        idx = np.searchsorted(t_axis, times + 1e-9, side="right") - 1
-        values[:, k] = v_axis[np.maximum(idx, 0)]
-    return PiecewiseConstant(times, values)
+    """Combine per-axis piecewise-constant signals into one (roll, pitch, yaw) schedule: a
+    segment wherever an axis switches, each axis's value the one in force then (its last
+    switch at or before the time, with the same 1e-9 s margin as ``PiecewiseConstant.at``).
+
+    Python lists rather than NumPy calls: the signals have a few dozen switches, and a random
+    episode's start spent about 30 us here with np.unique and np.searchsorted."""
+    axes = [(c[0].tolist(), c[1].tolist()) for c in columns]
+    times = sorted({0.0, *(t for t_axis, _ in axes for t in t_axis)})
+    times = [t for t in times if t < duration]
+    values = np.empty((len(times), len(columns)))
+    for k, (t_axis, v_axis) in enumerate(axes):
+        values[:, k] = [v_axis[max(bisect.bisect_right(t_axis, t + 1e-9) - 1, 0)] for t in times]
+    return PiecewiseConstant._of_valid(np.array(times), values)
 
 
 def paper_scenario(name: str) -> Scenario:
@@ -155,13 +161,21 @@ def paper_like_scenario(
 
 def _random_steps(rng: np.random.Generator, duration: float, draw) -> tuple[np.ndarray, np.ndarray]:
     times, values, t, previous = [], [], 0.0, None
+    low, high = RANDOM_DWELL_S
     while t < duration:
         value = draw(previous)
         times.append(t)
         values.append(value)
         previous = value
-        t += rng.uniform(*RANDOM_DWELL_S)
+        t += rng.uniform(low, high)
     return np.array(times), np.array(values)
+
+
+def _wrapped(angle: float) -> float:
+    """:func:`auv_env.task.schedules.wrap_angle` of a float, in Python floats (the same IEEE
+    operations: NumPy's float remainder and Python's both take fmod and add the divisor when
+    the signs differ), without NumPy's per-call cost on a scalar."""
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
 
 
 def random_scenario(
@@ -183,8 +197,8 @@ def random_scenario(
     yaw = _random_steps(
         rng,
         duration,
-        lambda prev: float(
-            wrap_angle((heading if prev is None else prev) + rng.uniform(-yaw_step, yaw_step))
+        lambda prev: _wrapped(
+            (heading if prev is None else prev) + rng.uniform(-yaw_step, yaw_step)
         ),
     )
     roll = (np.array([0.0]), np.array([0.0]))
@@ -193,7 +207,9 @@ def random_scenario(
     event_times = np.sort(rng.uniform(0.1 * duration, 0.9 * duration, size=n_events))
     event_times = np.unique(np.round(event_times, 1))
     fractions = rng.uniform(-buoyancy_limit, buoyancy_limit, size=event_times.size + 1)
-    buoyancy = PiecewiseConstant(np.concatenate([[0.0], event_times]), fractions.reshape(-1, 1))
+    buoyancy = PiecewiseConstant._of_valid(
+        np.concatenate([[0.0], event_times]), fractions.reshape(-1, 1)
+    )
     offset = tuple(float(x) for x in rng.uniform(-np.deg2rad(2.0), np.deg2rad(2.0), size=2))
     return Scenario(name, duration, commands, buoyancy, heading, offset)
 

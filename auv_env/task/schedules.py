@@ -44,6 +44,17 @@ class PiecewiseConstant:
         object.__setattr__(self, "times", times)
         object.__setattr__(self, "values", values)
 
+    @classmethod
+    def _of_valid(cls, times: np.ndarray, values: np.ndarray) -> PiecewiseConstant:
+        """A schedule of arrays already in the checked form (``times`` float64 (k,), starting
+        at 0 and strictly increasing, ``values`` float64 (k, width), all finite), without the
+        checks: for the scenario generators, whose schedules are valid by construction (the
+        checks cost about 10 us a schedule, and an episode start builds two)."""
+        schedule = object.__new__(cls)
+        object.__setattr__(schedule, "times", times)
+        object.__setattr__(schedule, "values", values)
+        return schedule
+
     def index_at(self, t: float) -> int:
         """Index of the segment active at time ``t``."""
         return int(np.searchsorted(self.times, t + 1e-9, side="right") - 1)
