@@ -476,8 +476,9 @@ def test_huge_rate_limit_is_exactly_no_limit(tau):
 
 def test_trim_residual_is_the_euler_state_derivative_bit_for_bit():
     """The trim's compiled residual mixes the fins itself: its numbers must be those of
-    euler_state_derivative (NumPy's mix) at the level state, signed zeros of the fins and of
-    the residual included (the solve, and so every episode's initial state, depends on them)."""
+    euler_state_derivative (NumPy's mix) at the level state, bit for bit, zero fins of either
+    sign included (the solve, and so every episode's initial state, depends on them; a
+    residual off by one unit in the last place of one fin fails here)."""
     from auv_env.dynamics import analysis
     from auv_env.dynamics.analysis import euler_state_derivative
     from auv_env.dynamics.model import pack_params
