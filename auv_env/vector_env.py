@@ -847,7 +847,12 @@ def _step_kernel(*args: Any) -> None:
             "child; start worker processes with the 'spawn' or 'forkserver' start method, or "
             "leave NUMBA_THREADING_LAYER unset so that auv_env selects a fork-safe layer"
         )
-    with _KERNEL_LOCK:
+    # ranges handed out one at a time (numba's default splits them evenly between the threads
+    # up front): a thread that falls behind, on a core other jobs share, leaves its remaining
+    # ranges to the other (two threads against one at 1024 envs, the compiled call alone in
+    # alternating windows, median of 30 pairs: 1.91x and 1.98x against 1.77x and 1.71x). Set
+    # here rather than in the compiled step, which numba would then not cache.
+    with _KERNEL_LOCK, numba.parallel_chunksize(1):
         control_step_batch(*args, False)
 
 

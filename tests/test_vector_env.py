@@ -681,3 +681,21 @@ def test_batched_step_takes_the_bundles_fields_in_order():
     assert set(copy_names[2:-5]) <= set(physics_step.StepOutputs._fields) | set(
         physics_step.Episodes._fields
     )
+
+
+def test_parallel_step_leaves_the_callers_chunk_size(monkeypatch):
+    """The parallel step hands its ranges out one at a time (numba's parallel chunk size 1)
+    and gives the calling thread's own setting back, whatever it was."""
+    if numba.get_num_threads() < 2:
+        pytest.skip("needs two numba threads")
+    monkeypatch.setattr(vector_env, "PARALLEL_MIN_ENVS", 1)
+    envs = AUVAttitudeVectorEnv(2 * LANES)
+    envs.reset(seed=SEED)
+    previous = numba.get_parallel_chunksize()
+    try:
+        for size in (0, 3):
+            numba.set_parallel_chunksize(size)
+            envs.step(np.zeros((2 * LANES, 3)))
+            assert numba.get_parallel_chunksize() == size
+    finally:
+        numba.set_parallel_chunksize(previous)
