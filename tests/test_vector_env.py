@@ -699,3 +699,20 @@ def test_parallel_step_leaves_the_callers_chunk_size(monkeypatch):
             assert numba.get_parallel_chunksize() == size
     finally:
         numba.set_parallel_chunksize(previous)
+
+
+def test_bench_env_times_episode_starts_of_both_envs():
+    """bench_env's episode-start table (a smoke run with short windows; no speed is asserted):
+    one row per env, positive microseconds, the figures it prints are those it records."""
+    from auv_bench.analysis import env_speed
+
+    settings = env_speed.Settings(
+        window_s=0.02, repeats=1, sizes=(32,), sb3_sizes=(), sb3_timesteps=0
+    )
+    results: dict[str, float] = {}
+    lines = env_speed.episode_start_table(settings, results)
+    assert len(lines) == 4 and lines[0].startswith("| episode start")
+    single, batched = (float(line.split("|")[2]) for line in lines[2:])
+    assert single == round(results["start_single_us"]) and single > 0
+    assert batched == round(results["start_batched_us"]) and batched > 0
+    assert f"batched env of {env_speed.START_BATCH}" in lines[3]

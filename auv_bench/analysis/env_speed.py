@@ -1,6 +1,8 @@
 """Benchmark AUVAttitude-v0 against baselines measured in the same run; prints Markdown tables.
 
 1. microseconds per ``step`` of ``gym.make("AUVAttitude-v0")`` and of ``gym.make("CartPole-v1")``;
+1b. microseconds per episode start (``reset``) of the single env and, per sub-env, of a batched
+   env;
 2. the compiled RK4 control period per vehicle, a block of 16 vehicles (SIMD across them) against
    blocks of one (the scalar code path), one thread;
 3. env-steps per second of the batched env (``gym.make_vec("AUVAttitude-v0", n)``) next to
@@ -226,6 +228,35 @@ def _full_block():
         driver(start, sb, pb, ab, work, n, dt, n_sub, _BLOCK_REPEATS)
 
     return periods, LANES * _BLOCK_REPEATS
+
+
+#: sub-envs of the batched env whose episode starts the episode-start table times
+START_BATCH = 64
+
+
+def episode_start_table(settings: Settings, results: dict[str, float]) -> list[str]:
+    """Microseconds per episode start (scenario draw, trim solve, initial state and the first
+    observation) of the default task: the single env's ``reset()``, and the batched env's
+    ``reset()`` of :data:`START_BATCH` sub-envs per sub-env, in alternating windows. A start is
+    Python; at 1024 envs and 200 s episodes (2000 steps) its cost per vehicle-step is a start
+    divided by 2000, beside the step's microsecond."""
+    single = gym.make(ENV_ID)
+    single.reset(seed=0)
+    batched = gym.make_vec(ENV_ID, num_envs=START_BATCH)
+    batched.reset(seed=0)
+    single_rate, batched_rate = interleaved_rates(
+        [lambda k: single.reset(), lambda k: batched.reset()], settings, min_calls=5
+    )
+    single.close()
+    batched.close()
+    single_us, batched_us = 1e6 / single_rate, 1e6 / (batched_rate * START_BATCH)
+    results.update(start_single_us=single_us, start_batched_us=batched_us)
+    return [
+        "| episode start (`reset`), default task | us per sub-env |",
+        "|---|---:|",
+        f"| single env, `env.reset()` | {single_us:.0f} |",
+        f"| batched env of {START_BATCH}, `envs.reset()` | {batched_us:.0f} |",
+    ]
 
 
 def simd_table(settings: Settings, results: dict[str, float]) -> list[str]:
@@ -541,7 +572,10 @@ def main(argv: list[str] | None = None) -> None:
     runs: list[dict[str, float]] = []
     for k in range(args.runs):
         results: dict[str, float] = {}
-        tables = [t(settings, results) for t in (single_env_table, simd_table, vector_env_table)]
+        tables = [
+            t(settings, results)
+            for t in (single_env_table, episode_start_table, simd_table, vector_env_table)
+        ]
         tables.append(breakdown_table(settings, results))
         runs.append(results)
         if k == args.runs - 1:  # the tables of the last run
