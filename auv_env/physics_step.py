@@ -807,6 +807,8 @@ def control_step_batch(
     res = StepResults(res_obs, res_info, flags, scalars, triples)
     n_total = states.shape[0]
     if serial:
+        # a call here too: _batch_range inlined into this function (parallel=True), even
+        # outside the prange loop, gave wrong outputs on one thread (numba 0.68, checked)
         _batch_range_call(0, n_total, veh, inp, cst, out, ep, res)
         return
     for chunk in prange((n_total + CHUNK - 1) // CHUNK):
