@@ -215,8 +215,10 @@ def test_batch_over_several_lane_blocks_matches_sync_and_any_thread_count(rate_l
 
     reference = run(sync_reference(n, kwargs, None, AutoresetMode.NEXT_STEP))
     threads = numba.get_num_threads()
+    # all of numba's threads, not the current count: an earlier test of the suite may have
+    # left it at one (a search trial sets one thread per process)
     try:
-        for n_threads in sorted({1, threads}):
+        for n_threads in sorted({1, numba.config.NUMBA_NUM_THREADS}):
             numba.set_num_threads(n_threads)
             batched = run(AUVAttitudeVectorEnv(n, **kwargs))
             for t, (got, ref) in enumerate(zip(batched, reference, strict=True)):
@@ -686,19 +688,30 @@ def test_batched_step_takes_the_bundles_fields_in_order():
 def test_parallel_step_leaves_the_callers_chunk_size(monkeypatch):
     """The parallel step hands its ranges out one at a time (numba's parallel chunk size 1)
     and gives the calling thread's own setting back, whatever it was."""
-    if numba.get_num_threads() < 2:
+    if numba.config.NUMBA_NUM_THREADS < 2:
         pytest.skip("needs two numba threads")
     monkeypatch.setattr(vector_env, "PARALLEL_MIN_ENVS", 1)
+    seen = []  # (chunk size during the launch, serial) of each compiled call
+    kernel = vector_env.control_step_batch
+
+    def recording(*args):
+        seen.append((numba.get_parallel_chunksize(), args[-1]))
+        kernel(*args)
+
+    monkeypatch.setattr(vector_env, "control_step_batch", recording)
     envs = AUVAttitudeVectorEnv(2 * LANES)
     envs.reset(seed=SEED)
-    previous = numba.get_parallel_chunksize()
+    previous, threads = numba.get_parallel_chunksize(), numba.get_num_threads()
+    numba.set_num_threads(2)  # an earlier test may have left one
     try:
         for size in (0, 3):
             numba.set_parallel_chunksize(size)
             envs.step(np.zeros((2 * LANES, 3)))
             assert numba.get_parallel_chunksize() == size
+            assert seen[-1] == (1, False)  # the parallel path, ranges one at a time
     finally:
         numba.set_parallel_chunksize(previous)
+        numba.set_num_threads(threads)
 
 
 def test_bench_env_times_episode_starts_of_both_envs():
