@@ -277,8 +277,9 @@ def test_merge_commands_matches_its_numpy_form_bit_for_bit():
         assert merged.values.tobytes() == values.tobytes()
 
 
-def test_wrapped_is_wrap_angle_bit_for_bit():
-    """The random scenario's heading wrap in Python floats gives NumPy's numbers."""
+def test_wrap_angle_of_a_float_gives_numpys_numbers_bit_for_bit():
+    """wrap_angle wraps a Python float (the random scenario's headings) in floats: the numbers
+    of its NumPy form."""
     from auv_env.task.schedules import wrap_angle
 
     rng = np.random.default_rng(2)
@@ -286,7 +287,7 @@ def test_wrapped_is_wrap_angle_bit_for_bit():
     angles += [math.nextafter(math.pi, 0.0), math.nextafter(-math.pi, -4.0), 1e6, -1e6]
     angles += rng.uniform(-4 * math.pi, 4 * math.pi, size=5000).tolist()
     for angle in angles:
-        expected = float(wrap_angle(angle))
-        got = sc._wrapped(angle)
+        expected = float(wrap_angle(np.float64(angle)))
+        got = wrap_angle(angle)
         assert type(got) is float
         assert got.hex() == expected.hex(), angle

@@ -688,8 +688,8 @@ def test_batched_step_takes_the_bundles_fields_in_order():
 def test_parallel_step_leaves_the_callers_chunk_size(monkeypatch):
     """The parallel step hands its ranges out one at a time (numba's parallel chunk size 1)
     and gives the calling thread's own setting back, whatever it was."""
-    if numba.config.NUMBA_NUM_THREADS < 2:
-        pytest.skip("needs two numba threads")
+    if numba.config.NUMBA_NUM_THREADS < 2 or vector_env._threading_layer() == "workqueue":
+        pytest.skip("needs two numba threads on a layer the parallel step runs on")
     monkeypatch.setattr(vector_env, "PARALLEL_MIN_ENVS", 1)
     seen = []  # (chunk size during the launch, serial) of each compiled call
     kernel = vector_env.control_step_batch

@@ -80,16 +80,13 @@ def _trim_residual(z, packed, beta, thrust, out):
     roll, elevator, rudder = 0.0, z[5], z[6]
     for k in range(4):
         state[13 + k] = (
-            _MIX[k, 0] * roll + _MIX[k, 1] * elevator + _MIX[k, 2] * rudder
+            MIX[k, 0] * roll + MIX[k, 1] * elevator + MIX[k, 2] * rudder
         )  # fmt: skip
     ds = np.empty(STATE_DIM)
     state_derivative(state, packed, beta, thrust, state[13:17].copy(), 0.0, ds)
     for k in range(6):
         out[k] = ds[7 + k]
     out[6] = ds[2]
-
-
-_MIX = MIX.copy()  # a global array of the module, frozen into _trim_residual when compiled
 
 
 @dataclass(frozen=True)

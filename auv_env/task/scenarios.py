@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from auv_env.task.schedules import PiecewiseConstant
+from auv_env.task.schedules import PiecewiseConstant, wrap_angle
 
 __all__ = ["SCENARIOS", "Scenario", "make_scenario"]
 
@@ -171,13 +171,6 @@ def _random_steps(rng: np.random.Generator, duration: float, draw) -> tuple[np.n
     return np.array(times), np.array(values)
 
 
-def _wrapped(angle: float) -> float:
-    """:func:`auv_env.task.schedules.wrap_angle` of a float, in Python floats (the same IEEE
-    operations: NumPy's float remainder and Python's both take fmod and add the divisor when
-    the signs differ), without NumPy's per-call cost on a scalar."""
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
-
-
 def random_scenario(
     rng: np.random.Generator,
     duration: float = RANDOM_DURATION_S,
@@ -197,7 +190,7 @@ def random_scenario(
     yaw = _random_steps(
         rng,
         duration,
-        lambda prev: _wrapped(
+        lambda prev: wrap_angle(
             (heading if prev is None else prev) + rng.uniform(-yaw_step, yaw_step)
         ),
     )

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -10,7 +11,11 @@ __all__ = ["PiecewiseConstant", "wrap_angle"]
 
 
 def wrap_angle(angle: np.ndarray | float) -> np.ndarray | float:
-    """Wrap to [-pi, pi)."""
+    """Wrap to [-pi, pi). A Python float is wrapped in floats, without NumPy's per-call cost
+    (the same IEEE operations: NumPy's float remainder and Python's both take fmod and add the
+    divisor when the signs differ)."""
+    if type(angle) is float:
+        return (angle + math.pi) % (2.0 * math.pi) - math.pi
     return (np.asarray(angle) + np.pi) % (2.0 * np.pi) - np.pi
 
 
